@@ -1,0 +1,53 @@
+# driftlab: every target does its own set-up from a fresh Debian/Ubuntu machine, idempotently.
+# Compiled output goes to CARGO_TARGET_DIR when set (CI keeps one outside the clone).
+
+SHELL := /bin/bash
+.DEFAULT_GOAL := run
+PYTHON ?= python3
+TORCH_VERSION := 2.13.0
+RERUN_VERSION := 0.36.3
+LIBTORCH := .libtorch/torch/lib/libtorch_cpu.so
+RERUN := .tools/rerun/bin/rerun
+APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libvulkan1 libxkbcommon-x11-0 libgl1 xvfb xauth xdotool imagemagick
+
+.PHONY: run test setup apt bench lint clean-tools
+
+## The app on the built-in default (synthetic flights).
+run: setup
+	cargo run --release -p driftlab --
+
+## The whole test suite.
+test: setup
+	cargo test --workspace --no-fail-fast
+
+## Benchmarks: `driftlab bench` on V1_01_easy (when ../shared/euroc is there) and synthetic flights.
+bench: setup
+	cargo run --release -p driftlab -- bench $(if $(wildcard ../shared/euroc/V1_01_easy),--dataset ../shared/euroc/V1_01_easy)
+
+lint: setup
+	cargo fmt --all -- --check
+	cargo clippy --workspace --all-targets -- -D warnings
+
+setup: apt $(LIBTORCH) $(RERUN)
+
+## System packages (software Vulkan for headless rendering, Xvfb for the window test).
+apt:
+	@missing=$$(for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "installing: $$missing"; \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
+	fi
+	@command -v cargo >/dev/null || { echo "cargo not found: install Rust with rustup (https://rustup.rs)"; exit 1; }
+
+## CPU libtorch from PyPI's wheel, unpacked into the project (about 1.2 GB, no CUDA needed).
+$(LIBTORCH):
+	$(PYTHON) -m pip install -q --no-deps --target .libtorch torch==$(TORCH_VERSION) nvidia-cuda-runtime==13.0.96 nvidia-cuda-cupti==13.0.85
+
+## The Rerun viewer matching the SDK, in a project-local virtual environment.
+$(RERUN):
+	$(PYTHON) -m venv .tools/rerun
+	.tools/rerun/bin/pip install -q rerun-sdk==$(RERUN_VERSION) || { echo "could not install the Rerun viewer (offline?): 'Open in Rerun' will save .rrd files instead"; rm -rf .tools/rerun; }
+
+clean-tools:
+	rm -rf .libtorch .tools

@@ -1,0 +1,215 @@
+//! The command line: one subcommand per job, each a thin call into the engine.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use driftlab_engine::dataset::{self, synthetic::SyntheticConfig, LoadOptions};
+use driftlab_engine::progress::Observer;
+use driftlab_engine::report::{self, write_atomic, EvalOptions, Report};
+use driftlab_engine::Sequence;
+use indicatif::{ProgressBar, ProgressStyle};
+
+#[derive(Parser)]
+#[command(
+    name = "driftlab",
+    version,
+    about = "Data-driven IMU calibration and 6DOF inertial drift, after Liu et al. (2022) and Brossard et al. (2020)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate sequences: signal errors, velocity and orientation drift, the 16 position combinations, biases.
+    Eval(EvalArgs),
+    /// Time loading and evaluation on a recording and on synthetic flights of growing length.
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args)]
+struct Sources {
+    /// A EuRoC sequence folder (holding mav0/), its .zip, or a folder of them.
+    #[arg(long)]
+    dataset: Option<PathBuf>,
+    /// Keep only these sequences (repeatable).
+    #[arg(long = "sequence")]
+    sequences: Vec<String>,
+    /// Add the built-in synthetic flights (the default when no --dataset is given).
+    #[arg(long)]
+    synthetic: bool,
+    /// Use pose-only ground truth (TUM .txt) even where the full state file exists.
+    #[arg(long)]
+    prefer_poses: bool,
+}
+
+#[derive(clap::Args)]
+struct EvalArgs {
+    #[command(flatten)]
+    sources: Sources,
+    /// Write the JSON report here (`-` for standard output).
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Write the paper's tables as Markdown here (`-` for standard output).
+    #[arg(long)]
+    markdown: Option<PathBuf>,
+    /// Write the tables as LaTeX here (`-` for standard output).
+    #[arg(long)]
+    latex: Option<PathBuf>,
+    /// Write one CSV per table into this folder.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+struct BenchArgs {
+    /// A EuRoC sequence with IMU and ground truth (for example V1_01_easy).
+    #[arg(long)]
+    dataset: Option<PathBuf>,
+    /// Longest synthetic flight, minutes (timed at 1/8, 1/4, 1/2 and all of it).
+    #[arg(long, default_value_t = 60.0)]
+    minutes: f64,
+    /// Repetitions of each timing (the minimum is reported).
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+}
+
+/// Progress bar on standard error, hidden when it is not a terminal.
+struct Bar(ProgressBar);
+
+impl Bar {
+    fn new(what: &str) -> Bar {
+        let bar = ProgressBar::new(1);
+        bar.set_style(
+            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(what.to_string());
+        Bar(bar)
+    }
+}
+
+impl Observer for Bar {
+    fn progress(&self, done: u64, total: u64, what: &str) {
+        self.0.set_length(total);
+        self.0.set_position(done);
+        self.0.set_message(what.to_string());
+    }
+}
+
+impl Drop for Bar {
+    fn drop(&mut self) {
+        self.0.finish_and_clear();
+    }
+}
+
+/// Runs the command line; `heap` is the binary's counting allocator (for `bench`).
+pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Eval(args) => eval(&args),
+        Command::Bench(args) => crate::bench::run(heap, args.dataset.as_deref(), args.minutes, args.repeat),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Loads what the arguments name, printing what was skipped or failed.
+fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
+    let mut sequences = Vec::new();
+    if let Some(path) = &sources.dataset {
+        let options = LoadOptions { prefer_poses: sources.prefer_poses, ..LoadOptions::default() };
+        let loaded = dataset::load(path, &options, &Bar::new("loading")).with_context(|| format!("loading {}", path.display()))?;
+        for (what, why) in &loaded.failed {
+            eprintln!("skipped {what}: {why}");
+        }
+        sequences.extend(loaded.sequences);
+    }
+    if sources.synthetic || sources.dataset.is_none() {
+        sequences.extend(SyntheticConfig::default_set().iter().map(dataset::synthetic::generate));
+    }
+    if !sources.sequences.is_empty() {
+        let known: Vec<String> = sequences.iter().map(|s| s.name.clone()).collect();
+        for want in &sources.sequences {
+            if !known.contains(want) {
+                bail!("no sequence named {want}; found: {}", known.join(", "));
+            }
+        }
+        sequences.retain(|s| sources.sequences.contains(&s.name));
+    }
+    for seq in &sequences {
+        for w in &seq.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    if sequences.is_empty() {
+        bail!("no sequence to evaluate");
+    }
+    Ok(sequences)
+}
+
+fn eval(args: &EvalArgs) -> Result<()> {
+    let sequences = load_sources(&args.sources)?;
+    let report = Report::evaluate(&sequences, &EvalOptions::default(), &mut |_, _| Ok(()), &Bar::new("evaluating"))?;
+    let tables = report::tables(&report);
+    if let Some(path) = &args.json {
+        output(path, &serde_json::to_string_pretty(&report)?)?;
+    }
+    if let Some(path) = &args.markdown {
+        output(path, &tables.iter().map(|t| t.to_markdown()).collect::<String>())?;
+    }
+    if let Some(path) = &args.latex {
+        output(path, &tables.iter().map(|t| t.to_latex()).collect::<Vec<_>>().join("\n"))?;
+    }
+    if let Some(dir) = &args.csv {
+        let written = report::write_csv_dir(&report, dir)?;
+        eprintln!("wrote {} tables to {}", written.len(), dir.display());
+    }
+    if args.json.is_none() && args.markdown.is_none() && args.latex.is_none() && args.csv.is_none() {
+        print_summary(&report);
+    }
+    Ok(())
+}
+
+fn output(path: &Path, text: &str) -> Result<()> {
+    if path.as_os_str() == "-" {
+        std::io::stdout().write_all(text.as_bytes()).context("writing to standard output")?;
+    } else {
+        write_atomic(path, text.as_bytes())?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn print_summary(report: &Report) {
+    let f = |x: Option<&f64>| x.map_or("—".to_string(), |x| report::format_number(*x));
+    println!(
+        "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>11}",
+        "sequence", "AVE RAW", "AVE NN", "AVE PB", "AOE RAW", "AOE NN", "AOE PB", "ATE raw/raw"
+    );
+    for e in &report.sequences {
+        let (v, o) = (&e.velocity.ave, &e.orientation.aoe_deg);
+        println!(
+            "{:<20} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>11}",
+            e.name,
+            f(v.raw.as_ref()),
+            f(v.nn.as_ref()),
+            f(v.pb.as_ref()),
+            f(o.raw.as_ref()),
+            f(o.nn.as_ref()),
+            f(o.pb.as_ref()),
+            f(e.position.ate_60s.get(driftlab_engine::Variant::Raw, driftlab_engine::Variant::Raw))
+        );
+    }
+    println!("(AVE m/s, AOE degrees, ATE m over the first 60 s; --markdown - for every table)");
+}

@@ -1,0 +1,95 @@
+//! Sequences as recorded: IMU samples and ground truth, from EuRoC folders and zips, pose-only
+//! files, or the built-in synthetic generator.
+
+mod euroc;
+mod poses;
+pub mod synthetic;
+pub mod table;
+
+pub use euroc::{load, load_sequence, LoadOptions};
+pub use poses::differentiate;
+
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::Warning;
+
+/// A 3-vector in f64, the type of every signal sample.
+pub type Vec3 = Vector3<f64>;
+
+/// IMU measurements as recorded (EuRoC `mav0/imu0/data.csv`).
+#[derive(Debug, Clone, Default)]
+pub struct Imu {
+    /// Sample times, nanoseconds.
+    pub timestamp_ns: Vec<i64>,
+    /// Angular rate in the IMU frame (`w_RS_S`), rad/s.
+    pub gyro_rad_s: Vec<Vec3>,
+    /// Specific force in the IMU frame (`a_RS_S`), m/s².
+    pub acc_m_s2: Vec<Vec3>,
+}
+
+/// What a ground-truth file provides.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GroundTruthKind {
+    /// Position, orientation, velocity and both sensor biases (EuRoC's 17 columns).
+    Full,
+    /// Poses only: velocity derived by a smoothing differentiator, no provided biases (no PB).
+    PoseOnly,
+}
+
+/// Ground-truth states (EuRoC `state_groundtruth_estimate0`), world frame `R`, IMU frame `S`.
+#[derive(Debug, Clone)]
+pub struct GroundTruth {
+    /// Whether velocity and biases came with the file or velocity was derived.
+    pub kind: GroundTruthKind,
+    /// The file it was read from (`archive.zip!entry` inside a zip).
+    pub source: String,
+    /// State times, nanoseconds.
+    pub timestamp_ns: Vec<i64>,
+    /// `p_RS_R`, m.
+    pub position_in_world: Vec<Vec3>,
+    /// `q_RS`: rotation world_from_imu.
+    pub world_from_imu: Vec<UnitQuaternion<f64>>,
+    /// `v_RS_R`, m/s (derived for pose-only ground truth).
+    pub velocity_in_world: Vec<Vec3>,
+    /// `b_w_RS_S`, rad/s; `None` for pose-only ground truth.
+    pub gyro_bias: Option<Vec<Vec3>>,
+    /// `b_a_RS_S`, m/s²; `None` for pose-only ground truth.
+    pub acc_bias: Option<Vec<Vec3>>,
+}
+
+impl GroundTruth {
+    /// Median sampling rate of the states, Hz.
+    pub fn rate_hz(&self) -> f64 {
+        1.0 / median_dt_s(&self.timestamp_ns)
+    }
+}
+
+/// One recording: IMU (absent for sequences that ship ground truth only) and ground truth.
+#[derive(Debug, Clone)]
+pub struct Sequence {
+    /// Sequence name (EuRoC folder or zip stem, e.g. `V1_01_easy`).
+    pub name: String,
+    /// Where it was loaded from.
+    pub source: String,
+    /// IMU measurements; `None` when the recording has no `imu0/data.csv`.
+    pub imu: Option<Imu>,
+    /// Ground-truth states.
+    pub ground_truth: GroundTruth,
+    /// What loading skipped or repaired.
+    pub warnings: Vec<Warning>,
+    /// The error model a synthetic sequence was generated with (its exact answer).
+    pub synthetic: Option<synthetic::SyntheticConfig>,
+}
+
+/// Median interval of increasing timestamps, seconds (1 for fewer than two).
+pub fn median_dt_s(timestamp_ns: &[i64]) -> f64 {
+    let mut dts: Vec<i64> = timestamp_ns.windows(2).map(|w| w[1] - w[0]).collect();
+    if dts.is_empty() {
+        return 1.0;
+    }
+    let mid = dts.len() / 2;
+    let (_, median, _) = dts.select_nth_unstable(mid);
+    *median as f64 * 1e-9
+}

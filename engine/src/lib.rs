@@ -1,0 +1,19 @@
+//! driftlab's engine: EuRoC-style sequences in, the whole evaluation of data-driven IMU
+//! calibration for 6DOF inertial odometry out (see the project's METHOD.md). No GUI here.
+//!
+//! The data's way: [`dataset`] → [`align`] → [`signals`] → [`kinematics`] → [`metrics`] →
+//! [`report`].
+
+pub mod align;
+pub mod dataset;
+pub mod error;
+pub mod kinematics;
+pub mod metrics;
+pub mod progress;
+pub mod report;
+pub mod signals;
+
+pub use dataset::{Sequence, Vec3};
+pub use error::{Error, Result, Warning};
+pub use report::{EvalOptions, Evaluation, Report};
+pub use signals::{Prepared, Sensor, Variant};

@@ -1,0 +1,499 @@
+//! One [`Evaluation`] per sequence, the data of every table and figure (METHOD.md §6), and its
+//! export to JSON, CSV, Markdown and LaTeX.
+
+mod tables;
+mod write;
+
+pub use tables::{format_number, tables, Cell, Table};
+pub use write::{write_atomic, write_csv_dir};
+
+use std::collections::BTreeMap;
+
+use nalgebra::Rotation3;
+use serde::{Deserialize, Serialize};
+
+use crate::dataset::{GroundTruthKind, Sequence, Vec3};
+use crate::error::{Error, Result};
+use crate::kinematics;
+use crate::metrics::{self, Density, SignalStats, ATE_SPAN_S, OUTLIER_Z, WINDOWS_S};
+use crate::progress::Observer;
+use crate::signals::{Prepared, Sensor, Variant};
+
+/// A value for each of RAW, NN and PB, `null` where the variant is absent, with the reason.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PerVariant<T> {
+    pub raw: Option<T>,
+    pub nn: Option<T>,
+    pub pb: Option<T>,
+    /// Why a variant is `null`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub missing: BTreeMap<Variant, String>,
+}
+
+impl<T> Default for PerVariant<T> {
+    fn default() -> Self {
+        PerVariant { raw: None, nn: None, pb: None, missing: BTreeMap::new() }
+    }
+}
+
+impl<T> PerVariant<T> {
+    /// The value of a measured variant (`None` for PGT, the reference).
+    pub fn get(&self, variant: Variant) -> Option<&T> {
+        match variant {
+            Variant::Raw => self.raw.as_ref(),
+            Variant::Nn => self.nn.as_ref(),
+            Variant::Pb => self.pb.as_ref(),
+            Variant::Pgt => None,
+        }
+    }
+    fn set(&mut self, variant: Variant, value: Option<T>, why: Option<&str>) {
+        if value.is_none() {
+            self.missing.insert(variant, why.unwrap_or("not computed").to_string());
+        }
+        match variant {
+            Variant::Raw => self.raw = value,
+            Variant::Nn => self.nn = value,
+            Variant::Pb => self.pb = value,
+            Variant::Pgt => {}
+        }
+    }
+}
+
+/// Values per window length, keyed by the window in seconds as a string (`"1"`, `"10"`, …);
+/// `null` where the sequence is not longer than the window.
+pub type PerWindow = BTreeMap<String, Option<f64>>;
+
+/// A value for each of the 16 `<acc>/<gyro>` combinations, `null` with a reason where a
+/// variant is absent.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PerCombo<T> {
+    #[serde(flatten)]
+    pub values: BTreeMap<String, Option<T>>,
+    /// Why a combination is `null`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub missing: BTreeMap<String, String>,
+}
+
+impl<T> PerCombo<T> {
+    /// The value of acceleration `acc` with angular rate `gyro`.
+    pub fn get(&self, acc: Variant, gyro: Variant) -> Option<&T> {
+        self.values.get(&combo_key(acc, gyro)).and_then(Option::as_ref)
+    }
+}
+
+/// `"<acc>/<gyro>"`, e.g. `"nn/pgt"`: NN acceleration with PGT angular rate.
+pub fn combo_key(acc: Variant, gyro: Variant) -> String {
+    format!("{}/{}", acc.key(), gyro.key())
+}
+
+/// What the ground truth is.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroundTruthInfo {
+    pub kind: GroundTruthKind,
+    pub source: String,
+    pub rate_hz: f64,
+}
+
+/// Step 1: error statistics and densities per sensor.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SignalsReport {
+    pub gyro: PerVariant<SignalStats>,
+    pub acc: PerVariant<SignalStats>,
+}
+
+/// Error densities per sensor and variant, one per axis.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DensitiesReport {
+    pub gyro: PerVariant<[Density; 3]>,
+    pub acc: PerVariant<[Density; 3]>,
+}
+
+/// Step 2a: velocity from each acceleration variant integrated with GT orientation.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct VelocityReport {
+    /// AVE, m/s.
+    pub ave: PerVariant<f64>,
+    /// RVE by window, m/s.
+    pub rve: PerVariant<PerWindow>,
+}
+
+/// Step 2b: orientation from each angular-rate variant.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct OrientationReport {
+    /// AOE, degrees.
+    pub aoe_deg: PerVariant<f64>,
+    /// ROE by window, degrees.
+    pub roe_deg: PerVariant<PerWindow>,
+}
+
+/// Step 3: the 16 acceleration × angular-rate combinations.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct PositionReport {
+    /// ATE over the first 60 s, m.
+    pub ate_60s: PerCombo<f64>,
+    /// RTE by window, m.
+    pub rte: PerCombo<PerWindow>,
+}
+
+/// Mean provided biases of a sequence and whether they sit far from the other sequences'.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct BiasReport {
+    /// Mean `b_w_RS_S`, rad/s.
+    pub gyro_mean: Option<[f64; 3]>,
+    /// Mean `b_a_RS_S`, m/s².
+    pub acc_mean: Option<[f64; 3]>,
+    /// Whether any axis is an outlier among the loaded sequences.
+    pub outlier: bool,
+    /// Which, as `gyro.x`, `acc.y`, …, with their robust z-scores.
+    #[serde(default)]
+    pub outlier_axes: BTreeMap<String, f64>,
+}
+
+/// Time series behind the drift figures (not part of the JSON report).
+#[derive(Debug, Clone, Default)]
+pub struct Curves {
+    /// Sample times, s.
+    pub time_s: Vec<f64>,
+    /// Ground-truth velocity, m/s.
+    pub velocity_truth: Vec<Vec3>,
+    /// Velocity from each acceleration variant (GT orientation), m/s.
+    pub velocity: BTreeMap<Variant, Vec<Vec3>>,
+    /// Orientation error angle of each angular-rate variant, degrees.
+    pub orientation_error_deg: BTreeMap<Variant, Vec<f64>>,
+    /// Ground-truth position, m.
+    pub position_truth: Vec<Vec3>,
+    /// Ground-truth orientation.
+    pub orientation_truth: Vec<Rotation3<f64>>,
+    /// Position of each `(acc, gyro)` combination integrated from the start, m.
+    pub position: BTreeMap<(Variant, Variant), Vec<Vec3>>,
+}
+
+/// Everything computed for one sequence.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Evaluation {
+    pub name: String,
+    pub source: String,
+    /// Length of the aligned span, s (of the ground truth where there is no IMU).
+    pub duration_s: f64,
+    /// IMU samples evaluated (after cropping to the ground truth).
+    pub imu_samples: usize,
+    pub ground_truth: GroundTruthInfo,
+    /// Why nothing but biases could be computed, if so.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unavailable: Option<String>,
+    pub signals: SignalsReport,
+    #[serde(default)]
+    pub densities: DensitiesReport,
+    pub velocity: VelocityReport,
+    pub orientation: OrientationReport,
+    pub position: PositionReport,
+    pub biases: BiasReport,
+    /// What loading skipped or repaired.
+    #[serde(default)]
+    pub warnings: Vec<String>,
+    #[serde(skip)]
+    pub curves: Option<Curves>,
+}
+
+/// All evaluated sequences.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Report {
+    pub sequences: Vec<Evaluation>,
+}
+
+/// What to compute.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalOptions {
+    /// Keep the time series behind the figures ([`Curves`]); the app wants them, the CLI not.
+    pub curves: bool,
+    /// Compute error densities.
+    pub densities: bool,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions { curves: false, densities: true }
+    }
+}
+
+impl Report {
+    /// Evaluates each sequence (with `calibrate` given the chance to fill NN), then flags bias
+    /// outliers across them all.
+    pub fn evaluate(
+        sequences: &[Sequence],
+        options: &EvalOptions,
+        calibrate: &mut dyn FnMut(&Sequence, &mut Prepared) -> Result<()>,
+        observer: &dyn Observer,
+    ) -> Result<Report> {
+        let mut report = Report::default();
+        let total = sequences.len() as u64;
+        for (i, seq) in sequences.iter().enumerate() {
+            if observer.cancelled() {
+                return Err(Error::Cancelled);
+            }
+            observer.progress(i as u64, total, &seq.name);
+            let evaluation = match &seq.imu {
+                Some(_) => {
+                    let mut prepared = Prepared::new(seq)?;
+                    calibrate(seq, &mut prepared)?;
+                    evaluate(seq, &prepared, options)
+                }
+                None => evaluate_biases_only(seq),
+            };
+            report.sequences.push(evaluation);
+        }
+        report.flag_bias_outliers();
+        observer.progress(total, total, "evaluated");
+        Ok(report)
+    }
+
+    /// Marks sequences whose mean bias on an axis is a robust outlier among all sequences.
+    pub fn flag_bias_outliers(&mut self) {
+        for s in &mut self.sequences {
+            s.biases.outlier_axes.clear();
+        }
+        for (sensor, pick) in
+            [(Sensor::Gyro, (|b: &BiasReport| b.gyro_mean) as fn(&BiasReport) -> Option<[f64; 3]>), (Sensor::Acc, |b| b.acc_mean)]
+        {
+            for (axis, axis_name) in ["x", "y", "z"].iter().enumerate() {
+                let (idx, values): (Vec<usize>, Vec<f64>) =
+                    self.sequences.iter().enumerate().filter_map(|(i, s)| pick(&s.biases).map(|m| (i, m[axis]))).unzip();
+                let Some(z) = metrics::leave_one_out_z(&values) else { continue };
+                for (&i, &z) in idx.iter().zip(&z) {
+                    if z > OUTLIER_Z {
+                        self.sequences[i].biases.outlier_axes.insert(format!("{}.{axis_name}", sensor.key()), z);
+                    }
+                }
+            }
+        }
+        for s in &mut self.sequences {
+            s.biases.outlier = !s.biases.outlier_axes.is_empty();
+        }
+    }
+}
+
+fn bias_report(seq: &Sequence) -> BiasReport {
+    BiasReport {
+        gyro_mean: seq.ground_truth.gyro_bias.as_deref().map(metrics::mean_vector),
+        acc_mean: seq.ground_truth.acc_bias.as_deref().map(metrics::mean_vector),
+        ..BiasReport::default()
+    }
+}
+
+fn ground_truth_info(seq: &Sequence) -> GroundTruthInfo {
+    GroundTruthInfo { kind: seq.ground_truth.kind, source: seq.ground_truth.source.clone(), rate_hz: seq.ground_truth.rate_hz() }
+}
+
+/// A sequence without IMU data: only its provided biases, every other figure `null` with the reason.
+pub fn evaluate_biases_only(seq: &Sequence) -> Evaluation {
+    let why = "no IMU data";
+    let mut e = empty_evaluation(seq);
+    e.unavailable = Some(why.to_string());
+    let ts = &seq.ground_truth.timestamp_ns;
+    e.duration_s = (ts[ts.len() - 1] - ts[0]) as f64 * 1e-9;
+    for v in Variant::MEASURED {
+        e.signals.gyro.set(v, None, Some(why));
+        e.signals.acc.set(v, None, Some(why));
+        e.velocity.ave.set(v, None, Some(why));
+        e.orientation.aoe_deg.set(v, None, Some(why));
+    }
+    for acc in Variant::ALL {
+        for gyro in Variant::ALL {
+            let key = combo_key(acc, gyro);
+            e.position.ate_60s.values.insert(key.clone(), None);
+            e.position.ate_60s.missing.insert(key, why.to_string());
+        }
+    }
+    e
+}
+
+fn empty_evaluation(seq: &Sequence) -> Evaluation {
+    Evaluation {
+        name: seq.name.clone(),
+        source: seq.source.clone(),
+        duration_s: 0.0,
+        imu_samples: 0,
+        ground_truth: ground_truth_info(seq),
+        unavailable: None,
+        signals: SignalsReport::default(),
+        densities: DensitiesReport::default(),
+        velocity: VelocityReport::default(),
+        orientation: OrientationReport::default(),
+        position: PositionReport::default(),
+        biases: bias_report(seq),
+        warnings: seq.warnings.iter().map(ToString::to_string).collect(),
+        curves: None,
+    }
+}
+
+/// The whole evaluation of METHOD.md §6 on one prepared sequence.
+pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluation {
+    let a = &p.aligned;
+    let n = a.len();
+    let truth = &a.truth;
+    let mut e = empty_evaluation(seq);
+    e.duration_s = a.duration_s();
+    e.imu_samples = n;
+    let median_dt = a.median_dt_s();
+    let lag = |window_s: u32| (f64::from(window_s) / median_dt).round() as usize;
+    let per_window = |f: &dyn Fn(usize) -> Option<f64>| -> PerWindow { WINDOWS_S.iter().map(|&w| (w.to_string(), f(lag(w)))).collect() };
+
+    // Step 1: signals.
+    for sensor in Sensor::ALL {
+        let signals = p.sensor(sensor);
+        let (stats, dens) = match sensor {
+            Sensor::Gyro => (&mut e.signals.gyro, &mut e.densities.gyro),
+            Sensor::Acc => (&mut e.signals.acc, &mut e.densities.acc),
+        };
+        for v in Variant::MEASURED {
+            stats.set(v, signals.get(v).map(|x| metrics::signal_stats(x, &signals.pgt)), p.why_missing(sensor, v));
+        }
+        if options.densities {
+            *dens = densities(p, sensor);
+        }
+    }
+
+    // Step 2: velocity with GT orientation; orientation from each angular rate.
+    let mut curves = options.curves.then(|| Curves {
+        time_s: a.time_s.clone(),
+        velocity_truth: truth.velocity_in_world.clone(),
+        position_truth: truth.position_in_world.clone(),
+        orientation_truth: truth.world_from_imu.clone(),
+        ..Curves::default()
+    });
+    let curve_variants = if options.curves { &Variant::ALL[..] } else { &Variant::MEASURED[..] };
+    for &v in curve_variants {
+        if let Some(acc) = p.acc.get(v) {
+            let est = kinematics::integrate_velocity(truth.velocity_in_world[0], &truth.world_from_imu, acc, &a.dt_s);
+            if v != Variant::Pgt {
+                e.velocity.ave.set(v, Some(metrics::ave(&truth.velocity_in_world, &est)), None);
+                e.velocity.rve.set(v, Some(per_window(&|l| metrics::rve(&truth.velocity_in_world, &est, l))), None);
+            }
+            if let Some(c) = curves.as_mut() {
+                c.velocity.insert(v, est);
+            }
+        } else {
+            e.velocity.ave.set(v, None, p.why_missing(Sensor::Acc, v));
+            e.velocity.rve.set(v, None, p.why_missing(Sensor::Acc, v));
+        }
+    }
+    let mut increments: BTreeMap<Variant, Vec<Rotation3<f64>>> = BTreeMap::new();
+    for v in Variant::ALL {
+        let Some(gyro) = p.gyro.get(v) else {
+            e.orientation.aoe_deg.set(v, None, p.why_missing(Sensor::Gyro, v));
+            e.orientation.roe_deg.set(v, None, p.why_missing(Sensor::Gyro, v));
+            continue;
+        };
+        let inc = kinematics::increments(gyro, &a.dt_s);
+        if v != Variant::Pgt || options.curves {
+            let est = kinematics::integrate_orientation(truth.world_from_imu[0], &inc);
+            e.orientation.aoe_deg.set(v, Some(metrics::aoe_deg(&truth.world_from_imu, &est)), None);
+            e.orientation.roe_deg.set(v, Some(per_window(&|l| metrics::roe_deg(&truth.world_from_imu, &est, l))), None);
+            if let Some(c) = curves.as_mut() {
+                c.orientation_error_deg.insert(v, metrics::orientation_error_deg(&truth.world_from_imu, &est));
+            }
+        }
+        increments.insert(v, inc);
+    }
+    // PGT is the reference, not a row of the AOE table.
+    e.orientation.aoe_deg.missing.remove(&Variant::Pgt);
+    e.orientation.roe_deg.missing.remove(&Variant::Pgt);
+
+    // Step 3: position, 16 combinations; one pass per angular rate and reset period.
+    let ate_len = a.time_s.partition_point(|&t| t <= ATE_SPAN_S + 1e-9).max(1);
+    let accs: Vec<(Variant, &[Vec3])> = Variant::ALL.iter().filter_map(|&v| p.acc.get(v).map(|x| (v, x))).collect();
+    let acc_slices: Vec<&[Vec3]> = accs.iter().map(|(_, x)| *x).collect();
+    let mut jobs: Vec<(Variant, Option<u32>)> = Vec::new();
+    for &gyro in increments.keys() {
+        jobs.push((gyro, None));
+        jobs.extend(WINDOWS_S.iter().map(|&w| (gyro, Some(w))));
+    }
+    let run = |&(gyro, window): &(Variant, Option<u32>)| -> Option<Vec<f64>> {
+        let inc = &increments[&gyro];
+        match window {
+            None => Some(
+                kinematics::position_sq_errors(truth, &acc_slices, inc, &a.dt_s, usize::MAX, ate_len)
+                    .into_iter()
+                    .map(|s| metrics::rms(s, ate_len))
+                    .collect(),
+            ),
+            Some(w) => {
+                let l = lag(w);
+                (l > 0 && l < n).then(|| {
+                    kinematics::position_sq_errors(truth, &acc_slices, inc, &a.dt_s, l, n).into_iter().map(|s| metrics::rms(s, n)).collect()
+                })
+            }
+        }
+    };
+    #[cfg(feature = "parallel")]
+    let results: Vec<Option<Vec<f64>>> = {
+        use rayon::prelude::*;
+        jobs.par_iter().map(run).collect()
+    };
+    #[cfg(not(feature = "parallel"))]
+    let results: Vec<Option<Vec<f64>>> = jobs.iter().map(run).collect();
+
+    for acc in Variant::ALL {
+        for gyro in Variant::ALL {
+            if accs.iter().any(|(v, _)| *v == acc) && increments.contains_key(&gyro) {
+                continue;
+            }
+            let key = combo_key(acc, gyro);
+            let why = p.why_missing(Sensor::Acc, acc).or(p.why_missing(Sensor::Gyro, gyro)).unwrap_or("not computed");
+            e.position.ate_60s.values.insert(key.clone(), None);
+            e.position.rte.values.insert(key.clone(), None);
+            e.position.ate_60s.missing.insert(key.clone(), why.to_string());
+            e.position.rte.missing.insert(key, why.to_string());
+        }
+    }
+    for ((gyro, window), result) in jobs.iter().zip(results) {
+        for (slot, (acc, _)) in accs.iter().enumerate() {
+            let key = combo_key(*acc, *gyro);
+            let value = result.as_ref().map(|r| r[slot]);
+            match window {
+                None => {
+                    e.position.ate_60s.values.insert(key, value);
+                }
+                Some(w) => {
+                    if let Some(windows) = e.position.rte.values.entry(key).or_insert(Some(PerWindow::new())) {
+                        windows.insert(w.to_string(), value);
+                    }
+                }
+            }
+        }
+    }
+    if let Some(c) = curves.as_mut() {
+        for (acc, acc_signal) in &accs {
+            for (gyro, inc) in &increments {
+                let traj = kinematics::integrate(truth, acc_signal, inc, &a.dt_s, n);
+                c.position.insert((*acc, *gyro), traj.position_in_world);
+            }
+        }
+    }
+    e.curves = curves;
+    e
+}
+
+/// Densities of `X − PGT` per axis for the measured variants of one sensor, on a common grid.
+fn densities(p: &Prepared, sensor: Sensor) -> PerVariant<[Density; 3]> {
+    let signals = p.sensor(sensor);
+    let present: Vec<(Variant, &[Vec3])> = Variant::MEASURED.iter().filter_map(|&v| signals.get(v).map(|x| (v, x))).collect();
+    let mut out = PerVariant::default();
+    let mut per_axis: Vec<Vec<Density>> = Vec::new();
+    for axis in 0..3 {
+        let mut sets: Vec<Vec<f64>> =
+            present.iter().map(|(_, x)| x.iter().zip(&signals.pgt).map(|(a, b)| a[axis] - b[axis]).collect()).collect();
+        let (grid, bandwidths) = metrics::density_grid(&mut sets);
+        per_axis.push(sets.iter().zip(bandwidths).map(|(s, h)| metrics::density(s, &grid, h)).collect());
+    }
+    for (i, (v, _)) in present.iter().enumerate() {
+        let [x, y, z] = [0, 1, 2].map(|axis| per_axis[axis][i].clone());
+        out.set(*v, Some([x, y, z]), None);
+    }
+    for v in Variant::MEASURED {
+        if signals.get(v).is_none() {
+            out.set(v, None, p.why_missing(sensor, v));
+        }
+    }
+    out
+}
