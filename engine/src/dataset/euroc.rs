@@ -398,3 +398,42 @@ pub(crate) fn parse_ground_truth(
         acc_bias,
     })
 }
+
+/// Writes `seq` in the EuRoC ASL layout under `dir` (`mav0/imu0/data.csv` and
+/// `mav0/state_groundtruth_estimate0/data.csv`: 17 columns with biases, else 8-column poses),
+/// numbers in shortest round-trip form so that loading gives back the same values.
+pub fn write(seq: &Sequence, dir: &Path) -> Result<()> {
+    use std::fmt::Write as _;
+    let write_file = |rel: &str, text: String| -> Result<()> {
+        let path = dir.join(rel);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|e| Error::io(parent.display(), e))?;
+        }
+        crate::report::write_atomic(&path, text.as_bytes())
+    };
+    if let Some(imu) = &seq.imu {
+        let mut s = String::from("#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
+        for ((t, w), a) in imu.timestamp_ns.iter().zip(&imu.gyro_rad_s).zip(&imu.acc_m_s2) {
+            let _ = writeln!(s, "{t},{},{},{},{},{},{}", w.x, w.y, w.z, a.x, a.y, a.z);
+        }
+        write_file(IMU, s)?;
+    }
+    let gt = &seq.ground_truth;
+    let mut s = String::new();
+    let full = gt.kind == GroundTruthKind::Full;
+    s.push_str(if full {
+        "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], b_a_RS_S_z [m s^-2]\n"
+    } else {
+        "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z []\n"
+    });
+    for i in 0..gt.timestamp_ns.len() {
+        let (p, q) = (gt.position_in_world[i], gt.world_from_imu[i]);
+        let _ = write!(s, "{},{},{},{},{},{},{},{}", gt.timestamp_ns[i], p.x, p.y, p.z, q.w, q.i, q.j, q.k);
+        if let (true, Some(bw), Some(ba)) = (full, &gt.gyro_bias, &gt.acc_bias) {
+            let (v, bw, ba) = (gt.velocity_in_world[i], bw[i], ba[i]);
+            let _ = write!(s, ",{},{},{},{},{},{},{},{},{}", v.x, v.y, v.z, bw.x, bw.y, bw.z, ba.x, ba.y, ba.z);
+        }
+        s.push('\n');
+    }
+    write_file(&format!("{STATE_DIR}/data.csv"), s)
+}

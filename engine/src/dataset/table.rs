@@ -196,13 +196,10 @@ fn lines(text: &[u8]) -> impl Iterator<Item = (usize, &str)> {
     })
 }
 
-/// Fields of a line: commas if it has any, white space otherwise.
-fn split(line: &str) -> Box<dyn Iterator<Item = &str> + '_> {
-    if line.contains(',') {
-        Box::new(line.split(',').map(str::trim))
-    } else {
-        Box::new(line.split_ascii_whitespace())
-    }
+/// Fields of a line: commas if it has any, white space otherwise (runs of it count once).
+fn split(line: &str) -> impl Iterator<Item = &str> {
+    let comma = line.contains(',');
+    line.split(move |c: char| if comma { c == ',' } else { c == ' ' || c == '\t' }).map(str::trim).filter(move |f| comma || !f.is_empty())
 }
 
 fn parse_f64(field: &str) -> Option<f64> {

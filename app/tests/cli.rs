@@ -1,0 +1,78 @@
+//! The `driftlab` binary as a user runs it: the JSON report's stable keys, the tables, errors.
+
+use std::process::Command;
+
+fn driftlab(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_driftlab")).args(args).output().expect("runs")
+}
+
+#[test]
+fn eval_writes_the_documented_json_report() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let json_path = tmp.path().join("report.json");
+    let out = driftlab(&["eval", "--synthetic", "--sequence", "synthetic_01", "--json", json_path.to_str().expect("utf-8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json_path).expect("written")).expect("valid JSON");
+    let seq = &report["sequences"][0];
+    assert_eq!(seq["name"], "synthetic_01");
+    assert!(seq["duration_s"].as_f64().expect("number") > 119.0);
+    assert_eq!(seq["imu_samples"], 24000);
+    assert_eq!(seq["ground_truth"]["kind"], "full");
+    for sensor in ["gyro", "acc"] {
+        for variant in ["raw", "pb"] {
+            let stats = &seq["signals"][sensor][variant];
+            assert_eq!(stats["mean"].as_array().expect("mean").len(), 3);
+            assert_eq!(stats["var"].as_array().expect("var").len(), 3);
+        }
+        assert!(seq["signals"][sensor]["nn"].is_null());
+        assert_eq!(seq["signals"][sensor]["missing"]["nn"], "no calibrator loaded");
+    }
+    assert!(seq["velocity"]["ave"]["raw"].is_number());
+    for window in ["1", "10", "20", "30", "40", "50", "60"] {
+        assert!(seq["velocity"]["rve"]["raw"][window].is_number(), "rve {window}");
+        assert!(seq["orientation"]["roe_deg"]["pb"][window].is_number(), "roe {window}");
+        assert!(seq["position"]["rte"]["raw/pgt"][window].is_number(), "rte {window}");
+    }
+    assert!(seq["orientation"]["aoe_deg"]["raw"].is_number());
+    let ate = seq["position"]["ate_60s"].as_object().expect("object");
+    for acc in ["raw", "nn", "pb", "pgt"] {
+        for gyro in ["raw", "nn", "pb", "pgt"] {
+            let key = format!("{acc}/{gyro}");
+            assert!(ate.contains_key(&key), "{key}");
+            assert_eq!(ate[&key].is_null(), acc == "nn" || gyro == "nn", "{key}");
+        }
+    }
+    assert_eq!(seq["biases"]["gyro_mean"].as_array().expect("array").len(), 3);
+    assert!(seq["biases"]["outlier"].is_boolean());
+}
+
+#[test]
+fn markdown_latex_and_csv_tables() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let csv = tmp.path().join("tables");
+    let tex = tmp.path().join("tables.tex");
+    let out = driftlab(&["eval", "--synthetic", "--markdown", "-", "--csv", csv.to_str().expect("utf-8"), "--latex", tex.to_str().expect("utf-8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let md = String::from_utf8(out.stdout).expect("utf-8");
+    for heading in ["Signal error, angular rate", "Absolute velocity error (AVE)", "Absolute orientation error (AOE)", "ATE), first 60 s", "RTE) by window", "Mean provided biases"] {
+        assert!(md.contains(heading), "missing {heading}");
+    }
+    assert!(md.contains("the paper's tables print PGT − X"), "sign convention in the caption");
+    assert!(std::fs::read_to_string(csv.join("ave.csv")).expect("csv").starts_with("sequence,RAW [m/s],NN [m/s],PB [m/s]\n"));
+    assert!(std::fs::read_to_string(&tex).expect("tex").contains("\\begin{tabular}"));
+}
+
+#[test]
+fn bad_input_is_a_clear_error_not_a_panic() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let seq = tmp.path().join("broken");
+    std::fs::create_dir_all(seq.join("mav0/imu0")).expect("mkdir");
+    std::fs::create_dir_all(seq.join("mav0/state_groundtruth_estimate0")).expect("mkdir");
+    std::fs::write(seq.join("mav0/imu0/data.csv"), "#t,w,w,w,a,a,a\n1,2,3,4,5,6,7\n2,2,3,oops,5,6,7\n").expect("write");
+    std::fs::write(seq.join("mav0/state_groundtruth_estimate0/data.csv"), "1,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n").expect("write");
+    let out = driftlab(&["eval", "--dataset", seq.to_str().expect("utf-8")]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("mav0/imu0/data.csv:3: field 4 (`oops`) is not a number"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -1,0 +1,66 @@
+//! Property tests: the readers never panic, whatever the bytes.
+
+use std::io::Write;
+
+use driftlab_engine::dataset::table::{parse, TimeUnit};
+use driftlab_engine::dataset::{self, LoadOptions};
+use proptest::prelude::*;
+
+fn euroc_like() -> impl Strategy<Value = String> {
+    let field = prop_oneof![
+        Just("0.5".to_string()),
+        Just("-1.25e-3".to_string()),
+        Just("1.40363657975856E+018".to_string()),
+        Just("NaN".to_string()),
+        Just("".to_string()),
+        Just("x".to_string()),
+        Just("1403715273262142976".to_string()),
+        "[0-9.eE+-]{0,12}",
+    ];
+    let row = prop::collection::vec(field, 0..9).prop_map(|f| f.join(","));
+    prop::collection::vec(row, 0..40).prop_map(|rows| rows.join("\n"))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    #[test]
+    fn table_parser_never_panics_on_bytes(bytes in prop::collection::vec(any::<u8>(), 0..2000)) {
+        let _ = parse("fuzz.csv", &bytes, 6, TimeUnit::Nanoseconds, &mut Vec::new());
+        let _ = parse("fuzz.txt", &bytes, 7, TimeUnit::Seconds, &mut Vec::new());
+    }
+
+    #[test]
+    fn table_parser_never_panics_on_near_csv(text in euroc_like()) {
+        let mut warnings = Vec::new();
+        if let Ok(rows) = parse("fuzz.csv", text.as_bytes(), 6, TimeUnit::Nanoseconds, &mut warnings) {
+            prop_assert!(rows.timestamp_ns.windows(2).all(|w| w[0] < w[1]), "kept rows increase");
+            prop_assert!(rows.values.iter().all(|v| v.is_finite()));
+        }
+    }
+
+    #[test]
+    fn zip_reader_never_panics(cut in 0usize..4000, flips in prop::collection::vec((0usize..4000, any::<u8>()), 0..8), imu in euroc_like()) {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let path = tmp.path().join("seq.zip");
+        let mut buf = std::io::Cursor::new(Vec::new());
+        {
+            let mut zip = zip::ZipWriter::new(&mut buf);
+            let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+            zip.start_file("mav0/imu0/data.csv", options).expect("entry");
+            zip.write_all(imu.as_bytes()).expect("write");
+            zip.start_file("mav0/state_groundtruth_estimate0/data.csv", options).expect("entry");
+            zip.write_all(b"1,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n2,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n").expect("write");
+            zip.finish().expect("finish");
+        }
+        let mut bytes = buf.into_inner();
+        for (at, b) in flips {
+            if let Some(x) = bytes.get_mut(at) {
+                *x ^= b;
+            }
+        }
+        bytes.truncate(cut.max(1));
+        std::fs::write(&path, &bytes).expect("write");
+        let _ = dataset::load(&path, &LoadOptions::default(), &driftlab_engine::progress::Silent);
+    }
+}
