@@ -45,9 +45,10 @@ $(LIBTORCH):
 	$(PYTHON) -m pip install -q --no-deps --target .libtorch torch==$(TORCH_VERSION) nvidia-cuda-runtime==13.0.96 nvidia-cuda-cupti==13.0.85
 
 ## The Rerun viewer matching the SDK, in a project-local virtual environment.
+## Offline, this says what is missing and goes on: "Open in Rerun" then saves .rrd files.
 $(RERUN):
-	$(PYTHON) -m venv .tools/rerun
-	.tools/rerun/bin/pip install -q rerun-sdk==$(RERUN_VERSION) || { echo "could not install the Rerun viewer (offline?): 'Open in Rerun' will save .rrd files instead"; rm -rf .tools/rerun; }
+	@{ $(PYTHON) -m venv .tools/rerun && .tools/rerun/bin/pip install -q --retries 1 --timeout 20 rerun-sdk==$(RERUN_VERSION); } || \
+	  { echo "could not install the Rerun viewer (offline?): recordings are saved, open them later with 'rerun FILE.rrd'"; rm -rf .tools/rerun; }
 
 clean-tools:
 	rm -rf .libtorch .tools

@@ -16,11 +16,14 @@ use indicatif::{ProgressBar, ProgressStyle};
 #[command(
     name = "driftlab",
     version,
-    about = "Data-driven IMU calibration and 6DOF inertial drift, after Liu et al. (2022) and Brossard et al. (2020)"
+    about = "Data-driven IMU calibration and 6DOF inertial drift, after Liu et al. (2022) and Brossard et al. (2020)",
+    args_conflicts_with_subcommands = true
 )]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// Without a subcommand: open the window on these EuRoC folders or zips (the synthetic flights when none).
+    paths: Vec<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -29,19 +32,29 @@ enum Command {
     Eval(EvalArgs),
     /// Time loading and evaluation on a recording and on synthetic flights of growing length.
     Bench(BenchArgs),
+    /// Open the window on EuRoC sequence folders or zips (the same as `driftlab PATH...`).
+    Open(OpenArgs),
+    /// Draw one of the app's figures without a window (PNG), or write the numbers behind it (CSV).
+    Export(crate::ui::export_cmd::ExportArgs),
+    /// Write a Rerun recording (.rrd) for time scrubbing: signals, errors, drift and 3D trajectories.
+    #[cfg(feature = "rerun")]
+    Record(crate::record::RecordArgs),
+    /// Train a calibrator (gyroscope: DIG; accelerometer: Liu et al.) and write its model folder.
+    #[cfg(feature = "torch")]
+    Train(crate::train::TrainArgs),
 }
 
 #[derive(clap::Args)]
-struct Sources {
+pub(crate) struct Sources {
     /// A EuRoC sequence folder (holding mav0/), its .zip, or a folder of them.
     #[arg(long)]
-    dataset: Option<PathBuf>,
+    pub(crate) dataset: Option<PathBuf>,
     /// Keep only these sequences (repeatable).
     #[arg(long = "sequence")]
     sequences: Vec<String>,
     /// Add the built-in synthetic flights (the default when no --dataset is given).
     #[arg(long)]
-    synthetic: bool,
+    pub(crate) synthetic: bool,
     /// Use pose-only ground truth (TUM .txt) even where the full state file exists.
     #[arg(long)]
     prefer_poses: bool,
@@ -63,6 +76,10 @@ struct EvalArgs {
     /// Write one CSV per table into this folder.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// Fill the NN variant with the calibrators of this folder (DIR/gyro/, DIR/acc/; see `driftlab train`).
+    #[cfg(feature = "torch")]
+    #[arg(long)]
+    calib: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -76,13 +93,25 @@ struct BenchArgs {
     /// Repetitions of each timing (the minimum is reported).
     #[arg(long, default_value_t = 3)]
     repeat: usize,
+    /// Time the app's frames instead (every view, five EuRoC-length flights; CPU, no GPU).
+    #[arg(long)]
+    ui: bool,
+    /// Frames per view and scenario with --ui.
+    #[arg(long, default_value_t = 120)]
+    frames: usize,
+}
+
+#[derive(clap::Args)]
+struct OpenArgs {
+    /// EuRoC sequence folders (holding mav0/), their .zip files, or folders of them.
+    paths: Vec<PathBuf>,
 }
 
 /// Progress bar on standard error, hidden when it is not a terminal.
-struct Bar(ProgressBar);
+pub(crate) struct Bar(ProgressBar);
 
 impl Bar {
-    fn new(what: &str) -> Bar {
+    pub(crate) fn new(what: &str) -> Bar {
         let bar = ProgressBar::new(1);
         bar.set_style(
             ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
@@ -111,10 +140,25 @@ impl Drop for Bar {
 /// Runs the command line; `heap` is the binary's counting allocator (for `bench`).
 pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Eval(args) => eval(&args),
-        Command::Bench(args) => crate::bench::run(heap, args.dataset.as_deref(), args.minutes, args.repeat),
+    let Some(command) = cli.command else {
+        return finish(crate::ui::run_native(cli.paths));
     };
+    let result = match command {
+        Command::Eval(args) => eval(&args),
+        Command::Bench(args) if args.ui => crate::ui::bench::run(args.frames),
+        Command::Bench(args) => crate::bench::run(heap, args.dataset.as_deref(), args.minutes, args.repeat),
+        Command::Open(args) => crate::ui::run_native(args.paths),
+        Command::Export(args) => crate::ui::export_cmd::run(&args),
+        #[cfg(feature = "rerun")]
+        Command::Record(args) => crate::record::main(&args),
+        #[cfg(feature = "torch")]
+        Command::Train(args) => crate::train::main(&args),
+    };
+    finish(result)
+}
+
+/// The exit status of a command's result, printing the error chain on failure.
+fn finish(result: Result<()>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -125,7 +169,7 @@ pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
 }
 
 /// Loads what the arguments name, printing what was skipped or failed.
-fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
+pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
     let mut sequences = Vec::new();
     if let Some(path) = &sources.dataset {
         let options = LoadOptions { prefer_poses: sources.prefer_poses, ..LoadOptions::default() };
@@ -160,7 +204,16 @@ fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
 
 fn eval(args: &EvalArgs) -> Result<()> {
     let sequences = load_sources(&args.sources)?;
-    let report = Report::evaluate(&sequences, &EvalOptions::default(), &mut |_, _| Ok(()), &Bar::new("evaluating"))?;
+    #[cfg(feature = "torch")]
+    let calibrators = args.calib.as_deref().map(crate::train::load_calibrators).transpose()?;
+    #[cfg(feature = "torch")]
+    let mut calibrate = |_: &Sequence, prepared: &mut driftlab_engine::Prepared| match &calibrators {
+        Some(c) => c.apply(prepared),
+        None => Ok(()),
+    };
+    #[cfg(not(feature = "torch"))]
+    let mut calibrate = |_: &Sequence, _: &mut driftlab_engine::Prepared| Ok(());
+    let report = Report::evaluate(&sequences, &EvalOptions::default(), &mut calibrate, &Bar::new("evaluating"))?;
     let tables = report::tables(&report);
     if let Some(path) = &args.json {
         output(path, &serde_json::to_string_pretty(&report)?)?;

@@ -21,6 +21,9 @@ pub enum Error {
     /// The user cancelled long work.
     #[error("cancelled")]
     Cancelled,
+    /// libtorch refused an operation of a calibrator (training, inference, export).
+    #[error("libtorch: {0}")]
+    Torch(String),
 }
 
 impl Error {

@@ -5,13 +5,18 @@
 //! [`report`].
 
 pub mod align;
+#[cfg(feature = "torch")]
+pub mod calib;
 pub mod dataset;
 pub mod error;
 pub mod kinematics;
 pub mod metrics;
 pub mod progress;
 pub mod report;
+#[cfg(feature = "rerun")]
+pub mod record;
 pub mod signals;
+pub mod style;
 
 pub use dataset::{Sequence, Vec3};
 pub use error::{Error, Result, Warning};

@@ -52,13 +52,16 @@ fn written_folder_loads_back_identically() {
     assert_eq!(seq.ground_truth.gyro_bias, original.ground_truth.gyro_bias);
 }
 
-fn zip_folder(dir: &Path, zip_path: &Path, prefix: &str) {
+/// Zips the sequence folder `dir` once under each of `prefixes` (`""`: at the root, as EuRoC does).
+fn zip_folder(dir: &Path, zip_path: &Path, prefixes: &[&str]) {
     let file = std::fs::File::create(zip_path).expect("create");
     let mut zip = zip::ZipWriter::new(file);
     let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-    for rel in ["mav0/imu0/data.csv", "mav0/state_groundtruth_estimate0/data.csv"] {
-        zip.start_file(format!("{prefix}{rel}"), options).expect("entry");
-        zip.write_all(&std::fs::read(dir.join(rel)).expect("read")).expect("write");
+    for prefix in prefixes {
+        for rel in ["mav0/imu0/data.csv", "mav0/state_groundtruth_estimate0/data.csv"] {
+            zip.start_file(format!("{prefix}{rel}"), options).expect("entry");
+            zip.write_all(&std::fs::read(dir.join(rel)).expect("read")).expect("write");
+        }
     }
     zip.finish().expect("finish");
 }
@@ -68,7 +71,7 @@ fn zip_is_read_in_place_like_the_folder() {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = folder(tmp.path(), "flight_2", 2);
     let zip_path = tmp.path().join("flight_2.zip");
-    zip_folder(&dir, &zip_path, "");
+    zip_folder(&dir, &zip_path, &[""]);
     let from_zip = load(&zip_path).expect("zip loads");
     let from_dir = load(&dir).expect("folder loads");
     assert_eq!(from_zip.name, "flight_2");
@@ -77,16 +80,7 @@ fn zip_is_read_in_place_like_the_folder() {
 
     // A zip holding several sequences in folders.
     let multi = tmp.path().join("many.zip");
-    let file = std::fs::File::create(&multi).expect("create");
-    let mut zip = zip::ZipWriter::new(file);
-    let options = zip::write::SimpleFileOptions::default();
-    for name in ["a", "b"] {
-        for rel in ["mav0/imu0/data.csv", "mav0/state_groundtruth_estimate0/data.csv"] {
-            zip.start_file(format!("{name}/{rel}"), options).expect("entry");
-            zip.write_all(&std::fs::read(dir.join(rel)).expect("read")).expect("write");
-        }
-    }
-    zip.finish().expect("finish");
+    zip_folder(&dir, &multi, &["a/", "b/"]);
     let loaded = dataset::load(&multi, &LoadOptions::default(), &Silent).expect("loads");
     assert_eq!(loaded.sequences.iter().map(|s| s.name.as_str()).collect::<Vec<_>>(), ["a", "b"]);
 }
@@ -96,7 +90,7 @@ fn truncated_or_corrupt_zip_is_a_clear_error() {
     let tmp = tempfile::tempdir().expect("tmp");
     let dir = folder(tmp.path(), "flight_3", 3);
     let zip_path = tmp.path().join("flight_3.zip");
-    zip_folder(&dir, &zip_path, "");
+    zip_folder(&dir, &zip_path, &[""]);
     let bytes = std::fs::read(&zip_path).expect("read");
     let cut = tmp.path().join("cut.zip");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).expect("write");

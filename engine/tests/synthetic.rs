@@ -75,8 +75,8 @@ fn pb_recovers_known_biases_exactly() {
     let e = evaluate(&seq, &p, &EvalOptions::default());
     let true_gyro_bias = driftlab_engine::metrics::mean_vector(&p.aligned.gyro_bias.as_ref().expect("biases")[..p.aligned.len() - 1]);
     let raw = e.signals.gyro.raw.expect("raw");
-    for axis in 0..3 {
-        assert!((raw.mean[axis] - true_gyro_bias[axis]).abs() < 1e-9, "RAW − PGT mean is the bias");
+    for (mean, bias) in raw.mean.iter().zip(true_gyro_bias) {
+        assert!((mean - bias).abs() < 1e-9, "RAW − PGT mean is the bias");
     }
     assert!(e.orientation.aoe_deg.pb.expect("pb") < 1e-6);
     assert!(e.velocity.ave.pb.expect("pb") < 1e-8);
@@ -136,4 +136,27 @@ fn nn_is_absent_and_said_so_until_a_calibrator_fills_it() {
     assert!(e.orientation.aoe_deg.nn.expect("nn") < 1e-8);
     assert!(e.position.ate_60s.get(Variant::Pgt, Variant::Nn).is_some());
     assert!(e.position.ate_60s.get(Variant::Nn, Variant::Nn).is_none(), "acc NN still absent");
+}
+
+#[test]
+fn the_true_error_model_inverts_exactly() {
+    // Scale, misalignment and drifting bias but no white noise: C (ũ − b) is the truth.
+    let mut config = SyntheticConfig { duration_s: 20.0, ..SyntheticConfig::adis16448(6) };
+    config.gyro.noise_density = 0.0;
+    config.acc.noise_density = 0.0;
+    let seq = generate(&config);
+    let p = Prepared::new(&seq).expect("aligns");
+    let a = &p.aligned;
+    for (sensor, errors, raw, bias) in [
+        (Sensor::Gyro, &config.gyro, &a.gyro_raw, a.gyro_bias.as_ref().expect("bias")),
+        (Sensor::Acc, &config.acc, &a.acc_raw, a.acc_bias.as_ref().expect("bias")),
+    ] {
+        let pgt = &p.sensor(sensor).pgt;
+        let worst = pgt.iter().enumerate().map(|(k, u)| (errors.correct(&raw[k], &bias[k]) - u).norm()).fold(0.0, f64::max);
+        assert!(worst < 1e-9, "{sensor:?}: inverted model off by {worst}");
+        // And the raw error is what the model says: (S + N − I) u + b.
+        let k = 1234;
+        let want = (errors.gain() - nalgebra::Matrix3::identity()) * pgt[k] + bias[k];
+        assert!((raw[k] - pgt[k] - want).norm() < 1e-9);
+    }
 }

@@ -1,8 +1,9 @@
 //! EuRoC ASL layout, from a folder, a `.zip` (read in place), or a folder of many sequences.
 
 use std::fs::File;
-use std::io::Read;
+use std::io::{Cursor, Read, Seek};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use nalgebra::{Quaternion, UnitQuaternion};
 
@@ -135,7 +136,12 @@ fn discover(path: &Path) -> Result<Vec<Target>> {
 
 /// Every `…/mav0/` prefix in a zip is one sequence (EuRoC's zips hold one at the root).
 fn zip_targets(path: &Path) -> Result<Vec<Target>> {
-    let archive = open_zip(path)?;
+    let prefixes = mav0_prefixes(path, &open_zip(path)?)?;
+    Ok(prefixes.into_iter().map(|prefix| Target::Zip { path: path.to_path_buf(), prefix }).collect())
+}
+
+/// The folders holding `mav0/` in `archive`, sorted; an error naming `path` when there is none.
+fn mav0_prefixes<R: Read + Seek>(path: &Path, archive: &zip::ZipArchive<R>) -> Result<Vec<String>> {
     let mut prefixes: Vec<String> = archive
         .file_names()
         .filter_map(|name| name.find("mav0/").filter(|&i| i == 0 || name.as_bytes()[i - 1] == b'/').map(|i| name[..i].to_string()))
@@ -145,7 +151,28 @@ fn zip_targets(path: &Path) -> Result<Vec<Target>> {
     if prefixes.is_empty() {
         return Err(Error::file(path.display(), "zip holds no mav0/ folder: not a EuRoC ASL archive"));
     }
-    Ok(prefixes.into_iter().map(|prefix| Target::Zip { path: path.to_path_buf(), prefix }).collect())
+    Ok(prefixes)
+}
+
+/// Loads every sequence of a EuRoC `.zip` held in memory (a file chosen or dropped in a browser,
+/// which gives bytes, not a path); `name` is the file's name, used for the sequence name and in
+/// messages. As with [`load`], one bad sequence among several is returned beside the others.
+pub fn load_zip_bytes(name: &str, bytes: Vec<u8>, options: &LoadOptions) -> Result<Loaded> {
+    let path = PathBuf::from(name);
+    let archive = zip::ZipArchive::new(Cursor::new(Arc::<[u8]>::from(bytes)))
+        .map_err(|e| Error::file(name, format!("not a readable zip archive (truncated or corrupt?): {e}")))?;
+    let prefixes = mav0_prefixes(&path, &archive)?;
+    let total = prefixes.len();
+    let mut loaded = Loaded::default();
+    for prefix in prefixes {
+        let mut source = ZipSource { path: path.clone(), prefix, archive: archive.clone() };
+        match read_sequence(&mut source, options) {
+            Ok(seq) => loaded.sequences.push(seq),
+            Err(e) if total == 1 => return Err(e),
+            Err(e) => loaded.failed.push((source.display(""), e)),
+        }
+    }
+    Ok(loaded)
 }
 
 fn open_zip(path: &Path) -> Result<zip::ZipArchive<File>> {
@@ -195,19 +222,20 @@ impl Source for DirSource {
     }
 }
 
-struct ZipSource {
+/// One sequence inside a zip, read from a file or from memory.
+struct ZipSource<R> {
     path: PathBuf,
     prefix: String,
-    archive: zip::ZipArchive<File>,
+    archive: zip::ZipArchive<R>,
 }
 
-impl ZipSource {
+impl ZipSource<File> {
     fn open(path: &Path, prefix: String) -> Result<Self> {
         Ok(ZipSource { path: path.to_path_buf(), prefix, archive: open_zip(path)? })
     }
 }
 
-impl Source for ZipSource {
+impl<R: Read + Seek> Source for ZipSource<R> {
     fn name(&self) -> String {
         let from_prefix = self.prefix.trim_end_matches('/').rsplit('/').next().filter(|s| !s.is_empty());
         match from_prefix {

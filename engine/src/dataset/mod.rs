@@ -6,7 +6,7 @@ mod poses;
 pub mod synthetic;
 pub mod table;
 
-pub use euroc::{load, load_sequence, write as write_euroc, LoadOptions, Loaded};
+pub use euroc::{load, load_sequence, load_zip_bytes, write as write_euroc, LoadOptions, Loaded};
 pub use poses::differentiate;
 
 use nalgebra::{UnitQuaternion, Vector3};

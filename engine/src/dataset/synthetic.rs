@@ -46,6 +46,12 @@ impl SensorErrors {
         }
         m
     }
+
+    /// The inverted model `u = C (ũ − b)` with `C = (S + N)⁻¹`: what a perfect calibrator
+    /// computes from a measurement and the bias at its time.
+    pub fn correct(&self, measured: &Vec3, bias: &Vec3) -> Vec3 {
+        self.gain().try_inverse().unwrap_or_else(Matrix3::identity) * (measured - bias)
+    }
 }
 
 /// Everything that defines a synthetic sequence; the same config gives the same sequence.
@@ -212,7 +218,7 @@ pub fn generate(config: &SyntheticConfig) -> Sequence {
             source: format!("synthetic (seed {})", config.seed),
             timestamp_ns,
             position_in_world: position,
-            world_from_imu: rotation.iter().map(|r| UnitQuaternion::from_rotation_matrix(r)).collect(),
+            world_from_imu: rotation.iter().map(UnitQuaternion::from_rotation_matrix).collect(),
             velocity_in_world: velocity,
             gyro_bias: Some(gyro_bias),
             acc_bias: Some(acc_bias),

@@ -239,7 +239,7 @@ pub fn parse_time(field: &str, unit: TimeUnit) -> Option<i64> {
     }
     let value: f64 = field.parse().ok()?;
     let ns = value * scale as f64;
-    (ns.is_finite() && ns >= 0.0 && ns < 9.2e18).then(|| ns.round() as i64)
+    (0.0..9.2e18).contains(&ns).then(|| ns.round() as i64)
 }
 
 #[cfg(test)]

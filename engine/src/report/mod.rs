@@ -232,13 +232,13 @@ impl Report {
                 return Err(Error::Cancelled);
             }
             observer.progress(i as u64, total, &seq.name);
-            let evaluation = match &seq.imu {
-                Some(_) => {
-                    let mut prepared = Prepared::new(seq)?;
+            // A sequence that cannot be aligned still shows its biases, and says why the rest is missing.
+            let evaluation = match Prepared::new(seq) {
+                Ok(mut prepared) => {
                     calibrate(seq, &mut prepared)?;
                     evaluate(seq, &prepared, options)
                 }
-                None => evaluate_biases_only(seq),
+                Err(e) => evaluate_biases_only(seq, &unavailable_reason(seq, &e)),
             };
             report.sequences.push(evaluation);
         }
@@ -284,9 +284,17 @@ fn ground_truth_info(seq: &Sequence) -> GroundTruthInfo {
     GroundTruthInfo { kind: seq.ground_truth.kind, source: seq.ground_truth.source.clone(), rate_hz: seq.ground_truth.rate_hz() }
 }
 
-/// A sequence without IMU data: only its provided biases, every other figure `null` with the reason.
-pub fn evaluate_biases_only(seq: &Sequence) -> Evaluation {
-    let why = "no IMU data";
+fn unavailable_reason(seq: &Sequence, e: &Error) -> String {
+    if seq.imu.is_none() {
+        "no IMU data".to_string()
+    } else {
+        e.to_string()
+    }
+}
+
+/// A sequence whose signals cannot be computed (no IMU data, no overlap with the ground truth):
+/// only its provided biases, every other figure `null` with `why`.
+pub fn evaluate_biases_only(seq: &Sequence, why: &str) -> Evaluation {
     let mut e = empty_evaluation(seq);
     e.unavailable = Some(why.to_string());
     let ts = &seq.ground_truth.timestamp_ns;

@@ -1,0 +1,206 @@
+//! `driftlab train`: trains a calibrator (METHOD.md §5) and writes its model folder, with a
+//! progress bar; Ctrl-C stops after the current epoch and keeps the best checkpoint.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use driftlab_engine::calib::{self, Architecture, Calibrators, EpochReport, SensorCalibrator, TrainConfig, TrainObserver};
+use driftlab_engine::progress::CancelFlag;
+use driftlab_engine::{Sensor, Sequence};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::cli::{load_sources, Sources};
+
+/// Which calibrator to train.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum SensorArg {
+    /// The gyroscope calibrator (DIG).
+    Gyro,
+    /// The accelerometer calibrator (Liu et al.).
+    Acc,
+}
+
+/// Arguments of `driftlab train`.
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    sources: Sources,
+    /// Which calibrator to train.
+    #[arg(long, value_enum)]
+    sensor: SensorArg,
+    /// Training sequences, comma-separated (their first --train-span seconds train, the rest validate, unless --val is given).
+    #[arg(long, value_delimiter = ',', required = true)]
+    train: Vec<String>,
+    /// Validation sequences, comma-separated (then the training sequences train whole).
+    #[arg(long, value_delimiter = ',')]
+    val: Vec<String>,
+    /// Epochs, one optimiser step each (DIG: 1800).
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// libtorch threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Seed of initialisation, windows and augmentation: the same seed and threads give the same weights.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Calibrator folder: writes OUT/gyro/ or OUT/acc/. The accelerometer network reads OUT/gyro/'s output where it exists.
+    #[arg(long)]
+    out: PathBuf,
+    /// Accelerometer: feed the raw angular rate even where OUT/gyro/ exists.
+    #[arg(long)]
+    raw_gyro: bool,
+    /// Samples per training window (default 16000, cut to the shortest training span).
+    #[arg(long)]
+    window: Option<usize>,
+    /// Seconds of each training sequence that train in the default split (default 90).
+    #[arg(long)]
+    train_span: Option<f64>,
+    /// Validate and checkpoint every this many epochs (default 10).
+    #[arg(long)]
+    validate_every: Option<usize>,
+    /// Accelerometer loss: samples per segment `t` (default 200).
+    #[arg(long)]
+    segment: Option<i64>,
+    /// Accelerometer loss: weight λ1 of the squared mean error (default 1).
+    #[arg(long)]
+    lambda_mean: Option<f64>,
+    /// Accelerometer loss: weight λ2 of the error variance (default 1).
+    #[arg(long)]
+    lambda_variance: Option<f64>,
+}
+
+struct Progress {
+    bar: ProgressBar,
+    cancel: CancelFlag,
+}
+
+impl TrainObserver for Progress {
+    fn epoch(&self, r: &EpochReport) {
+        self.bar.set_length(r.epochs as u64);
+        self.bar.set_position(r.epoch as u64);
+        let val = r.validation_loss.map_or(String::new(), |v| format!(" val {v:.5}"));
+        self.bar.set_message(format!("lr {:.4} loss {:.5}{val} best {:.5} @{}", r.learning_rate, r.train_loss, r.best_loss, r.best_epoch));
+        if let Some(v) = r.validation_loss {
+            self.bar.println(format!("epoch {:>5}: loss {:.5}, validation {v:.5}, {:.2} s/epoch", r.epoch, r.train_loss, r.elapsed_s / r.epoch as f64));
+        }
+    }
+    fn cancelled(&self) -> bool {
+        self.cancel.is_cancelled()
+    }
+}
+
+fn pick(all: &[Sequence], names: &[String], what: &str) -> Result<Vec<Sequence>> {
+    names
+        .iter()
+        .map(|name| {
+            all.iter().find(|s| &s.name == name).cloned().with_context(|| {
+                format!("no {what} sequence named {name}; found: {}", all.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join(", "))
+            })
+        })
+        .collect()
+}
+
+/// Sets libtorch's thread count to `threads` or all cores, and says which.
+pub fn set_threads(threads: Option<usize>) -> usize {
+    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    calib::set_threads(n);
+    n
+}
+
+/// Loads a calibrator folder for `eval --calib`.
+pub fn load_calibrators(dir: &Path) -> Result<Calibrators> {
+    set_threads(None);
+    Calibrators::load(dir).with_context(|| format!("loading calibrators from {}", dir.display()))
+}
+
+/// Runs `driftlab train`.
+pub fn main(args: &TrainArgs) -> Result<()> {
+    let sensor = match args.sensor {
+        SensorArg::Gyro => Sensor::Gyro,
+        SensorArg::Acc => Sensor::Acc,
+    };
+    let threads = set_threads(args.threads);
+    let all = load_sources(&args.sources)?;
+    let train = pick(&all, &args.train, "training")?;
+    let val = pick(&all, &args.val, "validation")?;
+    for s in train.iter().chain(&val) {
+        if s.imu.is_none() {
+            bail!("{} has no IMU data: it cannot train or validate a calibrator", s.name);
+        }
+    }
+    let defaults = TrainConfig::default();
+    let mut config = TrainConfig {
+        epochs: args.epochs.unwrap_or(defaults.epochs),
+        seed: args.seed,
+        window: args.window.unwrap_or(defaults.window),
+        train_span_s: args.train_span.unwrap_or(defaults.train_span_s),
+        validate_every: args.validate_every.unwrap_or(defaults.validate_every),
+        ..defaults
+    };
+    if let Some(t) = args.segment {
+        config.acc_loss.segment = t;
+    }
+    if let Some(l) = args.lambda_mean {
+        config.acc_loss.lambda_mean = l;
+    }
+    if let Some(l) = args.lambda_variance {
+        config.acc_loss.lambda_variance = l;
+    }
+    let gyro_dir = args.out.join(Sensor::Gyro.key());
+    let gyro = if sensor == Sensor::Acc && !args.raw_gyro && gyro_dir.is_dir() {
+        let g = SensorCalibrator::load(&gyro_dir, Sensor::Gyro).with_context(|| format!("loading the gyroscope calibrator {}", gyro_dir.display()))?;
+        eprintln!("the accelerometer network reads the angular rate calibrated by {}", gyro_dir.display());
+        Some(g)
+    } else {
+        None
+    };
+    let out = args.out.join(sensor.key());
+    eprintln!(
+        "training the {} calibrator on {} ({} epochs, {threads} libtorch threads, {}) into {}",
+        sensor.key(),
+        args.train.join(", "),
+        config.epochs,
+        if tch_cuda() { "CUDA" } else { "CPU" },
+        out.display()
+    );
+
+    let cancel = CancelFlag::default();
+    let flag = cancel.clone();
+    // A second Ctrl-C (or a handler already set) falls back to the default: the process ends.
+    let _ = ctrlc::set_handler(move || {
+        if flag.is_cancelled() {
+            std::process::exit(130);
+        }
+        eprintln!("\ncancelling after this epoch; the best checkpoint stays");
+        flag.cancel();
+    });
+    let bar = ProgressBar::new(config.epochs as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed_precise} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("train {}", sensor.key()));
+    let progress = Progress { bar, cancel };
+    let result = calib::train(sensor, &Architecture::for_sensor(sensor), &train, &val, gyro.as_ref(), &config, &out, &progress);
+    progress.bar.finish_and_clear();
+    let meta = result.with_context(|| format!("training the {} calibrator", sensor.key()))?;
+    let val = meta.final_validation_loss.map_or("no validation data".to_string(), |v| format!("final validation loss {v:.5}"));
+    println!(
+        "{}: {} epochs in {:.0} s ({:.3} s/epoch), window {} samples; final training loss {:.5}, {val}; kept epoch {} (loss {:.5}){}",
+        out.display(),
+        meta.epochs,
+        meta.training_time_s,
+        meta.training_time_s / meta.epochs.max(1) as f64,
+        meta.training.window,
+        meta.final_train_loss,
+        meta.best_epoch,
+        meta.best_loss,
+        if meta.cancelled { "; cancelled" } else { "" }
+    );
+    Ok(())
+}
+
+fn tch_cuda() -> bool {
+    calib::cuda_available()
+}

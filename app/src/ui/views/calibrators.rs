@@ -1,0 +1,230 @@
+//! Calibrators: which networks are loaded (with their metadata), loading weights or TorchScript,
+//! and training with a live loss curve, progress and cancel.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use driftlab_engine::{Sensor, Variant};
+use egui::{RichText, Ui};
+use egui_plot::{Legend, Plot, PlotPoint};
+
+use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest};
+use crate::ui::jobs::Job;
+use crate::ui::plot;
+use crate::ui::workspace::{SequenceData, Workspace};
+
+/// Where a training run stands.
+pub enum Training {
+    /// No run.
+    Idle,
+    /// Running, with its job (progress, loss curve, cancel).
+    Running(Job<anyhow::Result<CalibratorInfo>>),
+    /// The last run ended with a calibrator.
+    Done(CalibratorInfo),
+    /// The last run failed (or was cancelled): why.
+    Failed(String),
+}
+
+/// The Calibrators panel.
+pub struct CalibratorsView {
+    /// The current or last training run.
+    pub training: Training,
+    /// The last loading attempt: what it said.
+    pub load_status: Option<String>,
+    /// A loading job (weights are read off the UI thread).
+    loading: Option<Job<anyhow::Result<CalibratorInfo>>>,
+    /// Training form: sensor, epochs, learning rate, sequences.
+    pub request: TrainRequest,
+    /// Set when NN changed and every sequence should be evaluated again.
+    pub reevaluate: bool,
+}
+
+impl Default for CalibratorsView {
+    fn default() -> Self {
+        CalibratorsView {
+            training: Training::Idle,
+            load_status: None,
+            loading: None,
+            request: TrainRequest { sensor: Sensor::Gyro, sequences: Vec::new(), epochs: 100, learning_rate: 0.01 },
+            reevaluate: false,
+        }
+    }
+}
+
+impl CalibratorsView {
+    /// Checks running jobs; call every frame.
+    pub fn poll(&mut self) {
+        if let Some(job) = self.loading.as_mut() {
+            if let Some(result) = job.poll() {
+                self.load_status = Some(match result {
+                    Ok(info) => {
+                        self.reevaluate = true;
+                        format!("loaded {} ({})", info.name, info.source)
+                    }
+                    Err(e) => format!("{e:#}"),
+                });
+                self.loading = None;
+            }
+        }
+        if let Training::Running(job) = &mut self.training {
+            if let Some(result) = job.poll() {
+                self.training = match result {
+                    Ok(info) => {
+                        self.reevaluate = true;
+                        Training::Done(info)
+                    }
+                    Err(e) => Training::Failed(format!("{e:#}")),
+                };
+            } else if job.is_finished() {
+                self.training = Training::Failed("the training worker stopped without a result".into());
+            }
+        }
+    }
+
+    /// Whether a load or training job is running.
+    pub fn busy(&self) -> bool {
+        self.loading.is_some() || matches!(self.training, Training::Running(_))
+    }
+
+    /// Starts loading `path` on a worker.
+    pub fn start_load(&mut self, backend: &Arc<dyn CalibratorBackend>, path: PathBuf, repaint: Option<egui::Context>) {
+        let backend = backend.clone();
+        self.load_status = Some(format!("loading {}…", path.display()));
+        self.loading = Some(Job::start("load calibrator", repaint, move |_| backend.load(&path)));
+    }
+
+    /// Starts a training run on a worker.
+    pub fn start_training(&mut self, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, repaint: Option<egui::Context>) {
+        let backend = backend.clone();
+        let sequences: Vec<Arc<SequenceData>> =
+            ws.entries.iter().filter(|e| self.request.sequences.iter().any(|n| n == e.name())).cloned().collect();
+        let request = self.request.clone();
+        self.training = Training::Running(Job::start("training", repaint, move |obs| backend.train(&sequences, &request, obs)));
+    }
+
+    /// Draws the panel.
+    pub fn ui(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, dark: bool) {
+        self.poll();
+        ui.label(RichText::new("Calibrators").heading().strong());
+        let status = backend.status();
+        match &status {
+            Ok(()) => ui.label("Calibrators are available in this build."),
+            Err(why) => ui.label(RichText::new(why).color(ui.visuals().warn_fg_color)),
+        };
+        ui.add_space(6.0);
+        ui.label(RichText::new("Loaded networks").strong());
+        let loaded = backend.loaded();
+        egui::Grid::new("calibrators-loaded").striped(true).num_columns(3).show(ui, |ui| {
+            for sensor in Sensor::ALL {
+                ui.label(RichText::new(format!("{} (NN {})", sensor.quantity(), sensor.key())).strong());
+                match loaded.iter().find(|c| c.sensor == sensor) {
+                    Some(info) => {
+                        ui.label(RichText::new(&info.name).color(plot::variant_color(Variant::Nn, dark)));
+                        ui.label(&info.source);
+                        ui.end_row();
+                        for (k, v) in &info.details {
+                            ui.label("");
+                            ui.label(RichText::new(k).weak());
+                            ui.label(v);
+                            ui.end_row();
+                        }
+                    }
+                    None => {
+                        ui.label(RichText::new(driftlab_engine::signals::NO_CALIBRATOR).weak());
+                        ui.label("");
+                        ui.end_row();
+                    }
+                }
+            }
+        });
+        ui.add_space(6.0);
+        ui.horizontal(|ui| {
+            let can = status.is_ok() && self.loading.is_none();
+            let r = ui.add_enabled(can, egui::Button::new("Load weights or TorchScript…"));
+            if r.clicked() {
+                if let Some(path) = crate::ui::export::pick_file("Calibrator weights", &["safetensors", "pt", "ts"]) {
+                    self.start_load(backend, path, Some(ui.ctx().clone()));
+                }
+            }
+            if self.loading.is_some() {
+                ui.spinner();
+            }
+        });
+        if let Some(s) = &self.load_status {
+            ui.label(RichText::new(s).weak());
+        }
+        ui.separator();
+        ui.label(RichText::new("Train a calibrator").strong());
+        ui.horizontal(|ui| {
+            ui.label("sensor");
+            ui.selectable_value(&mut self.request.sensor, Sensor::Gyro, "gyroscope (DIG)");
+            ui.selectable_value(&mut self.request.sensor, Sensor::Acc, "accelerometer (mean–variance)");
+        });
+        ui.horizontal(|ui| {
+            let l = ui.label("epochs");
+            ui.add(egui::DragValue::new(&mut self.request.epochs).range(1..=10_000)).labelled_by(l.id);
+            let l = ui.label("learning rate");
+            ui.add(egui::DragValue::new(&mut self.request.learning_rate).range(1e-5..=1.0).speed(0.001)).labelled_by(l.id);
+        });
+        ui.horizontal_wrapped(|ui| {
+            ui.label("train on");
+            for e in &ws.entries {
+                if e.prepared.is_none() {
+                    continue;
+                }
+                let name = e.name().to_string();
+                let mut on = self.request.sequences.contains(&name);
+                if ui.checkbox(&mut on, &name).changed() {
+                    if on {
+                        self.request.sequences.push(name);
+                    } else {
+                        self.request.sequences.retain(|n| n != &name);
+                    }
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            let running = matches!(self.training, Training::Running(_));
+            let can_start = status.is_ok() && !running && !self.request.sequences.is_empty();
+            let start = ui.add_enabled(can_start, egui::Button::new("Start training"));
+            let start = if status.is_err() { start.on_disabled_hover_text("needs the calibrators (feature `torch`)") } else { start };
+            if start.clicked() {
+                self.start_training(backend, ws, Some(ui.ctx().clone()));
+            }
+            if let Training::Running(job) = &self.training {
+                if ui.add_enabled(!job.is_cancelling(), egui::Button::new("Cancel training")).clicked() {
+                    job.cancel();
+                }
+            }
+        });
+        let curve: Vec<PlotPoint> = match &self.training {
+            Training::Running(job) => {
+                let p = job.progress();
+                ui.add(egui::ProgressBar::new(p.fraction()).show_percentage().text(p.what.clone()));
+                p.curve.iter().map(|&[x, y]| PlotPoint::new(x, y)).collect()
+            }
+            Training::Done(info) => {
+                ui.label(format!("trained {} — evaluation updated", info.name));
+                Vec::new()
+            }
+            Training::Failed(why) => {
+                ui.label(RichText::new(why).color(ui.visuals().error_fg_color));
+                Vec::new()
+            }
+            Training::Idle => Vec::new(),
+        };
+        ui.label(RichText::new("training loss").strong());
+        Plot::new("training-loss")
+            .height(ui.available_height().max(120.0))
+            .x_axis_label("epoch")
+            .default_x_bounds(0.0, f64::from(self.request.epochs))
+            .default_y_bounds(0.0, 1.0)
+            .y_axis_label("loss")
+            .legend(Legend::default())
+            .show(ui, |plot_ui| {
+                if !curve.is_empty() {
+                    plot_ui.line(plot::line("training loss", curve, plot::variant_color(Variant::Nn, dark), 1.6));
+                }
+            });
+    }
+}

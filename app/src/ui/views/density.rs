@@ -1,0 +1,146 @@
+//! Error density: per-axis kernel densities of X − PGT for RAW, NN and PB, with the per-axis
+//! mean and variance beside (error = X − PGT, measured − true: the mean is the bias).
+
+use std::fmt::Write as _;
+
+use driftlab_engine::metrics::{Density, SignalStats};
+use driftlab_engine::report::PerVariant;
+use driftlab_engine::{Sensor, Variant};
+use egui::{RichText, Ui};
+use egui_plot::{Legend, Plot, PlotPoint, VLine};
+
+use super::{figure_title_ui, grid_cells_ui, number, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
+use crate::ui::plot;
+use crate::ui::workspace::SequenceData;
+
+/// Caption of the sign convention.
+pub const SIGN_CAPTION: &str = "error = X − PGT (measured − true): the mean is the bias. The paper's tables print PGT − X.";
+
+/// The error-density figure: two rows (acceleration, angular rate) of three axes, and the
+/// mean/variance table.
+#[derive(Default)]
+pub struct DensityView;
+
+fn per_sensor<T>(sensor: Sensor, gyro: T, acc: T) -> T {
+    match sensor {
+        Sensor::Gyro => gyro,
+        Sensor::Acc => acc,
+    }
+}
+
+impl DensityView {
+    /// Draws the figure.
+    pub fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        let data = ctx.data;
+        figure_title_ui(ui, "Signal error density", data.name());
+        // A report (JSON) carries the densities: it draws this figure too.
+        if data.prepared.is_none() && !data.from_report() {
+            unavailable_ui(ui, data, "The error density");
+            return;
+        }
+        let dark = ctx.dark();
+        let e = &data.evaluation;
+        let shown: Vec<Variant> = Variant::MEASURED.into_iter().filter(|&v| ctx.settings.variants.shows(v)).collect();
+        ui.horizontal(|ui| {
+            variant_key_ui(ui, &shown, dark, &|v| why_missing(data, Sensor::Gyro, v));
+            ui.label(RichText::new(SIGN_CAPTION).italics());
+        });
+        let table_w = 360.0_f32.min(ui.available_width() * 0.35);
+        ui.horizontal_top(|ui| {
+            let plots_w = ui.available_width() - table_w - 12.0;
+            let h = ui.available_height();
+            ui.vertical(|ui| {
+                ui.set_width(plots_w);
+                ui.set_height(h);
+                let rows = [Sensor::Acc, Sensor::Gyro];
+                grid_cells_ui(ui, 2, 3, 4.0, |ui, r, c, size| {
+                    let sensor = rows[r];
+                    let dens: &PerVariant<[Density; 3]> = per_sensor(sensor, &e.densities.gyro, &e.densities.acc);
+                    let unit = sensor.unit();
+                    ui.label(RichText::new(format!("{} {}", sensor.quantity(), AXES[c])).strong());
+                    Plot::new(format!("density-{}-{}", sensor.key(), AXES[c]))
+                        .width(size.x)
+                        .height(size.y - 22.0)
+                        .x_axis_label(format!("error X − PGT [{unit}]"))
+                        .y_axis_label(format!("density [1/({unit})]"))
+                        .legend(Legend::default().follow_insertion_order(true).background_alpha(0.85))
+                        .y_axis_min_width(48.0)
+                        .show(ui, |plot_ui| {
+                            plot_ui.vline(VLine::new("", 0.0).color(ui_zero_color(dark)).width(0.8).allow_hover(false));
+                            for &v in &shown {
+                                let Some(d) = dens.get(v) else { continue };
+                                let d = &d[c];
+                                let points: Vec<PlotPoint> = d.x.iter().zip(&d.pdf).map(|(&x, &y)| PlotPoint::new(x, y)).collect();
+                                plot_ui.line(plot::line(v.label(), points, plot::variant_color(v, dark), 1.6).fill(0.0).fill_alpha(0.12));
+                            }
+                        });
+                });
+            });
+            ui.separator();
+            ui.vertical(|ui| {
+                ui.set_width(table_w);
+                for sensor in [Sensor::Acc, Sensor::Gyro] {
+                    let stats = per_sensor(sensor, &e.signals.gyro, &e.signals.acc);
+                    stats_table_ui(ui, sensor, stats, dark);
+                    ui.add_space(12.0);
+                }
+            });
+        });
+    }
+}
+
+fn ui_zero_color(dark: bool) -> egui::Color32 {
+    if dark {
+        egui::Color32::from_gray(110)
+    } else {
+        egui::Color32::from_gray(150)
+    }
+}
+
+/// The per-axis mean and variance of X − PGT of one sensor, one row per variant.
+pub fn stats_table_ui(ui: &mut Ui, sensor: Sensor, stats: &PerVariant<SignalStats>, dark: bool) {
+    let unit = sensor.unit();
+    let unit2 = if sensor == Sensor::Gyro { "rad²/s²" } else { "m²/s⁴" };
+    ui.label(RichText::new(format!("{} error X − PGT", sensor.quantity())).strong());
+    for (what, unit, pick) in [("mean", unit, 0usize), ("variance", unit2, 1)] {
+        egui::Grid::new(format!("stats-{}-{what}", sensor.key())).striped(true).num_columns(4).min_col_width(40.0).show(ui, |ui| {
+            ui.label(RichText::new(format!("{what} [{unit}]")).small());
+            for a in AXES {
+                ui.label(RichText::new(a).strong());
+            }
+            ui.end_row();
+            for v in Variant::MEASURED {
+                ui.label(variant_label(v, dark));
+                for i in 0..3 {
+                    let x = stats.get(v).map(|s| if pick == 0 { s.mean[i] } else { s.var[i] });
+                    ui.label(RichText::new(number(x)).monospace().size(12.0));
+                }
+                ui.end_row();
+            }
+        });
+        ui.add_space(2.0);
+    }
+    for v in Variant::MEASURED {
+        if let Some(why) = stats.missing.get(&v) {
+            ui.label(RichText::new(format!("{}: {why}", v.label())).small().weak());
+        }
+    }
+}
+
+/// The numbers behind the figure: every density point of every variant and axis.
+pub fn csv(data: &SequenceData) -> String {
+    let mut s = String::from("sensor,axis,variant,error,density\n");
+    let e = &data.evaluation;
+    for sensor in Sensor::ALL {
+        let dens = per_sensor(sensor, &e.densities.gyro, &e.densities.acc);
+        for v in Variant::MEASURED {
+            let Some(d) = dens.get(v) else { continue };
+            for (axis, d) in AXES.iter().zip(d) {
+                for (x, p) in d.x.iter().zip(&d.pdf) {
+                    let _ = writeln!(s, "{},{axis},{},{x},{p}", sensor.key(), v.key());
+                }
+            }
+        }
+    }
+    s
+}

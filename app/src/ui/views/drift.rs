@@ -1,0 +1,187 @@
+//! Velocity and orientation drift: estimates against ground truth over time, the AVE and AOE
+//! tables, and RVE and ROE against window length.
+
+use std::fmt::Write as _;
+
+use driftlab_engine::metrics::WINDOWS_S;
+use driftlab_engine::report::{PerVariant, PerWindow};
+use driftlab_engine::{Sensor, Variant};
+use egui::{RichText, Ui};
+use egui_plot::{MarkerShape, PlotPoint, Points};
+
+use super::{figure_title_ui, number, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
+use crate::ui::plot::{self, LineCache};
+use crate::ui::workspace::SequenceData;
+
+/// The drift figure.
+#[derive(Default)]
+pub struct DriftView {
+    cache: LineCache,
+}
+
+impl DriftView {
+    /// Draws the figure.
+    pub fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        let data = ctx.data;
+        figure_title_ui(ui, "Velocity and orientation drift", data.name());
+        let Some(curves) = data.curves() else {
+            unavailable_ui(ui, data, "Drift");
+            return;
+        };
+        let dark = ctx.dark();
+        let shown: Vec<Variant> = Variant::ALL.into_iter().filter(|&v| ctx.settings.variants.shows(v)).collect();
+        variant_key_ui(ui, &shown, dark, &|v| why_missing(data, Sensor::Acc, v));
+        ui.label(
+            RichText::new("Velocity: each acceleration variant integrated with ground-truth orientation. Orientation: each angular-rate variant integrated alone. GT: ground truth.")
+                .italics(),
+        );
+        let time = &curves.time_s;
+        let full = [0.0, data.duration_s()];
+        let side_w = 380.0_f32.min(ui.available_width() * 0.38);
+        ui.horizontal_top(|ui| {
+            let left_w = ui.available_width() - side_w - 12.0;
+            let h = ui.available_height();
+            ui.vertical(|ui| {
+                ui.set_width(left_w);
+                let plot_h = ((h - 4.0 * 24.0) / 4.0).max(90.0);
+                for axis in 0..3 {
+                    ui.label(RichText::new(format!("velocity {}", AXES[axis])).strong());
+                    let resp = plot::time_plot(&format!("drift-v{axis}"), &format!("v_{} [m/s]", AXES[axis]))
+                        .width(left_w)
+                        .height(plot_h)
+                        .legend(egui_plot::Legend::default().follow_insertion_order(true).background_alpha(0.85))
+                        .show(ui, |plot_ui| {
+                            let x_range = plot::visible_x(plot_ui, full);
+                            let cols = plot::columns(plot_ui);
+                            for &v in &shown {
+                                let Some(vel) = curves.velocity.get(&v) else { continue };
+                                let pts = self.cache.get(data.id, &format!("v{axis}{}", v.key()), x_range, cols, |r, c| {
+                                    plot::decimate_min_max(&time[..vel.len()], |i| vel[i][axis], r, c)
+                                });
+                                plot_ui.line(plot::line(v.label(), pts, plot::variant_color(v, dark), 1.2));
+                            }
+                            let gt = &curves.velocity_truth;
+                            let pts = self.cache.get(data.id, &format!("v{axis}gt"), x_range, cols, |r, c| {
+                                plot::decimate_min_max(&time[..gt.len()], |i| gt[i][axis], r, c)
+                            });
+                            plot_ui.line(plot::line("GT", pts, plot::truth_color(dark), 2.0).style(egui_plot::LineStyle::dashed_loose()));
+                            plot::time_plot_overlay(plot_ui, ctx.cursor, dark);
+                        });
+                    plot::time_plot_interaction(&resp, ctx.cursor);
+                }
+                ui.label(RichText::new("orientation error: angle between estimated and true orientation").strong());
+                let resp = plot::time_plot("drift-orientation", "orientation error [°]").width(left_w).height(plot_h).show(ui, |plot_ui| {
+                    let x_range = plot::visible_x(plot_ui, full);
+                    let cols = plot::columns(plot_ui);
+                    for &v in &shown {
+                        let Some(err) = curves.orientation_error_deg.get(&v) else { continue };
+                        let pts = self.cache.get(data.id, &format!("o{}", v.key()), x_range, cols, |r, c| {
+                            plot::decimate_min_max(&time[..err.len()], |i| err[i], r, c)
+                        });
+                        plot_ui.line(plot::line(v.label(), pts, plot::variant_color(v, dark), 1.4));
+                    }
+                    plot::time_plot_overlay(plot_ui, ctx.cursor, dark);
+                });
+                plot::time_plot_interaction(&resp, ctx.cursor);
+            });
+            ui.separator();
+            ui.vertical(|ui| {
+                ui.set_width(side_w);
+                let e = &data.evaluation;
+                absolute_table_ui(ui, "AVE [m/s]", "ave", &e.velocity.ave, dark);
+                ui.add_space(4.0);
+                absolute_table_ui(ui, "AOE [°]", "aoe", &e.orientation.aoe_deg, dark);
+                ui.add_space(8.0);
+                let plot_h = ((ui.available_height() - 60.0) / 2.0).max(120.0);
+                ui.label(RichText::new("RVE by window").strong());
+                window_plot_ui(ui, "rve", "RVE [m/s]", &e.velocity.rve, &shown, dark, side_w, plot_h);
+                ui.label(RichText::new("ROE by window").strong());
+                window_plot_ui(ui, "roe", "ROE [°]", &e.orientation.roe_deg, &shown, dark, side_w, plot_h);
+            });
+        });
+    }
+}
+
+/// A one-row table of an absolute error (AVE or AOE) for RAW, NN, PB.
+fn absolute_table_ui(ui: &mut Ui, title: &str, id: &str, values: &PerVariant<f64>, dark: bool) {
+    egui::Grid::new(format!("abs-{id}")).striped(true).num_columns(4).show(ui, |ui| {
+        ui.label(RichText::new(title).strong());
+        for v in Variant::MEASURED {
+            ui.label(variant_label(v, dark));
+        }
+        ui.end_row();
+        ui.label("");
+        for v in Variant::MEASURED {
+            let cell = ui.monospace(number(values.get(v).copied()));
+            if let Some(why) = values.missing.get(&v) {
+                cell.on_hover_text(why.as_str());
+            }
+        }
+        ui.end_row();
+    });
+}
+
+/// Values by window length on a log scale, one line per measured variant.
+#[allow(clippy::too_many_arguments)]
+fn window_plot_ui(ui: &mut Ui, id: &str, y_label: &str, values: &PerVariant<PerWindow>, shown: &[Variant], dark: bool, w: f32, h: f32) {
+    let mut all_logs = Vec::new();
+    let series: Vec<(Variant, Vec<PlotPoint>)> = Variant::MEASURED
+        .into_iter()
+        .filter(|v| shown.contains(v))
+        .filter_map(|v| {
+            let windows = values.get(v)?;
+            let pts: Vec<PlotPoint> = WINDOWS_S
+                .iter()
+                .filter_map(|&t| windows.get(&t.to_string()).copied().flatten().filter(|x| *x > 0.0).map(|x| PlotPoint::new(t, x.log10())))
+                .collect();
+            all_logs.extend(pts.iter().map(|p| p.y));
+            Some((v, pts))
+        })
+        .collect();
+    plot::window_plot(&format!("window-{id}"), y_label).width(w).height(h).show(ui, |plot_ui| {
+        for (v, pts) in &series {
+            let color = plot::variant_color(*v, dark);
+            plot_ui.line(plot::line(v.label(), pts.clone(), color, 1.5));
+            plot_ui.points(Points::new(v.label(), egui_plot::PlotPoints::Owned(pts.clone())).color(color).radius(3.0).shape(MarkerShape::Circle));
+        }
+        plot::fit_log_bounds(plot_ui, &all_logs, f64::from(WINDOWS_S[WINDOWS_S.len() - 1]));
+    });
+}
+
+/// The numbers behind the figure: velocity of every variant and of GT, orientation errors.
+pub fn csv(data: &SequenceData) -> String {
+    let mut s = String::from("time_s,gt_vx_m_s,gt_vy_m_s,gt_vz_m_s");
+    let Some(c) = data.curves() else { return s + "\n" };
+    let vels: Vec<(Variant, &Vec<driftlab_engine::Vec3>)> = c.velocity.iter().map(|(v, x)| (*v, x)).collect();
+    let oris: Vec<(Variant, &Vec<f64>)> = c.orientation_error_deg.iter().map(|(v, x)| (*v, x)).collect();
+    for (v, _) in &vels {
+        for a in AXES {
+            let _ = write!(s, ",{}_v{a}_m_s", v.key());
+        }
+    }
+    for (v, _) in &oris {
+        let _ = write!(s, ",{}_orientation_error_deg", v.key());
+    }
+    s.push('\n');
+    let n = c.time_s.len();
+    for i in 0..n {
+        let g = c.velocity_truth.get(i).copied().unwrap_or_default();
+        let _ = write!(s, "{},{},{},{}", c.time_s[i], g[0], g[1], g[2]);
+        for (_, x) in &vels {
+            match x.get(i) {
+                Some(x) => write!(s, ",{},{},{}", x[0], x[1], x[2]),
+                None => write!(s, ",,,"),
+            }
+            .ok();
+        }
+        for (_, x) in &oris {
+            match x.get(i) {
+                Some(x) => write!(s, ",{x}"),
+                None => write!(s, ","),
+            }
+            .ok();
+        }
+        s.push('\n');
+    }
+    s
+}

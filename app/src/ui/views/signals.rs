@@ -1,0 +1,93 @@
+//! Signals: acceleration and angular rate per axis over time, RAW / NN / PB / PGT toggled.
+
+use std::fmt::Write as _;
+
+use driftlab_engine::{Sensor, Variant};
+use egui::Ui;
+
+use super::{figure_title_ui, grid_cells_ui, unavailable_ui, variant_key_ui, why_missing, ViewCtx, AXES};
+use crate::ui::plot::{self, LineCache};
+use crate::ui::workspace::SequenceData;
+
+/// The signals figure: two rows (acceleration, angular rate) of three axes.
+#[derive(Default)]
+pub struct SignalsView {
+    cache: LineCache,
+}
+
+impl SignalsView {
+    /// Lines decimated so far (to check that unchanged frames reuse the cache).
+    pub fn lines_decimated(&self) -> u64 {
+        self.cache.recomputed
+    }
+
+    /// Draws the figure.
+    pub fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        let data = ctx.data;
+        figure_title_ui(ui, "IMU signals", data.name());
+        let Some(prepared) = &data.prepared else {
+            unavailable_ui(ui, data, "The signals figure");
+            return;
+        };
+        let dark = ctx.dark();
+        let shown: Vec<Variant> = Variant::ALL.into_iter().filter(|&v| ctx.settings.variants.shows(v)).collect();
+        variant_key_ui(ui, &shown, dark, &|v| {
+            let why: Vec<String> = Sensor::ALL.iter().filter_map(|&s| why_missing(data, s, v)).collect();
+            why.first().cloned()
+        });
+        let time = &prepared.aligned.time_s;
+        let full = [0.0, data.duration_s()];
+        let rows = [Sensor::Acc, Sensor::Gyro];
+        grid_cells_ui(ui, 2, 3, 8.0, |ui, r, c, size| {
+            let sensor = rows[r];
+            let sym = if sensor == Sensor::Acc { "a" } else { "ω" };
+            let y_label = format!("{sym}_{} [{}]", AXES[c], sensor.unit());
+            let id = format!("signals-{}-{}", sensor.key(), AXES[c]);
+            ui.label(egui::RichText::new(format!("{} {}", sensor.quantity(), AXES[c])).strong());
+            let response = plot::time_plot(&id, &y_label).width(size.x).height(size.y - 22.0).show(ui, |plot_ui| {
+                let x_range = plot::visible_x(plot_ui, full);
+                let cols = plot::columns(plot_ui);
+                // PGT last, so the truth is drawn on top of the measurements.
+                for &v in &shown {
+                    let Some(signal) = prepared.signal(sensor, v) else { continue };
+                    let key = format!("{}{}{}", sensor.key(), c, v.key());
+                    let points = self.cache.get(data.id, &key, x_range, cols, |range, cols| {
+                        plot::decimate_min_max(&time[..signal.len()], |i| signal[i][c], range, cols)
+                    });
+                    let width = if v == Variant::Pgt { 1.2 } else { 1.0 };
+                    plot_ui.line(plot::line(v.label(), points, plot::variant_color(v, dark), width));
+                }
+                plot::time_plot_overlay(plot_ui, ctx.cursor, dark);
+            });
+            plot::time_plot_interaction(&response, ctx.cursor);
+        });
+    }
+}
+
+/// The numbers behind the figure: every sample of every variant, one row per sample.
+pub fn csv(data: &SequenceData) -> String {
+    let mut s = String::from("time_s");
+    let Some(p) = &data.prepared else { return s + "\n" };
+    let mut columns: Vec<&[driftlab_engine::Vec3]> = Vec::new();
+    for sensor in [Sensor::Acc, Sensor::Gyro] {
+        for v in Variant::ALL {
+            if let Some(x) = p.signal(sensor, v) {
+                for axis in AXES {
+                    let unit = if sensor == Sensor::Acc { "m_s2" } else { "rad_s" };
+                    let _ = write!(s, ",{}_{}_{axis}_{unit}", sensor.key(), v.key());
+                }
+                columns.push(x);
+            }
+        }
+    }
+    s.push('\n');
+    let n = columns.iter().map(|c| c.len()).min().unwrap_or(0);
+    for i in 0..n {
+        let _ = write!(s, "{}", p.aligned.time_s[i]);
+        for c in &columns {
+            let _ = write!(s, ",{},{},{}", c[i][0], c[i][1], c[i][2]);
+        }
+        s.push('\n');
+    }
+    s
+}

@@ -1,0 +1,158 @@
+//! The browser build: the same app as the desktop, started on the page's canvas (`web/index.html`)
+//! by `eframe::WebRunner`, without the Rerun SDK and libtorch, which do not exist in a browser.
+//!
+//! The page may name a EuRoC zip or an evaluation report to open instead of the synthetic flights:
+//! `index.html?open=<url>`. The app publishes how far it got on the page, as `data-*` attributes of
+//! the element `#driftlab-status` (time to the first frame and to the first loaded sequence, the
+//! loaded sequences, whether it is busy, errors), for tests and for anyone curious.
+
+use std::fmt::Write as _;
+
+use wasm_bindgen::JsCast as _;
+
+use crate::ui::inbox::{self, FileBytes};
+use crate::ui::{app, state, DriftlabApp};
+
+/// Id of the canvas the app draws on.
+pub const CANVAS_ID: &str = "driftlab-canvas";
+/// Id of the element that says "loading" until the first frame (and why, if the app cannot start).
+pub const LOADING_ID: &str = "driftlab-loading";
+/// Id of the element whose `data-*` attributes say how far the app got.
+pub const STATUS_ID: &str = "driftlab-status";
+
+/// Starts the app on the page (the binary's `main` in the browser build).
+pub fn start() {
+    eframe::WebLogger::init(log::LevelFilter::Warn).ok();
+    wasm_bindgen_futures::spawn_local(async {
+        if let Err(e) = run().await {
+            show_loading_text(&format!("driftlab could not start: {e}"));
+        }
+    });
+}
+
+async fn run() -> Result<(), String> {
+    let window = web_sys::window().ok_or("no window")?;
+    let document = window.document().ok_or("no document")?;
+    let canvas = document
+        .get_element_by_id(CANVAS_ID)
+        .ok_or_else(|| format!("the page has no canvas #{CANVAS_ID}"))?
+        .dyn_into::<web_sys::HtmlCanvasElement>()
+        .map_err(|_| format!("#{CANVAS_ID} is not a canvas"))?;
+    let open_url = query_parameter(&window, "open");
+    let fetch_url = open_url.clone();
+    eframe::WebRunner::new()
+        .start(
+            canvas,
+            eframe::WebOptions::default(),
+            Box::new(move |cc| {
+                let settings: state::Settings = cc.storage.and_then(|s| eframe::get_value(s, app::SETTINGS_KEY)).unwrap_or_default();
+                let mut app = DriftlabApp::new(settings);
+                app.set_repaint(cc.egui_ctx.clone());
+                inbox::set_repaint(&cc.egui_ctx);
+                Ok(Box::new(WebApp { app, frames: 0, load_default: open_url.is_none(), status: String::new() }))
+            }),
+        )
+        .await
+        .map_err(|e| format!("{e:?} (the browser needs WebGL2 or WebGPU)"))?;
+    if let Some(url) = fetch_url {
+        match fetch_bytes(&window, &url).await {
+            Ok(bytes) => inbox::push(FileBytes { name: file_name(&url), bytes }),
+            Err(e) => inbox::push_error(format!("{url}: could not fetch: {e}")),
+        }
+    }
+    Ok(())
+}
+
+/// The app as the page runs it: draws the first frame before generating the synthetic flights
+/// (which runs on the page's only thread), and publishes its progress on the page.
+struct WebApp {
+    app: DriftlabApp,
+    frames: u64,
+    load_default: bool,
+    status: String,
+}
+
+impl eframe::App for WebApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        if self.frames == 1 && self.load_default {
+            self.app.open_default();
+        }
+        eframe::App::ui(&mut self.app, ui, frame);
+        self.frames += 1;
+        if self.frames == 1 {
+            ui.ctx().request_repaint();
+            if let Some(loading) = element(LOADING_ID) {
+                loading.remove();
+            }
+        }
+        self.publish_status();
+    }
+
+    fn save(&mut self, storage: &mut dyn eframe::Storage) {
+        eframe::App::save(&mut self.app, storage);
+    }
+}
+
+impl WebApp {
+    fn publish_status(&mut self) {
+        let names: Vec<&str> = self.app.workspace.entries.iter().map(|e| e.name()).collect();
+        let errors = self.app.messages.iter().filter(|m| m.level == app::Level::Error).count();
+        let mut status = format!("{}|{}|{errors}", names.join(","), self.app.busy());
+        let _ = write!(status, "|{}", self.frames.min(2));
+        if status == self.status {
+            return;
+        }
+        self.status = status;
+        let Some(el) = element(STATUS_ID) else { return };
+        let set = |key: &str, value: &str| {
+            let _ = el.set_attribute(key, value);
+        };
+        if self.frames == 1 {
+            let now_ms = web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now());
+            set("data-first-frame-ms", &format!("{now_ms:.0}"));
+        }
+        set("data-sequences", &names.join(","));
+        set("data-busy", &self.app.busy().to_string());
+        set("data-errors", &errors.to_string());
+        let text: Vec<&str> = self.app.messages.iter().filter(|m| m.level == app::Level::Error).map(|m| m.text.as_str()).collect();
+        set("data-error-text", &text.join("\n"));
+        if !names.is_empty() && el.get_attribute("data-ready-ms").is_none() {
+            let now_ms = web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now());
+            set("data-ready-ms", &format!("{now_ms:.0}"));
+        }
+    }
+}
+
+fn element(id: &str) -> Option<web_sys::Element> {
+    web_sys::window()?.document()?.get_element_by_id(id)
+}
+
+fn show_loading_text(text: &str) {
+    if let Some(el) = element(LOADING_ID) {
+        el.set_text_content(Some(text));
+    }
+}
+
+/// The value of `?name=…` in the page's address, decoded.
+fn query_parameter(window: &web_sys::Window, name: &str) -> Option<String> {
+    let search = window.location().search().ok()?;
+    web_sys::UrlSearchParams::new_with_str(&search).ok()?.get(name).filter(|v| !v.is_empty())
+}
+
+/// The last path segment of `url`, without query or fragment (the file's name).
+fn file_name(url: &str) -> String {
+    let path = url.split(['?', '#']).next().unwrap_or(url);
+    path.rsplit('/').find(|s| !s.is_empty()).unwrap_or("download.zip").to_string()
+}
+
+/// GETs `url` (relative to the page) and returns the body.
+async fn fetch_bytes(window: &web_sys::Window, url: &str) -> Result<Vec<u8>, String> {
+    let js = |e: wasm_bindgen::JsValue| e.as_string().unwrap_or_else(|| format!("{e:?}"));
+    let response = wasm_bindgen_futures::JsFuture::from(window.fetch_with_str(url)).await.map_err(js)?;
+    let response: web_sys::Response = response.dyn_into().map_err(js)?;
+    if !response.ok() {
+        return Err(format!("HTTP {} {}", response.status(), response.status_text()));
+    }
+    let buffer = wasm_bindgen_futures::JsFuture::from(response.array_buffer().map_err(js)?).await.map_err(js)?;
+    Ok(js_sys::Uint8Array::new(&buffer).to_vec())
+}

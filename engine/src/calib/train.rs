@@ -1,0 +1,456 @@
+//! Training a calibrator (METHOD.md §5): Adam (lr 0.01, weight decay 0.1) with cosine annealing
+//! and warm restarts, one step per epoch on a batch of one random window per training span,
+//! Gaussian noise and a random constant bias added to the inputs, the best checkpoint (lowest
+//! validation loss) written atomically whenever it improves.
+
+use std::f64::consts::PI;
+use std::ops::Range;
+use std::path::Path;
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use tch::nn::{self, OptimizerConfig, VarStore};
+use tch::{Device, Kind, Tensor};
+
+use super::inference::SensorCalibrator;
+use super::losses::{GyroLoss, MeanVarianceLoss};
+use super::network::{Architecture, CalibNet};
+use super::weights::{save_meta, save_weights, span_sha256, DataSpan, GyroInput, ModelMeta, FORMAT, VERSION};
+use super::{imu_tensor, torch_err};
+use crate::dataset::Sequence;
+use crate::error::{Error, Result};
+use crate::progress::CancelFlag;
+use crate::signals::{Prepared, Sensor};
+
+/// Optimiser, schedule, augmentation and loss hyperparameters; defaults are DIG's where the
+/// papers give a value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Epochs (one optimiser step each): DIG trains 1800.
+    pub epochs: usize,
+    /// Adam's initial learning rate: 0.01.
+    pub learning_rate: f64,
+    /// Adam's (L2) weight decay: 0.1.
+    pub weight_decay: f64,
+    /// Lowest learning rate of the cosine annealing: 10⁻³ (DIG's implementation).
+    pub min_learning_rate: f64,
+    /// Epochs until the first warm restart: 600 (DIG's implementation).
+    pub restart_period: usize,
+    /// Factor on the period after each restart: 2 (DIG's implementation).
+    pub restart_factor: usize,
+    /// Samples per training window: 16000 (DIG's 32 × 500), shortened to the shortest training
+    /// span where needed and rounded down to whole loss segments.
+    pub window: usize,
+    /// Default split: the first this many seconds of each training sequence train, the rest
+    /// validates (both papers: 90 s).
+    pub train_span_s: f64,
+    /// Validate (and maybe checkpoint) every this many epochs, and after the last.
+    pub validate_every: usize,
+    /// Standard deviation of the white noise added to the specific-force inputs, m/s²
+    /// (augmentation; our choice: 0.01, about the ADIS16448's noise per sample at 200 Hz).
+    pub acc_noise_std: f64,
+    /// Standard deviation of the white noise added to the angular-rate inputs, rad/s
+    /// (augmentation; our choice: 0.002, about the ADIS16448's noise per sample at 200 Hz).
+    pub gyro_noise_std: f64,
+    /// Standard deviation of the constant bias added to each window's specific force, m/s²
+    /// (augmentation; our choice: 0.01).
+    pub acc_bias_std: f64,
+    /// Standard deviation of the constant bias added to each window's angular rate, rad/s
+    /// (augmentation; our choice: 0.001).
+    pub gyro_bias_std: f64,
+    /// Seed of the initialisation, the windows and the augmentation.
+    pub seed: u64,
+    /// The gyroscope loss.
+    pub gyro_loss: GyroLoss,
+    /// The accelerometer loss.
+    pub acc_loss: MeanVarianceLoss,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            epochs: 1800,
+            learning_rate: 0.01,
+            weight_decay: 0.1,
+            min_learning_rate: 1e-3,
+            restart_period: 600,
+            restart_factor: 2,
+            window: 16000,
+            train_span_s: 90.0,
+            validate_every: 10,
+            acc_noise_std: 0.01,
+            gyro_noise_std: 0.002,
+            acc_bias_std: 0.01,
+            gyro_bias_std: 0.001,
+            seed: 0,
+            gyro_loss: GyroLoss::default(),
+            acc_loss: MeanVarianceLoss::default(),
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Learning rate of epoch `epoch` (0-based): cosine annealing with warm restarts.
+    pub fn learning_rate_at(&self, epoch: usize) -> f64 {
+        let (mut t, mut period) = (epoch, self.restart_period.max(1));
+        while t >= period {
+            t -= period;
+            period *= self.restart_factor.max(1);
+        }
+        self.min_learning_rate + (self.learning_rate - self.min_learning_rate) * (1.0 + (PI * t as f64 / period as f64).cos()) / 2.0
+    }
+
+    /// Samples a window (and any validation span) is rounded down to a multiple of.
+    fn granule(&self, sensor: Sensor) -> usize {
+        match sensor {
+            Sensor::Gyro => 2 * self.gyro_loss.increment.max(1) as usize,
+            Sensor::Acc => self.acc_loss.segment.max(1) as usize,
+        }
+    }
+}
+
+/// How one epoch went, for progress bars.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpochReport {
+    /// 1-based epoch.
+    pub epoch: usize,
+    /// Epochs planned.
+    pub epochs: usize,
+    /// Learning rate used.
+    pub learning_rate: f64,
+    /// Loss of this epoch's training batch.
+    pub train_loss: f64,
+    /// Validation loss, on epochs that validated.
+    pub validation_loss: Option<f64>,
+    /// Loss of the kept checkpoint so far (validation loss; training loss without validation).
+    pub best_loss: f64,
+    /// Epoch of the kept checkpoint.
+    pub best_epoch: usize,
+    /// Seconds since training started.
+    pub elapsed_s: f64,
+}
+
+/// Watches training: told about each epoch, asked whether to stop (then the best checkpoint
+/// stays, and the metadata records the cancellation).
+pub trait TrainObserver {
+    /// An epoch finished.
+    fn epoch(&self, _report: &EpochReport) {}
+    /// Whether to stop after the current epoch.
+    fn cancelled(&self) -> bool {
+        false
+    }
+}
+
+impl TrainObserver for CancelFlag {
+    fn cancelled(&self) -> bool {
+        self.is_cancelled()
+    }
+}
+
+/// One prepared sequence as tensors on the training device.
+struct SeqTensors {
+    /// `[n, 6]` f32: `ã`, then `ω` (raw, or calibrated for the accelerometer network).
+    inputs: Tensor,
+    /// `[n − 1]` f64.
+    dt_s: Tensor,
+    /// `[n, 3, 3]` f64: ground-truth world_from_imu.
+    rotations: Tensor,
+    /// `[n − 1, 3]` f32: PGT acceleration.
+    pgt_acc: Tensor,
+}
+
+/// A stretch of a sequence: samples `range`, intervals `range.start .. range.end − 1`.
+struct Span {
+    seq: usize,
+    range: Range<usize>,
+}
+
+impl Span {
+    fn intervals(&self) -> usize {
+        self.range.len().saturating_sub(1)
+    }
+}
+
+fn rotations_tensor(p: &Prepared) -> Tensor {
+    let flat: Vec<f64> = p.aligned.truth.world_from_imu.iter().flat_map(|r| r.matrix().transpose().iter().copied().collect::<Vec<_>>()).collect();
+    Tensor::from_slice(&flat).reshape([p.aligned.len() as i64, 3, 3])
+}
+
+fn vec3_tensor(values: &[crate::Vec3]) -> Tensor {
+    let flat: Vec<f32> = values.iter().flat_map(|v| [v.x as f32, v.y as f32, v.z as f32]).collect();
+    Tensor::from_slice(&flat).reshape([values.len() as i64, 3])
+}
+
+fn seq_tensors(p: &Prepared, gyro: Option<&SensorCalibrator>, device: Device) -> Result<SeqTensors> {
+    let mut inputs = imu_tensor(&p.aligned.acc_raw, &p.aligned.gyro_raw);
+    if let Some(g) = gyro {
+        let w_hat = g.run(&inputs.unsqueeze(0))?.squeeze_dim(0);
+        inputs = Tensor::cat(&[inputs.narrow(1, 0, 3), w_hat], 1);
+    }
+    Ok(SeqTensors {
+        inputs: inputs.to_device(device),
+        dt_s: Tensor::from_slice(&p.aligned.dt_s).to_device(device),
+        rotations: rotations_tensor(p).to_device(device),
+        pgt_acc: vec3_tensor(&p.acc.pgt).to_device(device),
+    })
+}
+
+/// Training-set mean and standard deviation of each input channel.
+fn normalisation(data: &[SeqTensors], spans: &[Span]) -> ([f64; 6], [f64; 6]) {
+    let parts: Vec<Tensor> = spans.iter().map(|s| data[s.seq].inputs.narrow(0, s.range.start as i64, s.range.len() as i64).to_kind(Kind::Double)).collect();
+    let all = Tensor::cat(&parts, 0);
+    let mean = all.mean_dim(0, false, Kind::Double);
+    let std = all.std_dim(0, false, false);
+    let mut m = [0.0; 6];
+    let mut s = [1.0; 6];
+    for c in 0..6 {
+        m[c] = mean.double_value(&[c as i64]);
+        // A channel that barely moves (a hovering synthetic flight) must not blow up.
+        s[c] = std.double_value(&[c as i64]).max(1e-3);
+    }
+    (m, s)
+}
+
+/// The loss of the network's output on windows starting at `starts` of `spans`, `len` intervals each.
+fn window_loss(sensor: Sensor, config: &TrainConfig, out: &Tensor, data: &[SeqTensors], spans: &[&Span], starts: &[usize], len: usize) -> Tensor {
+    match sensor {
+        Sensor::Gyro => {
+            let inc = config.gyro_loss.increment as usize;
+            let mut dts = Vec::new();
+            let mut truths = Vec::new();
+            for (span, &s) in spans.iter().zip(starts) {
+                let d = &data[span.seq];
+                dts.push(d.dt_s.narrow(0, s as i64, len as i64));
+                let idx: Vec<i64> = (0..=len / inc).map(|j| (s + j * inc) as i64).collect();
+                let r = d.rotations.index_select(0, &Tensor::from_slice(&idx).to_device(d.rotations.device()));
+                let m = r.size()[0];
+                truths.push(r.narrow(0, 0, m - 1).transpose(-2, -1).matmul(&r.narrow(0, 1, m - 1)));
+            }
+            config.gyro_loss.loss(out, &Tensor::stack(&dts, 0), &Tensor::stack(&truths, 0))
+        }
+        Sensor::Acc => {
+            let targets: Vec<Tensor> = spans.iter().zip(starts).map(|(span, &s)| data[span.seq].pgt_acc.narrow(0, s as i64, len as i64)).collect();
+            config.acc_loss.loss(out, &Tensor::stack(&targets, 0))
+        }
+    }
+}
+
+/// Inputs of windows: `rf` samples of history before each start (replicating the first sample
+/// of the sequence where there is less), then `len` samples.
+fn window_inputs(data: &[SeqTensors], spans: &[&Span], starts: &[usize], len: usize, rf: usize) -> Tensor {
+    let parts: Vec<Tensor> = spans
+        .iter()
+        .zip(starts)
+        .map(|(span, &s)| {
+            let d = &data[span.seq];
+            let idx: Vec<i64> = (0..len + rf).map(|i| (s + i) as i64 - rf as i64).map(|i| i.max(0)).collect();
+            d.inputs.index_select(0, &Tensor::from_slice(&idx).to_device(d.inputs.device()))
+        })
+        .collect();
+    Tensor::stack(&parts, 0)
+}
+
+/// The loss per term as reported: DIG's loss as is (a mean), the mean–variance loss per segment.
+fn per_term(sensor: Sensor, config: &TrainConfig, loss: f64, windows: usize, len: usize) -> f64 {
+    match sensor {
+        Sensor::Gyro => loss,
+        Sensor::Acc => loss / (windows * (len / config.acc_loss.segment.max(1) as usize)).max(1) as f64,
+    }
+}
+
+/// Mean loss over whole validation spans, the network in evaluation mode.
+fn validation_loss(sensor: Sensor, config: &TrainConfig, net: &CalibNet, data: &[SeqTensors], spans: &[Span], rf: usize) -> Option<f64> {
+    let granule = config.granule(sensor);
+    let mut total = 0.0;
+    let mut count = 0;
+    for span in spans {
+        let len = span.intervals() / granule * granule;
+        if len == 0 {
+            continue;
+        }
+        let s = span.range.start;
+        let loss = tch::no_grad(|| {
+            let x = window_inputs(data, &[span], &[s], len, rf);
+            let out = net.forward_with_context(&x, rf as i64, false);
+            window_loss(sensor, config, &out, data, &[span], &[s], len).double_value(&[])
+        });
+        total += per_term(sensor, config, loss, 1, len);
+        count += 1;
+    }
+    (count > 0).then(|| total / count as f64)
+}
+
+/// Splits sequences into training and validation spans: `validation` sequences whole when given,
+/// else the first `train_span_s` of each training sequence to train and the rest to validate.
+fn split(prepared: &[Prepared], n_train: usize, config: &TrainConfig) -> (Vec<Span>, Vec<Span>) {
+    let mut train = Vec::new();
+    let mut val = Vec::new();
+    let explicit = prepared.len() > n_train;
+    for (i, p) in prepared.iter().enumerate() {
+        let n = p.aligned.len();
+        if i >= n_train {
+            val.push(Span { seq: i, range: 0..n });
+        } else if explicit {
+            train.push(Span { seq: i, range: 0..n });
+        } else {
+            let cut = p.aligned.time_s.partition_point(|&t| t < config.train_span_s).clamp(2, n);
+            train.push(Span { seq: i, range: 0..cut });
+            if n - cut > 1 {
+                val.push(Span { seq: i, range: cut - 1..n });
+            }
+        }
+    }
+    (train, val)
+}
+
+fn data_span(seq: &Sequence, p: &Prepared, range: &Range<usize>) -> DataSpan {
+    let a = &p.aligned;
+    DataSpan {
+        sequence: seq.name.clone(),
+        source: seq.source.clone(),
+        samples: [range.start, range.end],
+        time_s: [a.time_s[range.start], a.time_s[range.end - 1]],
+        sha256: span_sha256(&a.time_s, &a.gyro_raw, &a.acc_raw, &a.truth, range.clone()),
+    }
+}
+
+/// Trains the calibrator of `sensor` on `train` (validating on `validation`, or on what follows
+/// the first [`TrainConfig::train_span_s`] of each training sequence when that is empty) and
+/// writes the best checkpoint to `out_dir` (`weights.safetensors`, `model.json`) whenever it
+/// improves. The accelerometer network reads the angular rate `gyro` calibrates, if given.
+/// Uses CUDA where libtorch sees a device, the CPU otherwise; libtorch's thread count is the
+/// caller's to set ([`super::set_threads`]). The same seed and thread count give the same
+/// weights on the CPU.
+pub fn train(
+    sensor: Sensor,
+    architecture: &Architecture,
+    train: &[Sequence],
+    validation: &[Sequence],
+    gyro: Option<&SensorCalibrator>,
+    config: &TrainConfig,
+    out_dir: &Path,
+    observer: &dyn TrainObserver,
+) -> Result<ModelMeta> {
+    let started = Instant::now();
+    if train.is_empty() {
+        return Err(Error::file(out_dir.display(), "no training sequence"));
+    }
+    if architecture.sensor != sensor {
+        return Err(Error::file(out_dir.display(), format!("a {} architecture cannot train the {} calibrator", architecture.sensor.key(), sensor.key())));
+    }
+    architecture.check().map_err(|why| Error::file(out_dir.display(), format!("architecture: {why}")))?;
+    let gyro = if sensor == Sensor::Acc { gyro } else { None };
+    let sequences: Vec<&Sequence> = train.iter().chain(validation).collect();
+    let prepared = sequences.iter().map(|s| Prepared::new(s)).collect::<Result<Vec<_>>>()?;
+    let device = Device::cuda_if_available();
+    let data = prepared.iter().map(|p| seq_tensors(p, gyro, device)).collect::<Result<Vec<_>>>()?;
+    let (train_spans, val_spans) = split(&prepared, train.len(), config);
+
+    let granule = config.granule(sensor);
+    let shortest = train_spans.iter().map(Span::intervals).min().unwrap_or(0);
+    let len = config.window.min(shortest) / granule * granule;
+    if len == 0 {
+        return Err(Error::file(
+            &sequences[0].source,
+            format!("training spans too short: {shortest} intervals, a window needs at least {granule}"),
+        ));
+    }
+    let rf = architecture.receptive_field() as usize;
+
+    tch::manual_seed(config.seed as i64);
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let vs = VarStore::new(device);
+    let mut net = CalibNet::new(&vs.root(), architecture);
+    let (mean, std) = normalisation(&data, &train_spans);
+    net.set_normalisation(&mean, &std);
+    let mut opt = nn::Adam { wd: config.weight_decay, ..Default::default() }.build(&vs, config.learning_rate).map_err(torch_err)?;
+
+    let noise = Tensor::from_slice(&[config.acc_noise_std, config.acc_noise_std, config.acc_noise_std, config.gyro_noise_std, config.gyro_noise_std, config.gyro_noise_std])
+        .to_kind(Kind::Float)
+        .to_device(device);
+    let bias = Tensor::from_slice(&[config.acc_bias_std, config.acc_bias_std, config.acc_bias_std, config.gyro_bias_std, config.gyro_bias_std, config.gyro_bias_std])
+        .to_kind(Kind::Float)
+        .to_device(device);
+
+    let mut meta = ModelMeta {
+        format: FORMAT.to_string(),
+        version: VERSION,
+        architecture: architecture.clone(),
+        training: TrainConfig { window: len, ..config.clone() },
+        input_mean: mean,
+        input_std: std,
+        gyro_input: match gyro {
+            Some(g) => GyroInput::Calibrated { weights_sha256: g.weights_sha256().to_string() },
+            None => GyroInput::Raw,
+        },
+        train: train_spans.iter().map(|s| data_span(sequences[s.seq], &prepared[s.seq], &s.range)).collect(),
+        validation: val_spans.iter().map(|s| data_span(sequences[s.seq], &prepared[s.seq], &s.range)).collect(),
+        epochs: 0,
+        best_epoch: 0,
+        final_train_loss: f64::NAN,
+        final_validation_loss: None,
+        best_loss: f64::INFINITY,
+        cancelled: false,
+        training_time_s: 0.0,
+        weights_sha256: String::new(),
+    };
+    drop(prepared);
+
+    let span_refs: Vec<&Span> = train_spans.iter().collect();
+    let every = config.validate_every.max(1);
+    for epoch in 0..config.epochs {
+        let lr = config.learning_rate_at(epoch);
+        opt.set_lr(lr);
+        let starts: Vec<usize> = train_spans.iter().map(|s| rng.random_range(s.range.start..=s.range.end - 1 - len)).collect();
+        let x = window_inputs(&data, &span_refs, &starts, len, rf);
+        let b = x.size()[0];
+        let x = &x + Tensor::randn(x.size(), (Kind::Float, device)) * &noise + Tensor::randn([b, 1, 6], (Kind::Float, device)) * &bias;
+        let out = net.forward_with_context(&x, rf as i64, true);
+        let loss = window_loss(sensor, config, &out, &data, &span_refs, &starts, len);
+        opt.backward_step(&loss);
+        let train_loss = per_term(sensor, config, loss.double_value(&[]), starts.len(), len);
+        if !train_loss.is_finite() {
+            return Err(Error::Torch(format!("training diverged at epoch {}: loss {train_loss}", epoch + 1)));
+        }
+        meta.epochs = epoch + 1;
+        meta.final_train_loss = train_loss;
+        let last = epoch + 1 == config.epochs || observer.cancelled();
+        let mut validation = None;
+        if (epoch + 1) % every == 0 || last {
+            validation = validation_loss(sensor, config, &net, &data, &val_spans, rf);
+            meta.final_validation_loss = validation;
+            // Without validation data the latest weights are the ones kept.
+            let score = validation.unwrap_or(train_loss);
+            if validation.is_none() || score < meta.best_loss {
+                meta.best_loss = score;
+                meta.best_epoch = epoch + 1;
+                meta.training_time_s = started.elapsed().as_secs_f64();
+                meta.weights_sha256 = save_weights(&vs, out_dir)?;
+                save_meta(&meta, out_dir)?;
+            }
+        }
+        observer.epoch(&EpochReport {
+            epoch: epoch + 1,
+            epochs: config.epochs,
+            learning_rate: lr,
+            train_loss,
+            validation_loss: validation,
+            best_loss: meta.best_loss,
+            best_epoch: meta.best_epoch,
+            elapsed_s: started.elapsed().as_secs_f64(),
+        });
+        if observer.cancelled() {
+            meta.cancelled = epoch + 1 < config.epochs;
+            break;
+        }
+    }
+    meta.training_time_s = started.elapsed().as_secs_f64();
+    if meta.weights_sha256.is_empty() {
+        meta.weights_sha256 = save_weights(&vs, out_dir)?;
+        meta.best_epoch = meta.epochs;
+    }
+    save_meta(&meta, out_dir)?;
+    Ok(meta)
+}

@@ -1,0 +1,179 @@
+//! The calibrators through libtorch: training recovers a known sensor error, training is
+//! deterministic, the NN variant reaches the evaluation, and the bundled weights hold up on the
+//! held-out real recording.
+#![cfg(feature = "torch")]
+
+use driftlab_engine::calib::{self, Architecture, Calibrators, TrainConfig, TrainObserver};
+use driftlab_engine::dataset::synthetic::{generate, SensorErrors, SyntheticConfig};
+use driftlab_engine::dataset::{load_sequence, LoadOptions};
+use driftlab_engine::progress::Silent;
+use driftlab_engine::report::{EvalOptions, Report};
+use driftlab_engine::{Prepared, Sensor, Sequence, Variant, Vec3};
+use nalgebra::{Matrix3, Matrix4, Vector4};
+
+struct Quiet;
+impl TrainObserver for Quiet {}
+
+/// A flight whose gyroscope has a large constant bias, scale error and misalignment.
+fn flight(seed: u64, duration_s: f64) -> (Sequence, SensorErrors) {
+    let mut config = SyntheticConfig::adis16448(seed);
+    config.duration_s = duration_s;
+    config.gyro = SensorErrors {
+        scale: [0.03, -0.02, 0.025],
+        misalignment: [[0.0, 0.02, -0.015], [0.01, 0.0, 0.02], [-0.02, 0.015, 0.0]],
+        bias: [0.01, -0.02, 0.05],
+        bias_random_walk: 0.0,
+        noise_density: 1.6968e-4,
+    };
+    (generate(&config), config.gyro)
+}
+
+fn quick_config(epochs: usize) -> TrainConfig {
+    TrainConfig { epochs, window: 4096, validate_every: 25, restart_period: 400, ..TrainConfig::default() }
+}
+
+/// Least-squares fit `e ≈ M ω + c` of errors `e` on true rates `ω`: returns (M, c).
+fn fit(truth: &[Vec3], x: &[Vec3]) -> (Matrix3<f64>, Vec3) {
+    let mut ata = Matrix4::<f64>::zeros();
+    let mut atb = [Vector4::<f64>::zeros(); 3];
+    for (w, v) in truth.iter().zip(x) {
+        let row = Vector4::new(w.x, w.y, w.z, 1.0);
+        ata += row * row.transpose();
+        let e = v - w;
+        for axis in 0..3 {
+            atb[axis] += row * e[axis];
+        }
+    }
+    let inv = ata.try_inverse().expect("motion excites every axis");
+    let mut m = Matrix3::zeros();
+    let mut c = Vec3::zeros();
+    for axis in 0..3 {
+        let sol = inv * atb[axis];
+        for j in 0..3 {
+            m[(axis, j)] = sol[j];
+        }
+        c[axis] = sol[3];
+    }
+    (m, c)
+}
+
+#[test]
+fn gyro_training_recovers_a_known_bias_and_misalignment() {
+    calib::set_threads(2);
+    let (train_seq, errors) = flight(11, 100.0);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let start = std::time::Instant::now();
+    let meta = calib::train(Sensor::Gyro, &Architecture::gyro(), &[train_seq], &[], None, &quick_config(250), dir.path(), &Quiet)
+        .expect("training");
+    eprintln!("trained {} epochs in {:.1} s, best epoch {}, loss {:.4}", meta.epochs, start.elapsed().as_secs_f64(), meta.best_epoch, meta.best_loss);
+
+    // Tested on another flight with the same sensor: what was learned is the sensor, not the flight.
+    let (test_seq, _) = flight(12, 60.0);
+    let mut prepared = Prepared::new(&test_seq).expect("prepare");
+    let calibrators = Calibrators::load(dir.path()).expect("load");
+    calibrators.apply(&mut prepared).expect("apply");
+    let truth = &prepared.gyro.pgt;
+    let nn = prepared.gyro.nn.as_deref().expect("NN filled");
+    let (m_raw, c_raw) = fit(truth, &prepared.gyro.raw);
+    let (m_nn, c_nn) = fit(truth, nn);
+    let gain_error = errors.gain() - Matrix3::identity();
+    eprintln!("raw: M−I fit {m_raw:.4} c {c_raw:.4}\nNN: {m_nn:.4} c {c_nn:.4}");
+    assert!((m_raw - gain_error).norm() < 2e-3, "the fit itself recovers the raw error model");
+    for axis in 0..3 {
+        assert!((c_raw[axis] - errors.bias[axis]).abs() < 1e-3);
+        assert!(c_nn[axis].abs() < 0.1 * errors.bias[axis].abs(), "axis {axis}: bias {} left of {}", c_nn[axis], errors.bias[axis]);
+    }
+    assert!(m_nn.norm() < 0.25 * gain_error.norm(), "scale and misalignment: ‖M−I‖ {} of {}", m_nn.norm(), gain_error.norm());
+}
+
+fn weights_sha(dir: &std::path::Path) -> String {
+    calib::SensorCalibrator::load(dir, Sensor::Gyro).expect("load").weights_sha256().to_string()
+}
+
+#[test]
+fn training_is_deterministic_for_a_seed() {
+    calib::set_threads(2);
+    let (seq, _) = flight(21, 40.0);
+    let config = TrainConfig { epochs: 4, window: 1024, validate_every: 2, train_span_s: 30.0, seed: 5, ..TrainConfig::default() };
+    let run = |config: &TrainConfig| {
+        let dir = tempfile::tempdir().expect("tempdir");
+        calib::train(Sensor::Gyro, &Architecture::gyro(), std::slice::from_ref(&seq), &[], None, config, dir.path(), &Quiet).expect("train");
+        weights_sha(dir.path())
+    };
+    let a = run(&config);
+    assert_eq!(a, run(&config), "same seed, same weights");
+    assert_ne!(a, run(&TrainConfig { seed: 6, ..config.clone() }), "another seed, other weights");
+}
+
+/// Cancels after the second epoch.
+struct CancelAfter(std::sync::atomic::AtomicUsize);
+impl TrainObserver for CancelAfter {
+    fn epoch(&self, _: &calib::EpochReport) {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    fn cancelled(&self) -> bool {
+        self.0.load(std::sync::atomic::Ordering::Relaxed) >= 2
+    }
+}
+
+#[test]
+fn accelerometer_on_calibrated_gyro_fills_nn_in_the_evaluation() {
+    calib::set_threads(2);
+    let (seq, _) = flight(31, 40.0);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let config = TrainConfig { epochs: 3, window: 2000, validate_every: 1, train_span_s: 30.0, ..TrainConfig::default() };
+    calib::train(Sensor::Gyro, &Architecture::gyro(), std::slice::from_ref(&seq), &[], None, &config, &dir.path().join("gyro"), &Quiet).expect("gyro");
+    let gyro = calib::SensorCalibrator::load(&dir.path().join("gyro"), Sensor::Gyro).expect("gyro model");
+    let cancel = CancelAfter(Default::default());
+    let meta = calib::train(
+        Sensor::Acc,
+        &Architecture::acc(),
+        std::slice::from_ref(&seq),
+        &[],
+        Some(&gyro),
+        &TrainConfig { epochs: 50, ..config },
+        &dir.path().join("acc"),
+        &cancel,
+    )
+    .expect("acc");
+    assert!(meta.cancelled && meta.epochs == 2, "Ctrl-C stops after the epoch: {} epochs", meta.epochs);
+    assert!(matches!(meta.gyro_input, calib::GyroInput::Calibrated { .. }));
+    assert_eq!(meta.train.len(), 1);
+    assert_eq!(meta.train[0].sha256.len(), 64);
+    assert_eq!(meta.validation.len(), 1, "the default split validates on what follows the training span");
+
+    let calibrators = Calibrators::load(dir.path()).expect("load both");
+    let report = Report::evaluate(std::slice::from_ref(&seq), &EvalOptions::default(), &mut |_, p| calibrators.apply(p), &Silent).expect("evaluate");
+    let e = &report.sequences[0];
+    assert!(e.signals.gyro.nn.is_some() && e.signals.acc.nn.is_some());
+    assert!(e.position.ate_60s.get(Variant::Nn, Variant::Nn).is_some());
+
+    // Without the gyroscope network it was trained with, the accelerometer network refuses.
+    std::fs::remove_dir_all(dir.path().join("gyro")).expect("remove");
+    let err = Calibrators::load(dir.path()).expect_err("acc without its gyro").to_string();
+    assert!(err.contains("no gyroscope calibrator"), "{err}");
+}
+
+#[test]
+fn bundled_weights_calibrate_the_held_out_recording() {
+    let Some(path) = driftlab_tests::euroc_sequence("V1_01_easy") else { return };
+    calib::set_threads(2);
+    let calibrators = Calibrators::pretrained().expect("bundled weights");
+    for c in [&calibrators.gyro, &calibrators.acc].into_iter().flatten() {
+        let meta = c.meta().expect("native");
+        assert!(meta.train.iter().chain(&meta.validation).all(|s| s.sequence != "V1_01_easy"), "never trained on the test sequence");
+    }
+    let seq = load_sequence(&path, &LoadOptions::default()).expect("load");
+    let mut prepared = Prepared::new(&seq).expect("prepare");
+    calibrators.apply(&mut prepared).expect("apply");
+    let e = driftlab_engine::report::evaluate(&seq, &prepared, &EvalOptions { densities: false, ..EvalOptions::default() });
+    let (raw, nn) = (e.signals.gyro.raw.as_ref().expect("raw"), e.signals.gyro.nn.as_ref().expect("nn"));
+    eprintln!("gyro mean error RAW {:?} NN {:?}", raw.mean, nn.mean);
+    let aoe = &e.orientation.aoe_deg;
+    eprintln!("AOE RAW {:?} NN {:?}; AVE RAW {:?} NN {:?}", aoe.raw, aoe.nn, e.velocity.ave.raw, e.velocity.ave.nn);
+    // A regression guard well inside what the committed weights do (see README for the figures).
+    assert!(aoe.nn.expect("nn") < 0.25 * aoe.raw.expect("raw"), "gyro NN must cut the orientation drift");
+    let bias_raw: f64 = raw.mean.iter().map(|x| x.abs()).sum();
+    let bias_nn: f64 = nn.mean.iter().map(|x| x.abs()).sum();
+    assert!(bias_nn < 0.3 * bias_raw, "gyro NN must remove most of the bias: {bias_nn} of {bias_raw}");
+}

@@ -1,0 +1,379 @@
+//! The browser build end to end: `web/build.sh` builds `web/dist/`, a loopback HTTP server serves
+//! it, and headless Chromium (Debian's `chromium`, software WebGL2) loads the page, draws the app,
+//! and opens a EuRoC zip and an evaluation report through the page's `?open=<url>`.
+//!
+//! Chromium is driven through the DevTools protocol over a pipe, so the page runs in real time.
+//! The page publishes how far the app got as `data-*` attributes of `#driftlab-status`, which the
+//! tests read; the screenshot test checks the pixels the app drew.
+//!
+//! Without Chromium, or with `DRIFTLAB_SKIP_WEB=1`, each test prints SKIPPED with the reason.
+//! The wasm build goes to `$DRIFTLAB_WASM_TARGET_DIR`, else `wasm/` inside the target directory
+//! (a directory of its own: the outer `cargo test` holds the lock of the usual one).
+
+use std::collections::{HashMap, HashSet};
+use std::io::{BufRead as _, BufReader, Write as _};
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{self, Receiver};
+use std::sync::{Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
+use driftlab_engine::report::{evaluate, EvalOptions, Report};
+use driftlab_engine::{Prepared, Variant};
+use serde_json::{json, Value};
+
+fn workspace_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// Chromium, or `None` with the reason printed.
+fn chromium() -> Option<PathBuf> {
+    if std::env::var_os("DRIFTLAB_SKIP_WEB").is_some_and(|v| v != "0") {
+        eprintln!("SKIPPED: DRIFTLAB_SKIP_WEB is set");
+        return None;
+    }
+    let candidates = std::env::var_os("DRIFTLAB_CHROMIUM")
+        .map(PathBuf::from)
+        .into_iter()
+        .chain(["/usr/bin/chromium", "/usr/bin/chromium-browser", "/usr/bin/google-chrome"].into_iter().map(PathBuf::from));
+    for c in candidates {
+        if c.is_file() {
+            return Some(c);
+        }
+    }
+    eprintln!("SKIPPED: no Chromium (install Debian's `chromium`, or set DRIFTLAB_CHROMIUM)");
+    None
+}
+
+/// Builds `web/dist` once for all tests (panics with the build's output when it fails).
+fn web_dist() -> PathBuf {
+    static BUILT: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    let built = BUILT.get_or_init(|| {
+        let root = workspace_root();
+        let target = match std::env::var_os("DRIFTLAB_WASM_TARGET_DIR") {
+            Some(d) => PathBuf::from(d),
+            None => std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from).join("wasm"),
+        };
+        let output = Command::new("bash")
+            .arg(root.join("web/build.sh"))
+            .env("CARGO_TARGET_DIR", &target)
+            .current_dir(&root)
+            .output()
+            .map_err(|e| format!("cannot run web/build.sh: {e}"))?;
+        if !output.status.success() {
+            return Err(format!(
+                "web/build.sh failed ({}):\n{}\n{}",
+                output.status,
+                String::from_utf8_lossy(&output.stdout),
+                String::from_utf8_lossy(&output.stderr)
+            ));
+        }
+        eprintln!("{}", String::from_utf8_lossy(&output.stdout));
+        Ok(root.join("web/dist"))
+    });
+    match built {
+        Ok(dir) => dir.clone(),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+/// Serves `web_dist` at `/` and `fixtures` at `/fixtures/` on a loopback port, until the process ends.
+fn serve(web_dist: PathBuf, fixtures: PathBuf) -> SocketAddr {
+    let listener = TcpListener::bind("127.0.0.1:0").expect("a loopback port");
+    let addr = listener.local_addr().expect("bound");
+    std::thread::spawn(move || {
+        for stream in listener.incoming().flatten() {
+            let (web_dist, fixtures) = (web_dist.clone(), fixtures.clone());
+            std::thread::spawn(move || {
+                let _ = respond(stream, &web_dist, &fixtures);
+            });
+        }
+    });
+    addr
+}
+
+/// Answers one GET with a file, or 404.
+fn respond(mut stream: TcpStream, web_dist: &Path, fixtures: &Path) -> std::io::Result<()> {
+    let mut reader = BufReader::new(stream.try_clone()?);
+    let mut request = String::new();
+    reader.read_line(&mut request)?;
+    // Skip the headers.
+    let mut line = String::new();
+    while reader.read_line(&mut line)? > 2 {
+        line.clear();
+    }
+    let path = request.split_whitespace().nth(1).unwrap_or("/");
+    let path = path.split('?').next().unwrap_or("/");
+    let file = match path.strip_prefix("/fixtures/") {
+        Some(rel) => fixtures.join(rel),
+        None if path == "/" => web_dist.join("index.html"),
+        None => web_dist.join(path.trim_start_matches('/')),
+    };
+    let safe = !path.contains("..");
+    match std::fs::read(&file) {
+        Ok(body) if safe => {
+            let mime = match file.extension().and_then(|e| e.to_str()) {
+                Some("html") => "text/html; charset=utf-8",
+                Some("js") => "text/javascript",
+                Some("wasm") => "application/wasm",
+                Some("json") => "application/json",
+                Some("zip") => "application/zip",
+                _ => "application/octet-stream",
+            };
+            write!(stream, "HTTP/1.1 200 OK\r\nContent-Type: {mime}\r\nContent-Length: {}\r\nConnection: close\r\n\r\n", body.len())?;
+            stream.write_all(&body)
+        }
+        _ => stream.write_all(b"HTTP/1.1 404 Not Found\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"),
+    }
+}
+
+/// Headless Chromium driven through the DevTools protocol over a pipe (`--remote-debugging-pipe`:
+/// NUL-terminated JSON on file descriptors 3 and 4), so the page runs in real time with real
+/// animation frames, as in a user's browser.
+struct Browser {
+    child: Child,
+    to_browser: ChildStdin,
+    from_browser: Receiver<Value>,
+    next_id: u64,
+    session: String,
+    _profile: tempfile::TempDir,
+}
+
+impl Browser {
+    fn launch(chromium: &Path) -> Browser {
+        let profile = tempfile::tempdir().expect("a profile folder");
+        // bash hands the pipes to Chromium as descriptors 3 (commands in) and 4 (answers out).
+        let mut child = Command::new("bash")
+            .arg("-c")
+            .arg("exec \"$0\" \"$@\" 3<&0 4>&1 </dev/null >/dev/null 2>/dev/null")
+            .arg(chromium)
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--enable-unsafe-swiftshader",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--no-first-run",
+                "--hide-scrollbars",
+                "--window-size=1280,800",
+                "--remote-debugging-pipe",
+            ])
+            .arg(format!("--user-data-dir={}", profile.path().display()))
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("Chromium starts");
+        let to_browser = child.stdin.take().expect("piped");
+        let mut out = BufReader::new(child.stdout.take().expect("piped"));
+        let (tx, from_browser) = mpsc::channel();
+        std::thread::spawn(move || loop {
+            let mut message = Vec::new();
+            match out.read_until(0, &mut message) {
+                Ok(0) | Err(_) => return,
+                Ok(_) => {
+                    message.pop();
+                    if let Ok(v) = serde_json::from_slice::<Value>(&message) {
+                        if tx.send(v).is_err() {
+                            return;
+                        }
+                    }
+                }
+            }
+        });
+        let mut browser = Browser { child, to_browser, from_browser, next_id: 0, session: String::new(), _profile: profile };
+        let target = browser.call(None, "Target.createTarget", json!({ "url": "about:blank" }));
+        let target_id = target["targetId"].as_str().expect("a target").to_string();
+        let attached = browser.call(None, "Target.attachToTarget", json!({ "targetId": target_id, "flatten": true }));
+        browser.session = attached["sessionId"].as_str().expect("a session").to_string();
+        browser
+    }
+
+    /// Sends `method` (to the page when `session` is given) and waits for its answer.
+    fn call(&mut self, session: Option<&str>, method: &str, params: Value) -> Value {
+        self.next_id += 1;
+        let id = self.next_id;
+        let mut message = json!({ "id": id, "method": method, "params": params });
+        if let Some(s) = session {
+            message["sessionId"] = json!(s);
+        }
+        let mut bytes = serde_json::to_vec(&message).expect("JSON");
+        bytes.push(0);
+        self.to_browser.write_all(&bytes).and_then(|()| self.to_browser.flush()).expect("Chromium reads its pipe");
+        loop {
+            let answer = self.from_browser.recv_timeout(Duration::from_secs(120)).unwrap_or_else(|e| panic!("no answer to {method}: {e}"));
+            if answer["id"].as_u64() == Some(id) {
+                assert!(answer.get("error").is_none(), "{method} failed: {}", answer["error"]);
+                return answer["result"].clone();
+            }
+        }
+    }
+
+    fn page(&mut self, method: &str, params: Value) -> Value {
+        let session = self.session.clone();
+        self.call(Some(&session), method, params)
+    }
+
+    fn navigate(&mut self, url: &str) {
+        // The page's viewport exactly 1280 × 800 CSS pixels at scale 1 (the window has a frame).
+        self.page("Emulation.setDeviceMetricsOverride", json!({ "width": 1280, "height": 800, "deviceScaleFactor": 1, "mobile": false }));
+        self.page("Page.enable", json!({}));
+        self.page("Page.navigate", json!({ "url": url }));
+    }
+
+    /// The `data-*` attributes of `#driftlab-status`, as the page has them now.
+    fn status(&mut self) -> HashMap<String, String> {
+        let expression = "JSON.stringify(Object.assign({}, document.getElementById('driftlab-status')?.dataset ?? {}))";
+        let result = self.page("Runtime.evaluate", json!({ "expression": expression, "returnByValue": true }));
+        let text = result["result"]["value"].as_str().unwrap_or("{}").to_string();
+        serde_json::from_str(&text).unwrap_or_default()
+    }
+
+    /// Polls the page until the app has loaded something and is idle, or reported an error.
+    fn wait_until_ready(&mut self, timeout: Duration) -> HashMap<String, String> {
+        let start = Instant::now();
+        loop {
+            let status = self.status();
+            let loaded = status.get("sequences").is_some_and(|s| !s.is_empty()) && status.get("busy").is_some_and(|b| b == "false");
+            let failed = status.get("errors").is_some_and(|e| e != "0");
+            if loaded || failed || start.elapsed() > timeout {
+                return status;
+            }
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+
+    /// A PNG of the page as it is now.
+    fn screenshot(&mut self) -> Vec<u8> {
+        let shot = self.page("Page.captureScreenshot", json!({ "format": "png" }));
+        base64_decode(shot["data"].as_str().expect("PNG data"))
+    }
+}
+
+impl Drop for Browser {
+    fn drop(&mut self) {
+        let _ = self.to_browser.write_all(b"{\"id\":0,\"method\":\"Browser.close\"}\0");
+        let _ = self.to_browser.flush();
+        std::thread::sleep(Duration::from_millis(300));
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn base64_decode(text: &str) -> Vec<u8> {
+    let value = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        _ => 63,
+    };
+    let digits: Vec<u8> = text.bytes().filter(|&c| c != b'=' && !c.is_ascii_whitespace()).map(value).collect();
+    let mut out = Vec::with_capacity(digits.len() * 3 / 4);
+    for chunk in digits.chunks(4) {
+        let n = chunk.iter().enumerate().fold(0u32, |acc, (i, &d)| acc | (u32::from(d) << (18 - 6 * i)));
+        out.extend_from_slice(&n.to_be_bytes()[1..chunk.len()]);
+    }
+    out
+}
+
+/// Opens `url` in a fresh browser (one at a time: each wants the CPU for software rendering) and
+/// waits until the app is ready; returns its status and, with `screenshot`, a PNG.
+fn open_page(chromium: &Path, url: &str, screenshot: bool) -> (HashMap<String, String>, Option<Vec<u8>>) {
+    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut browser = Browser::launch(chromium);
+    browser.navigate(url);
+    let status = browser.wait_until_ready(Duration::from_secs(300));
+    let png = screenshot.then(|| {
+        // A few more frames, so that the plots have settled their bounds.
+        std::thread::sleep(Duration::from_millis(1500));
+        browser.screenshot()
+    });
+    (status, png)
+}
+
+fn fixtures() -> (tempfile::TempDir, String) {
+    let dir = tempfile::tempdir().expect("a fixtures folder");
+    let config = SyntheticConfig::default_set().remove(0);
+    let seq = synthetic::generate(&config);
+    // A EuRoC-layout zip of one synthetic flight, the way EuRoC ships them: a folder holding mav0/.
+    let flight = dir.path().join("unzipped");
+    driftlab_engine::dataset::write_euroc(&seq, &flight).expect("write EuRoC");
+    let mut writer = zip::ZipWriter::new(std::fs::File::create(dir.path().join("web_flight.zip")).expect("create zip"));
+    for rel in ["mav0/imu0/data.csv", "mav0/state_groundtruth_estimate0/data.csv"] {
+        writer.start_file(format!("web_flight/{rel}"), zip::write::SimpleFileOptions::default()).expect("zip entry");
+        writer.write_all(&std::fs::read(flight.join(rel)).expect("written above")).expect("zip write");
+    }
+    writer.finish().expect("zip finish");
+    // An evaluation report as `driftlab eval --json` writes it.
+    let prepared = Prepared::new(&seq).expect("synthetic flights prepare");
+    let report = Report { sequences: vec![evaluate(&seq, &prepared, &EvalOptions::default())] };
+    std::fs::write(dir.path().join("report.json"), serde_json::to_vec_pretty(&report).expect("serialise")).expect("write report");
+    (dir, seq.name)
+}
+
+/// Colours within `tolerance` of `target` per channel.
+fn count_near(image: &image::RgbaImage, target: [u8; 3], tolerance: i32) -> usize {
+    image.pixels().filter(|p| (0..3).all(|c| (i32::from(p[c]) - i32::from(target[c])).abs() <= tolerance)).count()
+}
+
+#[test]
+fn the_web_app_draws_the_synthetic_flights() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let (status, png) = open_page(&chromium, &format!("http://{addr}/index.html"), true);
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    let names: Vec<&str> = status.get("sequences").map(|s| s.split(',').collect()).unwrap_or_default();
+    assert_eq!(names.len(), 5, "the default is five synthetic flights: {status:?}");
+    let first_frame_ms: f64 = status.get("firstFrameMs").and_then(|s| s.parse().ok()).expect("a first frame");
+    eprintln!("first frame {first_frame_ms} ms after navigation; flights evaluated and drawn at {:?} ms", status.get("readyMs"));
+
+    // The screenshot shows the app, not a blank page: many colours, and the variants' own.
+    let png = png.expect("a screenshot");
+    if let Some(keep) = std::env::var_os("DRIFTLAB_WEB_SCREENSHOT") {
+        std::fs::write(keep, &png).expect("keep the screenshot");
+    }
+    let image = image::load_from_memory(&png).expect("Chromium's screenshot is a PNG").to_rgba8();
+    assert_eq!((image.width(), image.height()), (1280, 800));
+    let colours: HashSet<[u8; 3]> = image.pixels().map(|p| [p[0] >> 3, p[1] >> 3, p[2] >> 3]).collect();
+    assert!(colours.len() > 100, "only {} distinct colours: a blank or unstyled page", colours.len());
+    for v in [Variant::Raw, Variant::Pb, Variant::Pgt] {
+        let n = count_near(&image, driftlab_engine::style::variant_rgb_on(v, false), 12);
+        assert!(n > 200, "{} drawn in {n} pixels only: the signals figure is missing", v.label());
+    }
+}
+
+#[test]
+fn the_web_app_opens_a_euroc_zip_from_the_page() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let (status, _) = open_page(&chromium, &format!("http://{addr}/index.html?open=/fixtures/web_flight.zip"), false);
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    assert_eq!(status.get("sequences").map(String::as_str), Some("web_flight"), "{status:?}");
+}
+
+#[test]
+fn the_web_app_opens_an_evaluation_report() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, name) = fixtures();
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let (status, _) = open_page(&chromium, &format!("http://{addr}/index.html?open=/fixtures/report.json"), false);
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    assert_eq!(status.get("sequences").map(String::as_str), Some(name.as_str()), "{status:?}");
+}
+
+#[test]
+fn a_missing_file_is_reported_on_the_page() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let (status, _) = open_page(&chromium, &format!("http://{addr}/index.html?open=/fixtures/absent.zip"), false);
+    assert_eq!(status.get("errors").map(String::as_str), Some("1"), "{status:?}");
+    assert!(status.get("errorText").is_some_and(|t| t.contains("absent.zip") && t.contains("404")), "{status:?}");
+}

@@ -1,0 +1,69 @@
+#!/usr/bin/env bash
+# Builds the browser version of driftlab into web/dist/: index.html, driftlab.js, driftlab_bg.wasm.
+#
+# The same app as the desktop, compiled to WebAssembly without features `torch` and `rerun`
+# (libtorch and the Rerun SDK do not exist in a browser). Idempotent: installs the wasm32 target
+# and wasm-bindgen-cli (at exactly the version of the wasm-bindgen crate in Cargo.lock, into
+# .tools/wasm-bindgen) only when missing. Compiled output goes to CARGO_TARGET_DIR when set.
+#
+# Environment:
+#   CARGO_TARGET_DIR   where cargo builds (default: the workspace's target/)
+#   WASM_OPT           path of binaryen's wasm-opt; when set (or wasm-opt is on PATH, or in
+#                      .tools/binaryen), the wasm is also optimised for size with -Oz
+#   DRIFTLAB_WASM_OPT  set to 0 to skip wasm-opt even when it is available
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+target_dir="${CARGO_TARGET_DIR:-$root/target}"
+dist="$root/web/dist"
+
+# 1. The wasm32 target.
+if command -v rustup >/dev/null; then
+  rustup target list --installed | grep -qx wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
+fi
+
+# 2. wasm-bindgen-cli at the version of the wasm-bindgen crate in Cargo.lock (the two must match).
+version="$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/version = |"/, ""); print; exit }' Cargo.lock)"
+if [ -z "$version" ]; then
+  echo "web/build.sh: no wasm-bindgen in Cargo.lock" >&2
+  exit 1
+fi
+bindgen="$root/.tools/wasm-bindgen/bin/wasm-bindgen"
+if [ "$("$bindgen" --version 2>/dev/null || true)" != "wasm-bindgen $version" ]; then
+  echo "installing wasm-bindgen-cli $version into .tools/wasm-bindgen"
+  # Not --locked: the CLI's own lock file does not build with this toolchain.
+  cargo install --quiet --force --root "$root/.tools/wasm-bindgen" wasm-bindgen-cli --version "$version"
+fi
+
+# 3. The app for the browser.
+cargo build --release --target wasm32-unknown-unknown -p driftlab --bin driftlab --no-default-features
+wasm="$target_dir/wasm32-unknown-unknown/release/driftlab.wasm"
+
+# 4. JavaScript bindings, and the page.
+rm -rf "$dist"
+mkdir -p "$dist"
+"$bindgen" --target web --no-typescript --out-dir "$dist" "$wasm"
+cp "$root/web/index.html" "$dist/index.html"
+
+# 5. Optionally, binaryen's size optimiser.
+wasm_opt="${WASM_OPT:-}"
+if [ -z "$wasm_opt" ]; then
+  for candidate in "$(command -v wasm-opt || true)" "$root/.tools/binaryen/node_modules/.bin/wasm-opt"; do
+    if [ -n "$candidate" ] && [ -x "$candidate" ]; then
+      wasm_opt="$candidate"
+      break
+    fi
+  done
+fi
+if [ -n "$wasm_opt" ] && [ "${DRIFTLAB_WASM_OPT:-1}" != 0 ]; then
+  before=$(stat -c %s "$dist/driftlab_bg.wasm")
+  "$wasm_opt" -Oz --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext --enable-mutable-globals \
+    --enable-reference-types --enable-multivalue "$dist/driftlab_bg.wasm" -o "$dist/driftlab_bg.opt.wasm"
+  mv "$dist/driftlab_bg.opt.wasm" "$dist/driftlab_bg.wasm"
+  echo "wasm-opt -Oz: $before -> $(stat -c %s "$dist/driftlab_bg.wasm") bytes"
+fi
+
+size=$(stat -c %s "$dist/driftlab_bg.wasm")
+gz=$(gzip -9 -c "$dist/driftlab_bg.wasm" | wc -c)
+echo "web/dist: driftlab_bg.wasm $((size / 1024)) KiB ($((gz / 1024)) KiB gzipped); serve with: make serve-web"
