@@ -8,9 +8,10 @@ TORCH_VERSION := 2.13.0
 RERUN_VERSION := 0.36.3
 LIBTORCH := .libtorch/torch/lib/libtorch_cpu.so
 RERUN := .tools/rerun/bin/rerun
-APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libvulkan1 libxkbcommon-x11-0 libgl1 xvfb xauth xdotool imagemagick
+APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libvulkan1 libxkbcommon-x11-0 libgl1 xvfb xauth xdotool imagemagick chromium
 
-.PHONY: run test setup apt bench lint clean-tools
+.PHONY: run test setup apt bench lint web serve-web clean-tools
+WEB_PORT ?= 8080
 
 ## The app on the built-in default (synthetic flights).
 run: setup
@@ -28,9 +29,18 @@ lint: setup
 	cargo fmt --all -- --check
 	cargo clippy --workspace --all-targets -- -D warnings
 
+## The browser build: web/dist/ (index.html, driftlab.js, driftlab_bg.wasm); no libtorch, no Rerun.
+web: apt
+	bash web/build.sh
+
+## Serves the browser build on http://127.0.0.1:$(WEB_PORT)/.
+serve-web: web
+	@echo "driftlab in the browser: http://127.0.0.1:$(WEB_PORT)/"
+	$(PYTHON) -m http.server $(WEB_PORT) --bind 127.0.0.1 --directory web/dist
+
 setup: apt $(LIBTORCH) $(RERUN)
 
-## System packages (software Vulkan for headless rendering, Xvfb for the window test).
+## System packages (software Vulkan for headless rendering, Xvfb for the window test, Chromium for the web test).
 apt:
 	@missing=$$(for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	if [ -n "$$missing" ]; then \

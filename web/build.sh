@@ -8,9 +8,9 @@
 #
 # Environment:
 #   CARGO_TARGET_DIR   where cargo builds (default: the workspace's target/)
-#   WASM_OPT           path of binaryen's wasm-opt; when set (or wasm-opt is on PATH, or in
-#                      .tools/binaryen), the wasm is also optimised for size with -Oz
-#   DRIFTLAB_WASM_OPT  set to 0 to skip wasm-opt even when it is available
+#   DRIFTLAB_WASM_OPT  set to 1 to shrink the wasm with binaryen's wasm-opt -Oz (about a quarter
+#                      smaller raw, a tenth smaller gzipped; minutes with npm's JavaScript build)
+#   WASM_OPT           path of wasm-opt (default: on PATH, else .tools/binaryen from npm `binaryen`)
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -47,16 +47,12 @@ mkdir -p "$dist"
 cp "$root/web/index.html" "$dist/index.html"
 
 # 5. Optionally, binaryen's size optimiser.
-wasm_opt="${WASM_OPT:-}"
-if [ -z "$wasm_opt" ]; then
-  for candidate in "$(command -v wasm-opt || true)" "$root/.tools/binaryen/node_modules/.bin/wasm-opt"; do
-    if [ -n "$candidate" ] && [ -x "$candidate" ]; then
-      wasm_opt="$candidate"
-      break
-    fi
-  done
-fi
-if [ -n "$wasm_opt" ] && [ "${DRIFTLAB_WASM_OPT:-1}" != 0 ]; then
+if [ "${DRIFTLAB_WASM_OPT:-0}" = 1 ]; then
+  wasm_opt="${WASM_OPT:-$(command -v wasm-opt || true)}"
+  if [ -z "$wasm_opt" ]; then
+    wasm_opt="$root/.tools/binaryen/node_modules/.bin/wasm-opt"
+    [ -x "$wasm_opt" ] || npm install --silent --no-audit --no-fund --prefix "$root/.tools/binaryen" binaryen
+  fi
   before=$(stat -c %s "$dist/driftlab_bg.wasm")
   "$wasm_opt" -Oz --enable-bulk-memory --enable-nontrapping-float-to-int --enable-sign-ext --enable-mutable-globals \
     --enable-reference-types --enable-multivalue "$dist/driftlab_bg.wasm" -o "$dist/driftlab_bg.opt.wasm"

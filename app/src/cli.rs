@@ -87,6 +87,10 @@ struct BenchArgs {
     /// A EuRoC sequence with IMU and ground truth (for example V1_01_easy).
     #[arg(long)]
     dataset: Option<PathBuf>,
+    /// Also time the calibrators of this folder: inference on the whole sequence, seconds per training epoch.
+    #[cfg(feature = "torch")]
+    #[arg(long)]
+    calib: Option<PathBuf>,
     /// Longest synthetic flight, minutes (timed at 1/8, 1/4, 1/2 and all of it).
     #[arg(long, default_value_t = 60.0)]
     minutes: f64,
@@ -146,7 +150,9 @@ pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
     let result = match command {
         Command::Eval(args) => eval(&args),
         Command::Bench(args) if args.ui => crate::ui::bench::run(args.frames),
-        Command::Bench(args) => crate::bench::run(heap, args.dataset.as_deref(), args.minutes, args.repeat),
+        Command::Bench(args) => {
+            crate::bench::run(heap, args.dataset.as_deref(), args.minutes, args.repeat).and_then(|()| bench_calib(&args))
+        }
         Command::Open(args) => crate::ui::run_native(args.paths),
         Command::Export(args) => crate::ui::export_cmd::run(&args),
         #[cfg(feature = "rerun")]
@@ -166,6 +172,19 @@ fn finish(result: Result<()>) -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+#[cfg(feature = "torch")]
+fn bench_calib(args: &BenchArgs) -> Result<()> {
+    match &args.calib {
+        Some(dir) => crate::train::bench(dir, args.dataset.as_deref(), args.repeat),
+        None => Ok(()),
+    }
+}
+
+#[cfg(not(feature = "torch"))]
+fn bench_calib(_: &BenchArgs) -> Result<()> {
+    Ok(())
 }
 
 /// Loads what the arguments name, printing what was skipped or failed.

@@ -81,7 +81,14 @@ impl TrainObserver for Progress {
         let val = r.validation_loss.map_or(String::new(), |v| format!(" val {v:.5}"));
         self.bar.set_message(format!("lr {:.4} loss {:.5}{val} best {:.5} @{}", r.learning_rate, r.train_loss, r.best_loss, r.best_epoch));
         if let Some(v) = r.validation_loss {
-            self.bar.println(format!("epoch {:>5}: loss {:.5}, validation {v:.5}, {:.2} s/epoch", r.epoch, r.train_loss, r.elapsed_s / r.epoch as f64));
+            let line =
+                format!("epoch {:>5}: loss {:.5}, validation {v:.5}, {:.2} s/epoch", r.epoch, r.train_loss, r.elapsed_s / r.epoch as f64);
+            // A hidden bar (standard error not a terminal) prints nothing: logs still get the figures.
+            if self.bar.is_hidden() {
+                eprintln!("{line}");
+            } else {
+                self.bar.println(line);
+            }
         }
     }
     fn cancelled(&self) -> bool {
@@ -148,7 +155,8 @@ pub fn main(args: &TrainArgs) -> Result<()> {
     }
     let gyro_dir = args.out.join(Sensor::Gyro.key());
     let gyro = if sensor == Sensor::Acc && !args.raw_gyro && gyro_dir.is_dir() {
-        let g = SensorCalibrator::load(&gyro_dir, Sensor::Gyro).with_context(|| format!("loading the gyroscope calibrator {}", gyro_dir.display()))?;
+        let g = SensorCalibrator::load(&gyro_dir, Sensor::Gyro)
+            .with_context(|| format!("loading the gyroscope calibrator {}", gyro_dir.display()))?;
         eprintln!("the accelerometer network reads the angular rate calibrated by {}", gyro_dir.display());
         Some(g)
     } else {
@@ -204,3 +212,56 @@ pub fn main(args: &TrainArgs) -> Result<()> {
 fn tch_cuda() -> bool {
     calib::cuda_available()
 }
+
+/// `driftlab bench --calib DIR`: inference on a whole sequence (both networks, 1 and 2 libtorch
+/// threads) and seconds per training epoch of each network, on `dataset` or a synthetic flight
+/// of EuRoC length.
+pub fn bench(dir: &Path, dataset: Option<&Path>, repeat: usize) -> Result<()> {
+    use driftlab_engine::dataset::{self, synthetic, LoadOptions};
+    use driftlab_engine::Prepared;
+    use std::time::{Duration, Instant};
+
+    let seq = match dataset {
+        Some(path) => dataset::load_sequence(path, &LoadOptions::default()).with_context(|| format!("loading {}", path.display()))?,
+        None => synthetic::generate(&synthetic::SyntheticConfig { duration_s: 145.6, ..synthetic::SyntheticConfig::adis16448(1) }),
+    };
+    let calibrators = Calibrators::load(dir).with_context(|| format!("loading calibrators from {}", dir.display()))?;
+    let prepared = Prepared::new(&seq)?;
+    let networks = [calibrators.gyro.is_some(), calibrators.acc.is_some()].iter().filter(|&&b| b).count();
+    for threads in [1, 2] {
+        calib::set_threads(threads);
+        let mut best = Duration::MAX;
+        for _ in 0..repeat.max(1) {
+            let mut p = prepared.clone();
+            let start = Instant::now();
+            calibrators.apply(&mut p)?;
+            best = best.min(start.elapsed());
+        }
+        println!(
+            "calibrate {} ({} samples, {networks} networks, {threads} libtorch thread{}): {:.1} ms",
+            seq.name,
+            prepared.aligned.len(),
+            if threads == 1 { "" } else { "s" },
+            best.as_secs_f64() * 1e3
+        );
+    }
+    calib::set_threads(2);
+    let tmp = tempfile::tempdir().context("temporary folder")?;
+    for sensor in [Sensor::Gyro, Sensor::Acc] {
+        let config = TrainConfig { epochs: 6, validate_every: 1000, ..TrainConfig::default() };
+        let gyro = if sensor == Sensor::Acc { calibrators.gyro.as_ref() } else { None };
+        let out = tmp.path().join(sensor.key());
+        let meta = calib::train(sensor, &Architecture::for_sensor(sensor), std::slice::from_ref(&seq), &[], gyro, &config, &out, &Silent)?;
+        println!(
+            "train {} on {} (window {} samples, batch 1, 2 threads): {:.3} s per epoch",
+            sensor.key(),
+            seq.name,
+            meta.training.window,
+            meta.training_time_s / meta.epochs as f64
+        );
+    }
+    Ok(())
+}
+
+struct Silent;
+impl TrainObserver for Silent {}

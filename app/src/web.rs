@@ -49,7 +49,14 @@ async fn run() -> Result<(), String> {
                 let mut app = DriftlabApp::new(settings);
                 app.set_repaint(cc.egui_ctx.clone());
                 inbox::set_repaint(&cc.egui_ctx);
-                Ok(Box::new(WebApp { app, frames: 0, load_default: open_url.is_none(), status: String::new() }))
+                Ok(Box::new(WebApp {
+                    app,
+                    frames: 0,
+                    load_default: open_url.is_none(),
+                    status: String::new(),
+                    shown: None,
+                    settle_frames: 0,
+                }))
             }),
         )
         .await
@@ -70,6 +77,10 @@ struct WebApp {
     frames: u64,
     load_default: bool,
     status: String,
+    /// What was drawn: the view, the selected sequence and a sum of the loaded sequences' ids.
+    shown: Option<(state::ViewKind, usize, u64)>,
+    /// Frames still to draw after `shown` changed.
+    settle_frames: u8,
 }
 
 impl eframe::App for WebApp {
@@ -79,6 +90,18 @@ impl eframe::App for WebApp {
         }
         eframe::App::ui(&mut self.app, ui, frame);
         self.frames += 1;
+        // A plot shown for the first time decimates its lines for last frame's bounds: draw a few
+        // more frames after the view or the data changed, so that it settles without waiting
+        // for the pointer to move (a browser repaints only on input or request).
+        let shown = (self.app.settings.view, self.app.selected, self.app.workspace.entries.iter().map(|e| e.id).sum());
+        if self.shown != Some(shown) {
+            self.shown = Some(shown);
+            self.settle_frames = 3;
+        }
+        if self.settle_frames > 0 {
+            self.settle_frames -= 1;
+            ui.ctx().request_repaint();
+        }
         if self.frames == 1 {
             ui.ctx().request_repaint();
             if let Some(loading) = element(LOADING_ID) {
@@ -121,6 +144,20 @@ impl WebApp {
             set("data-ready-ms", &format!("{now_ms:.0}"));
         }
     }
+}
+
+/// Hands `bytes` to the browser as a download named `name` (where the desktop app writes a file).
+pub fn download(name: &str, bytes: &[u8]) -> Result<(), String> {
+    let js = |e: wasm_bindgen::JsValue| e.as_string().unwrap_or_else(|| format!("{e:?}"));
+    let document = web_sys::window().and_then(|w| w.document()).ok_or("no document")?;
+    let parts = js_sys::Array::of1(&js_sys::Uint8Array::from(bytes));
+    let blob = web_sys::Blob::new_with_u8_array_sequence(&parts).map_err(js)?;
+    let url = web_sys::Url::create_object_url_with_blob(&blob).map_err(js)?;
+    let link: web_sys::HtmlAnchorElement = document.create_element("a").map_err(js)?.dyn_into().map_err(|_| "no <a> element")?;
+    link.set_href(&url);
+    link.set_download(name);
+    link.click();
+    web_sys::Url::revoke_object_url(&url).map_err(js)
 }
 
 fn element(id: &str) -> Option<web_sys::Element> {

@@ -51,10 +51,26 @@ fn markdown_latex_and_csv_tables() {
     let tmp = tempfile::tempdir().expect("tmp");
     let csv = tmp.path().join("tables");
     let tex = tmp.path().join("tables.tex");
-    let out = driftlab(&["eval", "--synthetic", "--markdown", "-", "--csv", csv.to_str().expect("utf-8"), "--latex", tex.to_str().expect("utf-8")]);
+    let out = driftlab(&[
+        "eval",
+        "--synthetic",
+        "--markdown",
+        "-",
+        "--csv",
+        csv.to_str().expect("utf-8"),
+        "--latex",
+        tex.to_str().expect("utf-8"),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let md = String::from_utf8(out.stdout).expect("utf-8");
-    for heading in ["Signal error, angular rate", "Absolute velocity error (AVE)", "Absolute orientation error (AOE)", "ATE), first 60 s", "RTE) by window", "Mean provided biases"] {
+    for heading in [
+        "Signal error, angular rate",
+        "Absolute velocity error (AVE)",
+        "Absolute orientation error (AOE)",
+        "ATE), first 60 s",
+        "RTE) by window",
+        "Mean provided biases",
+    ] {
         assert!(md.contains(heading), "missing {heading}");
     }
     assert!(md.contains("the paper's tables print PGT − X"), "sign convention in the caption");

@@ -12,9 +12,9 @@ pub mod error;
 pub mod kinematics;
 pub mod metrics;
 pub mod progress;
-pub mod report;
 #[cfg(feature = "rerun")]
 pub mod record;
+pub mod report;
 pub mod signals;
 pub mod style;
 

@@ -9,7 +9,8 @@ use driftlab_engine::dataset::{self, GroundTruthKind, LoadOptions};
 use driftlab_engine::progress::{CancelFlag, Silent};
 use driftlab_engine::{Error, Prepared, Sensor, Variant};
 
-const IMU_HEADER: &str = "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
+const IMU_HEADER: &str =
+    "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n";
 
 fn short_flight(seed: u64) -> driftlab_engine::Sequence {
     let mut seq = generate(&SyntheticConfig { duration_s: 4.0, ..SyntheticConfig::adis16448(seed) });
@@ -230,14 +231,33 @@ fn pose_only_ground_truth_derives_velocity_and_has_no_pb() {
     let tum: String = (0..gt.timestamp_ns.len())
         .map(|i| {
             let (p, q) = (gt.position_in_world[i], gt.world_from_imu[i]);
-            format!("{}.{:09} {} {} {} {} {} {} {}\n", gt.timestamp_ns[i] / 1_000_000_000, gt.timestamp_ns[i] % 1_000_000_000, p.x, p.y, p.z, q.i, q.j, q.k, q.w)
+            format!(
+                "{}.{:09} {} {} {} {} {} {} {}\n",
+                gt.timestamp_ns[i] / 1_000_000_000,
+                gt.timestamp_ns[i] % 1_000_000_000,
+                p.x,
+                p.y,
+                p.z,
+                q.i,
+                q.j,
+                q.k,
+                q.w
+            )
         })
         .collect();
     std::fs::write(state.join("poses.txt"), format!("# timestamp(s) tx ty tz qx qy qz qw\n{tum}")).expect("write");
     let seq = load(&dir).expect("loads");
     assert_eq!(seq.ground_truth.kind, GroundTruthKind::PoseOnly);
     assert!(seq.ground_truth.gyro_bias.is_none());
-    let worst = seq.ground_truth.velocity_in_world.iter().zip(&gt.velocity_in_world).skip(40).take(3000).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    let worst = seq
+        .ground_truth
+        .velocity_in_world
+        .iter()
+        .zip(&gt.velocity_in_world)
+        .skip(40)
+        .take(3000)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
     // A quadratic fit over ±h is biased by jerk·h²/10 on a cubic path: about 2 mm/s here.
     assert!(worst < 5e-3, "derived velocity off by {worst} m/s");
     let p = Prepared::new(&seq).expect("aligns");

@@ -7,12 +7,7 @@ use driftlab_engine::report::{evaluate, EvalOptions};
 use driftlab_engine::{Prepared, Sensor, Variant, Vec3};
 
 fn ideal(seed: u64, duration_s: f64) -> SyntheticConfig {
-    SyntheticConfig {
-        duration_s,
-        gyro: SensorErrors::IDEAL,
-        acc: SensorErrors::IDEAL,
-        ..SyntheticConfig::adis16448(seed)
-    }
+    SyntheticConfig { duration_s, gyro: SensorErrors::IDEAL, acc: SensorErrors::IDEAL, ..SyntheticConfig::adis16448(seed) }
 }
 
 #[test]

@@ -18,7 +18,19 @@ fn every_recording_loads() {
     let names: Vec<&str> = loaded.sequences.iter().map(|s| s.name.as_str()).collect();
     assert_eq!(
         names,
-        ["MH_01_easy", "MH_02_easy", "MH_03_medium", "MH_04_difficult", "MH_05_difficult", "V1_01_easy", "V1_02_medium", "V1_03_difficult", "V2_01_easy", "V2_02_medium", "V2_03_difficult"]
+        [
+            "MH_01_easy",
+            "MH_02_easy",
+            "MH_03_medium",
+            "MH_04_difficult",
+            "MH_05_difficult",
+            "V1_01_easy",
+            "V1_02_medium",
+            "V1_03_difficult",
+            "V2_01_easy",
+            "V2_02_medium",
+            "V2_03_difficult"
+        ]
     );
     let get = |name: &str| loaded.sequences.iter().find(|s| s.name == name).expect("present");
 
@@ -93,7 +105,8 @@ fn real_figures_are_physically_sensible() {
 fn v2_02_accelerometer_bias_is_flagged_as_an_outlier() {
     let Some(dir) = euroc_dir() else { return };
     let loaded = dataset::load(&dir, &LoadOptions::default(), &Silent).expect("loads");
-    let report = Report::evaluate(&loaded.sequences, &EvalOptions { densities: false, curves: false }, &mut |_, _| Ok(()), &Silent).expect("evaluates");
+    let report = Report::evaluate(&loaded.sequences, &EvalOptions { densities: false, curves: false }, &mut |_, _| Ok(()), &Silent)
+        .expect("evaluates");
     let flagged: Vec<(&str, Vec<&String>)> =
         report.sequences.iter().filter(|e| e.biases.outlier).map(|e| (e.name.as_str(), e.biases.outlier_axes.keys().collect())).collect();
     assert!(flagged.iter().any(|(name, axes)| *name == "V2_02_medium" && axes.iter().any(|a| *a == "acc.x")), "{flagged:?}");

@@ -62,7 +62,7 @@ fn clicking_a_time_plot_moves_the_cursor_and_play_advances_it() {
     h.run_steps(4);
     assert_eq!(h.state().cursor.t_s, 0.0);
     // The middle of the first signals plot (right of the sequence list, under the key).
-    let pos = egui::pos2(620.0, 300.0);
+    let pos = egui::pos2(400.0, 300.0);
     h.hover_at(pos);
     h.run_steps(1);
     h.event(egui::Event::PointerButton { pos, button: egui::PointerButton::Primary, pressed: true, modifiers: Default::default() });
@@ -72,7 +72,7 @@ fn clicking_a_time_plot_moves_the_cursor_and_play_advances_it() {
     let t = h.state().cursor.t_s;
     assert!(t > 1.0 && t < 40.0, "cursor moved into the flight: {t}");
     // Dragging to the right moves it later.
-    let to = egui::pos2(760.0, 300.0);
+    let to = egui::pos2(560.0, 300.0);
     h.event(egui::Event::PointerButton { pos, button: egui::PointerButton::Primary, pressed: true, modifiers: Default::default() });
     h.run_steps(1);
     h.event(egui::Event::PointerMoved(to));
@@ -80,7 +80,7 @@ fn clicking_a_time_plot_moves_the_cursor_and_play_advances_it() {
     h.event(egui::Event::PointerButton { pos: to, button: egui::PointerButton::Primary, pressed: false, modifiers: Default::default() });
     h.run_steps(2);
     let t2 = h.state().cursor.t_s;
-    assert!(t2 > t + 1.0, "drag moved the cursor from {t} to {t2}");
+    assert!(t2 > t + 1.0 && t2 < 39.0, "drag moved the cursor from {t} to {t2}");
     // Play advances the cursor frame by frame.
     h.get_by_label("▶ Play").click();
     h.run_steps(8);
@@ -131,7 +131,8 @@ fn a_bad_file_shows_its_line_and_reason_and_does_not_crash() {
     let seq = dir.path().join("broken_seq");
     std::fs::create_dir_all(seq.join("mav0/imu0")).expect("mkdir");
     std::fs::create_dir_all(seq.join("mav0/state_groundtruth_estimate0")).expect("mkdir");
-    std::fs::write(seq.join("mav0/imu0/data.csv"), "#timestamp,wx,wy,wz,ax,ay,az\n1000,0,0,0,0,0,9.8\n2000,0,zero,0,0,0,9.8\n").expect("write");
+    std::fs::write(seq.join("mav0/imu0/data.csv"), "#timestamp,wx,wy,wz,ax,ay,az\n1000,0,0,0,0,0,9.8\n2000,0,zero,0,0,0,9.8\n")
+        .expect("write");
     std::fs::write(seq.join("mav0/state_groundtruth_estimate0/data.csv"), "#t\n").expect("write");
     let mut app = DriftlabApp::new(Settings::default());
     app.open_paths(vec![seq.clone(), dir.path().join("no_such_folder")]);

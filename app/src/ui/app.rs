@@ -126,6 +126,9 @@ pub struct DriftlabApp {
     rerun_job: Option<Job<anyhow::Result<String>>>,
     /// Where the window's context is, to wake it from workers.
     repaint: Option<egui::Context>,
+    /// Frames still to draw after new data or input: plots decimate for the range they showed
+    /// the frame before, so a change needs one more frame to settle.
+    settle_frames: u8,
 }
 
 impl DriftlabApp {
@@ -145,6 +148,7 @@ impl DriftlabApp {
             job: None,
             rerun_job: None,
             repaint: None,
+            settle_frames: 0,
         }
     }
 
@@ -308,6 +312,7 @@ impl DriftlabApp {
             return;
         }
         self.workspace.add(opened.sequences);
+        self.settle_frames = 3;
         let want = if select_first || keep.is_none() { first } else { keep };
         let want = want.or_else(|| self.settings.selected.clone());
         if let Some(name) = want {
@@ -331,7 +336,11 @@ impl DriftlabApp {
             self.settings.selected = Some(d.name().to_string());
         }
         self.cursor.advance(f64::from(dt));
-        if self.cursor.playing || self.busy() {
+        if ctx.input(|i| !i.events.is_empty() || i.pointer.is_decidedly_dragging()) {
+            self.settle_frames = self.settle_frames.max(2);
+        }
+        if self.cursor.playing || self.busy() || self.settle_frames > 0 {
+            self.settle_frames = self.settle_frames.saturating_sub(1);
             ctx.request_repaint();
         }
         if !ctx.egui_wants_keyboard_input() && ctx.input(|i| i.key_pressed(egui::Key::Space)) {
@@ -359,7 +368,8 @@ impl DriftlabApp {
 
     #[cfg(not(target_arch = "wasm32"))]
     fn take_dropped_files(&mut self, ctx: &egui::Context) {
-        let dropped: Vec<PathBuf> = ctx.input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).filter(|p| !p.as_os_str().is_empty()).collect());
+        let dropped: Vec<PathBuf> =
+            ctx.input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).filter(|p| !p.as_os_str().is_empty()).collect());
         if !dropped.is_empty() {
             self.open_paths(dropped);
         }
@@ -372,7 +382,13 @@ impl DriftlabApp {
         let painter = ctx.layer_painter(egui::LayerId::new(egui::Order::Foreground, egui::Id::unique("driftlab-drop-overlay")));
         let rect = ctx.content_rect();
         painter.rect_filled(rect, 0.0, Color32::from_black_alpha(160));
-        painter.text(rect.center(), egui::Align2::CENTER_CENTER, "Drop EuRoC folders or .zip files to open them", egui::FontId::proportional(28.0), Color32::WHITE);
+        painter.text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            "Drop EuRoC folders or .zip files to open them",
+            egui::FontId::proportional(28.0),
+            Color32::WHITE,
+        );
     }
 
     fn menu_ui(&mut self, ui: &mut Ui) {
@@ -395,7 +411,11 @@ impl DriftlabApp {
                     self.open_paths(paths);
                 }
             }
-            if ui.button("Open report…").on_hover_text("an evaluation exported with `driftlab eval --json`: its tables and biases").clicked() {
+            if ui
+                .button("Open report…")
+                .on_hover_text("an evaluation exported with `driftlab eval --json`: its tables and biases")
+                .clicked()
+            {
                 inbox::pick("driftlab report", &["json"]);
             }
             ui.menu_button("Recent", |ui| {
@@ -421,7 +441,10 @@ impl DriftlabApp {
                 ui.menu_button("Export", |ui| self.export_menu_ui(ui));
             });
             let rerun_ok = rerun_hook::available();
-            let r = ui.add_enabled(rerun_ok.is_ok() && self.rerun_job.is_none() && !self.workspace.is_empty(), egui::Button::new("Open in Rerun"));
+            let r = ui.add_enabled(
+                rerun_ok.is_ok() && self.rerun_job.is_none() && !self.workspace.is_empty(),
+                egui::Button::new("Open in Rerun"),
+            );
             let r = match &rerun_ok {
                 Err(why) => r.on_disabled_hover_text(why.as_str()),
                 Ok(()) => r.on_hover_text("record the loaded sequences to a .rrd file and open the Rerun viewer"),
@@ -442,7 +465,9 @@ impl DriftlabApp {
             if let Some(job) = &self.job {
                 ui.separator();
                 let p = job.progress();
-                ui.add(egui::ProgressBar::new(p.fraction()).desired_width(220.0).show_percentage().text(format!("{}: {}", job.title, p.what)));
+                ui.add(
+                    egui::ProgressBar::new(p.fraction()).desired_width(220.0).show_percentage().text(format!("{}: {}", job.title, p.what)),
+                );
                 if ui.add_enabled(!job.is_cancelling(), egui::Button::new("Cancel")).clicked() {
                     job.cancel();
                 }
@@ -470,6 +495,15 @@ impl DriftlabApp {
         if ui.button("Numbers behind it as CSV…").clicked() {
             ui.close();
             if let Some(csv) = export::figure_csv(figure, &self.workspace, self.selected) {
+                #[cfg(target_arch = "wasm32")]
+                {
+                    let file = format!("{name}_{}.csv", figure.key());
+                    self.messages.push(match crate::web::download(&file, csv.as_bytes()) {
+                        Ok(()) => Message { level: Level::Info, text: format!("downloaded {file}") },
+                        Err(e) => Message { level: Level::Error, text: format!("download of {file} failed: {e}") },
+                    });
+                }
+                #[cfg(not(target_arch = "wasm32"))]
                 if let Some(path) = export::save_file("Save CSV", &format!("{name}_{}.csv", figure.key()), "csv") {
                     let result = driftlab_engine::report::write_atomic(&path, csv.as_bytes());
                     self.report_write(&path, result.map_err(anyhow::Error::from));
@@ -481,8 +515,9 @@ impl DriftlabApp {
     #[cfg(not(target_arch = "wasm32"))]
     fn export_png(&mut self, figure: ViewKind, name: &str) {
         let Some(path) = export::save_file("Save PNG", &format!("{name}_{}.png", figure.key()), "png") else { return };
-        let result = export::render_figure(figure, &self.workspace, self.selected, &self.settings, self.cursor.t_s, self.settings.export_size)
-            .and_then(|img| export::save_png(&img, &path));
+        let result =
+            export::render_figure(figure, &self.workspace, self.selected, &self.settings, self.cursor.t_s, self.settings.export_size)
+                .and_then(|img| export::save_png(&img, &path));
         self.report_write(&path, result);
     }
 
@@ -491,6 +526,7 @@ impl DriftlabApp {
         self.messages.push(Message { level: Level::Warning, text: "PNG export is not available in the browser yet".into() });
     }
 
+    #[cfg(not(target_arch = "wasm32"))]
     fn report_write(&mut self, path: &std::path::Path, result: anyhow::Result<()>) {
         self.messages.push(match result {
             Ok(()) => Message { level: Level::Info, text: format!("wrote {}", path.display()) },
@@ -518,12 +554,18 @@ impl DriftlabApp {
                         text = text.italics();
                     }
                     let r = ui.selectable_label(self.selected == i, text);
-                    let r = r.on_hover_text(format!("{}\n{:.1} s, {} IMU samples", e.evaluation.source, e.duration_s(), e.evaluation.imu_samples));
+                    let r = r.on_hover_text(format!(
+                        "{}\n{:.1} s, {} IMU samples",
+                        e.evaluation.source,
+                        e.duration_s(),
+                        e.evaluation.imu_samples
+                    ));
                     if r.clicked() {
                         self.selected = i;
                     }
                     if outlier {
-                        ui.label(RichText::new("●").color(super::views::OUTLIER)).on_hover_text("a bias outlier among the loaded sequences");
+                        ui.label(RichText::new("●").color(super::views::OUTLIER))
+                            .on_hover_text("a bias outlier among the loaded sequences");
                     }
                     if ui.small_button("×").on_hover_text("close").clicked() {
                         remove = Some(i);
@@ -589,15 +631,23 @@ impl DriftlabApp {
             let mut t = self.cursor.t_s;
             let w = (ui.available_width() - 560.0).max(120.0);
             ui.spacing_mut().slider_width = w;
-            if ui.add(egui::Slider::new(&mut t, 0.0..=duration.max(0.01)).suffix(" s").fixed_decimals(2)).labelled_by(time_label.id).changed() {
+            if ui
+                .add(egui::Slider::new(&mut t, 0.0..=duration.max(0.01)).suffix(" s").fixed_decimals(2))
+                .labelled_by(time_label.id)
+                .changed()
+            {
                 self.cursor.set(t);
             }
             ui.checkbox(&mut self.cursor.follow_hover, "hover moves cursor");
             ui.separator();
             let [mut t0, mut t1] = self.cursor.visible.unwrap_or([0.0, duration]);
             let range_label = ui.label("range");
-            let a = ui.add(egui::DragValue::new(&mut t0).range(0.0..=duration).speed(0.1).suffix(" s").fixed_decimals(1)).labelled_by(range_label.id);
-            let b = ui.add(egui::DragValue::new(&mut t1).range(0.0..=duration).speed(0.1).suffix(" s").fixed_decimals(1)).labelled_by(range_label.id);
+            let a = ui
+                .add(egui::DragValue::new(&mut t0).range(0.0..=duration).speed(0.1).suffix(" s").fixed_decimals(1))
+                .labelled_by(range_label.id);
+            let b = ui
+                .add(egui::DragValue::new(&mut t1).range(0.0..=duration).speed(0.1).suffix(" s").fixed_decimals(1))
+                .labelled_by(range_label.id);
             if (a.changed() || b.changed()) && t1 > t0 {
                 self.cursor.zoom_to(t0, t1);
             }

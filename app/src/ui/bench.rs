@@ -77,8 +77,10 @@ pub fn frame_times(app: &mut DriftlabApp, frames: usize, size: [f32; 2]) -> Vec<
                     ..Default::default()
                 };
                 let start = Instant::now();
-                let output = ctx.run_ui(input, |ui| app.frame_ui(ui));
-                let primitives = ctx.tessellate(output.shapes, output.pixels_per_point);
+                let mut output = ctx.run_ui(input, |ui| app.frame_ui(ui));
+                let primitives = ctx.tessellate(std::mem::take(&mut output.shapes), output.pixels_per_point);
+                // No GPU here: the font atlas uploads go nowhere.
+                output.textures_delta.clear();
                 let elapsed = start.elapsed().as_secs_f64() * 1e3;
                 std::hint::black_box(primitives);
                 if f >= 5 {

@@ -71,12 +71,29 @@ pub fn write_tables(tables: &[Table], format: TableFormat, dir: &Path) -> Result
     Ok(written)
 }
 
-/// Asks for a folder and writes the tables there; returns what to tell the user.
+/// Asks for a folder and writes the tables there (in the browser: downloads them); returns what
+/// to tell the user.
 pub fn save_tables_dialog(tables: &[Table], format: TableFormat) -> String {
-    let Some(dir) = pick_folder("Folder for the tables") else { return "export cancelled".into() };
-    match write_tables(tables, format, &dir) {
-        Ok(files) => format!("wrote {} {} file(s) to {}", files.len(), format.name(), dir.display()),
-        Err(e) => format!("export failed: {e:#}"),
+    #[cfg(target_arch = "wasm32")]
+    {
+        // The browser downloads one file: the table, or all of them one after the other.
+        let name = match tables {
+            [one] => format!("{}.{}", one.name, format.extension()),
+            _ => format!("driftlab_tables.{}", format.extension()),
+        };
+        let text: Vec<String> = tables.iter().map(|t| format.render(t)).collect();
+        match crate::web::download(&name, text.join("\n").as_bytes()) {
+            Ok(()) => format!("downloaded {name}"),
+            Err(e) => format!("download failed: {e}"),
+        }
+    }
+    #[cfg(not(target_arch = "wasm32"))]
+    {
+        let Some(dir) = pick_folder("Folder for the tables") else { return "export cancelled".into() };
+        match write_tables(tables, format, &dir) {
+            Ok(files) => format!("wrote {} {} file(s) to {}", files.len(), format.name(), dir.display()),
+            Err(e) => format!("export failed: {e:#}"),
+        }
     }
 }
 

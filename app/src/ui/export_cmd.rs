@@ -43,12 +43,10 @@ pub struct ExportArgs {
 
 /// Runs `driftlab export`.
 pub fn run(args: &ExportArgs) -> Result<()> {
-    let figure = ViewKind::from_key(&args.figure)
-        .filter(|f| ViewKind::FIGURES.contains(f))
-        .with_context(|| {
-            let names: Vec<&str> = ViewKind::FIGURES.iter().map(|f| f.key()).collect();
-            format!("no figure named {:?}; figures: {}", args.figure, names.join(", "))
-        })?;
+    let figure = ViewKind::from_key(&args.figure).filter(|f| ViewKind::FIGURES.contains(f)).with_context(|| {
+        let names: Vec<&str> = ViewKind::FIGURES.iter().map(|f| f.key()).collect();
+        format!("no figure named {:?}; figures: {}", args.figure, names.join(", "))
+    })?;
     let mut app = DriftlabApp::new(Settings { dark: args.dark, ..Settings::default() });
     match &args.dataset {
         Some(path) => app.open_paths(vec![path.clone()]),

@@ -53,7 +53,7 @@ pub fn decimate_min_max(xs: &[f64], y: impl Fn(usize) -> f64, x_range: [f64; 2],
         return Vec::new();
     }
     let columns = columns.max(1);
-    if end - start <= 2 * columns + 2 || !(x1 > x0) {
+    if end - start <= 2 * columns + 2 || x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
         return (start..end).map(|i| PlotPoint::new(xs[i], y(i))).collect();
     }
     let width = (x1 - x0) / columns as f64;
@@ -69,6 +69,7 @@ pub fn decimate_min_max(xs: &[f64], y: impl Fn(usize) -> f64, x_range: [f64; 2],
             out.push(PlotPoint::new(xs[b.0], b.1));
         }
     };
+    #[allow(clippy::needless_range_loop)] // `i` indexes both the times and the values
     for i in start + 1..end.saturating_sub(1) {
         let c = (((xs[i] - x0) / width).floor().max(0.0) as usize).min(columns - 1);
         if c != col {
@@ -227,7 +228,7 @@ pub fn power_of_ten(e: i32) -> String {
 
 /// The next "nice" step (1, 2, 5 × 10ᵏ) at or above `x`.
 pub fn nice_step_at_least(x: f64) -> f64 {
-    if !(x > 0.0) || !x.is_finite() {
+    if x.is_nan() || x <= 0.0 || !x.is_finite() {
         return 1.0;
     }
     let p = 10f64.powf(x.log10().floor());
@@ -253,11 +254,13 @@ pub fn step_ticks(mark: GridMark, _range: &std::ops::RangeInclusive<f64>) -> Str
 /// Grid lines at 1–2–5 steps (egui_plot's default jumps by tens, leaving axes with one label).
 pub fn nice_grid_spacer(input: egui_plot::GridInput) -> Vec<GridMark> {
     let s1 = nice_step_at_least(input.base_step_size.abs());
-    let s2 = nice_step_at_least(s1 * 2.0 * (1.0 + 1e-6));
-    let s3 = nice_step_at_least(s2 * 2.0 * (1.0 + 1e-6));
+    // 1 → 5 → 10, 2 → 10 → 20, 5 → 10 → 50: the labelled steps stay uniform.
+    let lead = (s1 / 10f64.powf(s1.log10().floor())).round();
+    let s2 = if lead >= 5.0 { s1 * 2.0 } else { s1 * 5.0 / lead * if lead >= 2.0 { 2.0 } else { 1.0 } };
+    let s3 = s1 * 10.0;
     let (lo, hi) = input.bounds;
     let mut marks = Vec::new();
-    if !(hi > lo) || ((hi - lo) / s1) > 10_000.0 {
+    if hi.is_nan() || lo.is_nan() || hi <= lo || ((hi - lo) / s1) > 10_000.0 {
         return marks;
     }
     let mut k = (lo / s1).ceil();
@@ -314,7 +317,17 @@ mod tests {
     fn decimation_keeps_extremes_and_bounds_size() {
         let n = 100_000;
         let xs: Vec<f64> = (0..n).map(|i| i as f64 * 0.005).collect();
-        let ys: Vec<f64> = (0..n).map(|i| if i == 54_321 { 100.0 } else if i == 7 { -50.0 } else { (i as f64 * 0.01).sin() }).collect();
+        let ys: Vec<f64> = (0..n)
+            .map(|i| {
+                if i == 54_321 {
+                    100.0
+                } else if i == 7 {
+                    -50.0
+                } else {
+                    (i as f64 * 0.01).sin()
+                }
+            })
+            .collect();
         let out = decimate_min_max(&xs, |i| ys[i], [0.0, xs[n - 1]], 800);
         assert!(out.len() <= 2 * 800 + 2, "{} points", out.len());
         assert!(out.iter().any(|p| p.y == 100.0));

@@ -22,10 +22,8 @@ pub fn available() -> Result<(), String> {
 #[cfg(feature = "rerun")]
 pub fn open(entries: &[Arc<SequenceData>], observer: &JobObserver) -> anyhow::Result<String> {
     use crate::rerun_launch::{self, RecordItem, Viewer};
-    let items: Vec<RecordItem<'_>> = entries
-        .iter()
-        .filter_map(|e| Some(RecordItem { name: e.name(), prepared: e.prepared.as_ref()?, curves: e.curves()? }))
-        .collect();
+    let items: Vec<RecordItem<'_>> =
+        entries.iter().filter_map(|e| Some(RecordItem { name: e.name(), prepared: e.prepared.as_ref()?, curves: e.curves()? })).collect();
     if items.is_empty() {
         anyhow::bail!("no loaded sequence has IMU data to record");
     }

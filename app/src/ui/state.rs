@@ -157,7 +157,12 @@ impl Default for Settings {
             view: ViewKind::Signals,
             dark: false,
             variants: VariantToggles::default(),
-            combos: vec![(Variant::Raw, Variant::Raw), (Variant::Pb, Variant::Pb), (Variant::Raw, Variant::Pgt), (Variant::Pgt, Variant::Raw)],
+            combos: vec![
+                (Variant::Raw, Variant::Raw),
+                (Variant::Pb, Variant::Pb),
+                (Variant::Raw, Variant::Pgt),
+                (Variant::Pgt, Variant::Raw),
+            ],
             recent: Vec::new(),
             selected: None,
             cursor: TimeCursor::default(),

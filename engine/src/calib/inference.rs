@@ -40,7 +40,10 @@ impl SensorCalibrator {
             let loaded = weights::load_dir(dir)?;
             let found = weights::sensor_of(&loaded.meta);
             if found != sensor {
-                return Err(Error::file(dir.join(META_FILE).display(), format!("a {} calibrator where a {} one belongs", found.key(), sensor.key())));
+                return Err(Error::file(
+                    dir.join(META_FILE).display(),
+                    format!("a {} calibrator where a {} one belongs", found.key(), sensor.key()),
+                ));
             }
             return Ok(SensorCalibrator::native(loaded, dir));
         }
@@ -75,8 +78,12 @@ impl SensorCalibrator {
         let mut module = CModule::load_data_on_device(&mut bytes.as_slice(), Device::Cpu)
             .map_err(|e| Error::file(path.display(), format!("not a loadable TorchScript module: {}", first_line(&e.to_string()))))?;
         module.set_eval();
-        let calibrator =
-            SensorCalibrator { sensor, source: path.to_path_buf(), model: Model::TorchScript(module), weights_sha256: weights::sha256_hex(&bytes) };
+        let calibrator = SensorCalibrator {
+            sensor,
+            source: path.to_path_buf(),
+            model: Model::TorchScript(module),
+            weights_sha256: weights::sha256_hex(&bytes),
+        };
         calibrator.run(&Tensor::zeros([1, 8, 6], (Kind::Float, Device::Cpu)))?.size();
         Ok(calibrator)
     }
@@ -118,7 +125,10 @@ impl SensorCalibrator {
                 .map_err(|e| Error::file(self.source.display(), format!("TorchScript forward failed: {}", first_line(&e.to_string())))),
         })?;
         if out.size() != [1, size[1], 3] {
-            return Err(Error::file(self.source.display(), format!("output of shape {:?} for input {size:?}; the contract is [1, n, 3]", out.size())));
+            return Err(Error::file(
+                self.source.display(),
+                format!("output of shape {:?} for input {size:?}; the contract is [1, n, 3]", out.size()),
+            ));
         }
         let out = out.f_to_kind(Kind::Float).map_err(torch_err)?;
         Ok(out)
@@ -132,7 +142,9 @@ impl SensorCalibrator {
         };
         let example = Tensor::zeros([1, 1024, 6], (Kind::Float, Device::Cpu));
         let module = tch::no_grad(|| {
-            CModule::create_by_tracing(&format!("driftlab_{}", self.sensor.key()), "forward", &[example], &mut |xs| vec![n.net.forward_t(&xs[0], false)])
+            CModule::create_by_tracing(&format!("driftlab_{}", self.sensor.key()), "forward", &[example], &mut |xs| {
+                vec![n.net.forward_t(&xs[0], false)]
+            })
         })
         .map_err(torch_err)?;
         let dir = match path.parent() {
@@ -150,6 +162,9 @@ impl SensorCalibrator {
 fn first_line(s: &str) -> &str {
     s.lines().next().unwrap_or(s)
 }
+
+/// Calibrated angular rate and specific force, each where its calibrator exists.
+pub type Calibrated = (Option<Vec<Vec3>>, Option<Vec<Vec3>>);
 
 /// The calibrators of a calibrator folder: `DIR/gyro/` and/or `DIR/acc/`.
 #[derive(Debug, Default)]
@@ -215,7 +230,11 @@ impl Calibrators {
                 Some(g) if g.weights_sha256() != weights_sha256 => {
                     return Err(Error::file(
                         acc.source().display(),
-                        format!("trained with the gyroscope weights {weights_sha256}, but {} holds {}", g.source().display(), g.weights_sha256()),
+                        format!(
+                            "trained with the gyroscope weights {weights_sha256}, but {} holds {}",
+                            g.source().display(),
+                            g.weights_sha256()
+                        ),
                     ))
                 }
                 Some(_) => {}
@@ -226,7 +245,7 @@ impl Calibrators {
 
     /// Calibrated angular rate and specific force of whole recordings (`n` samples each; the
     /// networks are causal, so sample k depends on samples ≤ k only).
-    pub fn calibrate(&self, gyro_raw: &[Vec3], acc_raw: &[Vec3]) -> Result<(Option<Vec<Vec3>>, Option<Vec<Vec3>>)> {
+    pub fn calibrate(&self, gyro_raw: &[Vec3], acc_raw: &[Vec3]) -> Result<Calibrated> {
         if gyro_raw.len() != acc_raw.len() {
             return Err(Error::Torch(format!("{} gyroscope and {} accelerometer samples", gyro_raw.len(), acc_raw.len())));
         }

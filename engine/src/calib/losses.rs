@@ -46,8 +46,7 @@ impl Default for MeanVarianceLoss {
 fn skew(v: &Tensor) -> Tensor {
     let (x, y, z) = (v.select(-1, 0), v.select(-1, 1), v.select(-1, 2));
     let o = x.zeros_like();
-    let rows =
-        [Tensor::stack(&[&o, &(-&z), &y], -1), Tensor::stack(&[&z, &o, &(-&x)], -1), Tensor::stack(&[&(-&y), &x, &o], -1)];
+    let rows = [Tensor::stack(&[&o, &(-&z), &y], -1), Tensor::stack(&[&z, &o, &(-&x)], -1), Tensor::stack(&[&(-&y), &x, &o], -1)];
     Tensor::stack(&rows, -2)
 }
 
@@ -76,7 +75,11 @@ fn masks(x: &Tensor, threshold: f64) -> (Tensor, Tensor) {
 /// (angle by `atan2` of the sine and cosine parts; Taylor series near zero).
 pub fn so3_log(r: &Tensor) -> Tensor {
     let s = Tensor::stack(
-        &[r.select(-2, 2).select(-1, 1) - r.select(-2, 1).select(-1, 2), r.select(-2, 0).select(-1, 2) - r.select(-2, 2).select(-1, 0), r.select(-2, 1).select(-1, 0) - r.select(-2, 0).select(-1, 1)],
+        &[
+            r.select(-2, 2).select(-1, 1) - r.select(-2, 1).select(-1, 2),
+            r.select(-2, 0).select(-1, 2) - r.select(-2, 2).select(-1, 0),
+            r.select(-2, 1).select(-1, 0) - r.select(-2, 0).select(-1, 1),
+        ],
         -1,
     ) * 0.5;
     let c = (r.diagonal(0, -2, -1).sum_dim_intlist(-1, true, r.kind()) - 1.0) * 0.5;

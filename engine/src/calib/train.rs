@@ -174,7 +174,8 @@ impl Span {
 }
 
 fn rotations_tensor(p: &Prepared) -> Tensor {
-    let flat: Vec<f64> = p.aligned.truth.world_from_imu.iter().flat_map(|r| r.matrix().transpose().iter().copied().collect::<Vec<_>>()).collect();
+    let flat: Vec<f64> =
+        p.aligned.truth.world_from_imu.iter().flat_map(|r| r.matrix().transpose().iter().copied().collect::<Vec<_>>()).collect();
     Tensor::from_slice(&flat).reshape([p.aligned.len() as i64, 3, 3])
 }
 
@@ -199,7 +200,8 @@ fn seq_tensors(p: &Prepared, gyro: Option<&SensorCalibrator>, device: Device) ->
 
 /// Training-set mean and standard deviation of each input channel.
 fn normalisation(data: &[SeqTensors], spans: &[Span]) -> ([f64; 6], [f64; 6]) {
-    let parts: Vec<Tensor> = spans.iter().map(|s| data[s.seq].inputs.narrow(0, s.range.start as i64, s.range.len() as i64).to_kind(Kind::Double)).collect();
+    let parts: Vec<Tensor> =
+        spans.iter().map(|s| data[s.seq].inputs.narrow(0, s.range.start as i64, s.range.len() as i64).to_kind(Kind::Double)).collect();
     let all = Tensor::cat(&parts, 0);
     let mean = all.mean_dim(0, false, Kind::Double);
     let std = all.std_dim(0, false, false);
@@ -214,7 +216,15 @@ fn normalisation(data: &[SeqTensors], spans: &[Span]) -> ([f64; 6], [f64; 6]) {
 }
 
 /// The loss of the network's output on windows starting at `starts` of `spans`, `len` intervals each.
-fn window_loss(sensor: Sensor, config: &TrainConfig, out: &Tensor, data: &[SeqTensors], spans: &[&Span], starts: &[usize], len: usize) -> Tensor {
+fn window_loss(
+    sensor: Sensor,
+    config: &TrainConfig,
+    out: &Tensor,
+    data: &[SeqTensors],
+    spans: &[&Span],
+    starts: &[usize],
+    len: usize,
+) -> Tensor {
     match sensor {
         Sensor::Gyro => {
             let inc = config.gyro_loss.increment as usize;
@@ -231,7 +241,8 @@ fn window_loss(sensor: Sensor, config: &TrainConfig, out: &Tensor, data: &[SeqTe
             config.gyro_loss.loss(out, &Tensor::stack(&dts, 0), &Tensor::stack(&truths, 0))
         }
         Sensor::Acc => {
-            let targets: Vec<Tensor> = spans.iter().zip(starts).map(|(span, &s)| data[span.seq].pgt_acc.narrow(0, s as i64, len as i64)).collect();
+            let targets: Vec<Tensor> =
+                spans.iter().zip(starts).map(|(span, &s)| data[span.seq].pgt_acc.narrow(0, s as i64, len as i64)).collect();
             config.acc_loss.loss(out, &Tensor::stack(&targets, 0))
         }
     }
@@ -323,6 +334,7 @@ fn data_span(seq: &Sequence, p: &Prepared, range: &Range<usize>) -> DataSpan {
 /// Uses CUDA where libtorch sees a device, the CPU otherwise; libtorch's thread count is the
 /// caller's to set ([`super::set_threads`]). The same seed and thread count give the same
 /// weights on the CPU.
+#[allow(clippy::too_many_arguments, reason = "each is one of the paper's inputs to training")]
 pub fn train(
     sensor: Sensor,
     architecture: &Architecture,
@@ -333,12 +345,19 @@ pub fn train(
     out_dir: &Path,
     observer: &dyn TrainObserver,
 ) -> Result<ModelMeta> {
+    // libtorch's random generator (initialisation, dropout, augmentation) is process-wide: one
+    // training at a time keeps a seed's result independent of other work in the process.
+    static TRAINING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = TRAINING.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     let started = Instant::now();
     if train.is_empty() {
         return Err(Error::file(out_dir.display(), "no training sequence"));
     }
     if architecture.sensor != sensor {
-        return Err(Error::file(out_dir.display(), format!("a {} architecture cannot train the {} calibrator", architecture.sensor.key(), sensor.key())));
+        return Err(Error::file(
+            out_dir.display(),
+            format!("a {} architecture cannot train the {} calibrator", architecture.sensor.key(), sensor.key()),
+        ));
     }
     architecture.check().map_err(|why| Error::file(out_dir.display(), format!("architecture: {why}")))?;
     let gyro = if sensor == Sensor::Acc { gyro } else { None };
@@ -367,12 +386,26 @@ pub fn train(
     net.set_normalisation(&mean, &std);
     let mut opt = nn::Adam { wd: config.weight_decay, ..Default::default() }.build(&vs, config.learning_rate).map_err(torch_err)?;
 
-    let noise = Tensor::from_slice(&[config.acc_noise_std, config.acc_noise_std, config.acc_noise_std, config.gyro_noise_std, config.gyro_noise_std, config.gyro_noise_std])
-        .to_kind(Kind::Float)
-        .to_device(device);
-    let bias = Tensor::from_slice(&[config.acc_bias_std, config.acc_bias_std, config.acc_bias_std, config.gyro_bias_std, config.gyro_bias_std, config.gyro_bias_std])
-        .to_kind(Kind::Float)
-        .to_device(device);
+    let noise = Tensor::from_slice(&[
+        config.acc_noise_std,
+        config.acc_noise_std,
+        config.acc_noise_std,
+        config.gyro_noise_std,
+        config.gyro_noise_std,
+        config.gyro_noise_std,
+    ])
+    .to_kind(Kind::Float)
+    .to_device(device);
+    let bias = Tensor::from_slice(&[
+        config.acc_bias_std,
+        config.acc_bias_std,
+        config.acc_bias_std,
+        config.gyro_bias_std,
+        config.gyro_bias_std,
+        config.gyro_bias_std,
+    ])
+    .to_kind(Kind::Float)
+    .to_device(device);
 
     let mut meta = ModelMeta {
         format: FORMAT.to_string(),

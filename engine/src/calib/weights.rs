@@ -105,7 +105,8 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 pub fn save_weights(vs: &VarStore, dir: &Path) -> Result<String> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
     let target = dir.join(WEIGHTS_FILE);
-    let tmp = tempfile::Builder::new().prefix(".weights-").suffix(".safetensors").tempfile_in(dir).map_err(|e| Error::io(dir.display(), e))?;
+    let tmp =
+        tempfile::Builder::new().prefix(".weights-").suffix(".safetensors").tempfile_in(dir).map_err(|e| Error::io(dir.display(), e))?;
     // tch picks the format from the extension; contiguous CPU copies keep it happy on CUDA too.
     let named: Vec<(String, Tensor)> = {
         let mut v: Vec<(String, Tensor)> = vs.variables().into_iter().map(|(k, t)| (k, t.to_device(Device::Cpu).contiguous())).collect();
@@ -116,13 +117,25 @@ pub fn save_weights(vs: &VarStore, dir: &Path) -> Result<String> {
     let bytes = std::fs::read(tmp.path()).map_err(|e| Error::io(tmp.path().display(), e))?;
     tmp.as_file().sync_all().map_err(|e| Error::io(tmp.path().display(), e))?;
     tmp.persist(&target).map_err(|e| Error::io(target.display(), e.error))?;
+    readable(&target)?;
     Ok(sha256_hex(&bytes))
+}
+
+/// Temporary files are private (0600); a model folder is meant to be shared and committed.
+fn readable(path: &Path) -> Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o644)).map_err(|e| Error::io(path.display(), e))?;
+    }
+    Ok(())
 }
 
 /// Writes `dir/model.json` atomically.
 pub fn save_meta(meta: &ModelMeta, dir: &Path) -> Result<()> {
     let json = serde_json::to_string_pretty(meta).map_err(|e| Error::file(dir.join(META_FILE).display(), e.to_string()))?;
-    write_atomic(&dir.join(META_FILE), json.as_bytes())
+    write_atomic(&dir.join(META_FILE), json.as_bytes())?;
+    readable(&dir.join(META_FILE))
 }
 
 /// Reads and checks `model.json` from its bytes (`path` names it in errors).
@@ -162,9 +175,12 @@ pub fn load_net(meta: ModelMeta, path: &str, weights: &[u8]) -> Result<LoadedNet
     let tensors = safetensors::SafeTensors::deserialize(weights)
         .map_err(|e| Error::file(path, format!("not a readable safetensors file (truncated or another format): {e:?}")))?;
     if sha != meta.weights_sha256 {
-        return Err(Error::file(path, format!("sha256 {sha} is not the {} that {META_FILE} names: weights and metadata do not belong together", meta.weights_sha256)));
+        return Err(Error::file(
+            path,
+            format!("sha256 {sha} is not the {} that {META_FILE} names: weights and metadata do not belong together", meta.weights_sha256),
+        ));
     }
-    let vs = VarStore::new(Device::Cpu);
+    let mut vs = VarStore::new(Device::Cpu);
     let net = CalibNet::new(&vs.root(), &meta.architecture);
     let mut variables = vs.variables();
     for name in tensors.names() {
@@ -191,13 +207,16 @@ pub fn load_net(meta: ModelMeta, path: &str, weights: &[u8]) -> Result<LoadedNet
         if view.dtype() != expected {
             return Err(Error::file(path, format!("tensor {name:?} is {:?}, expected {expected:?}", view.dtype())));
         }
-        let value = Tensor::f_from_data_size(view.data(), &var.size(), kind).map_err(|e| Error::file(path, format!("tensor {name:?}: {e}")))?;
+        let value =
+            Tensor::f_from_data_size(view.data(), &var.size(), kind).map_err(|e| Error::file(path, format!("tensor {name:?}: {e}")))?;
         let finite = kind != Kind::Float || value.isfinite().all().int64_value(&[]) == 1;
         if !finite {
             return Err(Error::file(path, format!("tensor {name:?} holds NaN or infinite values")));
         }
         tch::no_grad(|| var.f_copy_(&value)).map_err(|e| Error::Torch(e.to_string()))?;
     }
+    // Inference only: no gradients, and tracing into TorchScript needs constants without them.
+    vs.freeze();
     Ok(LoadedNet { vs, net, meta })
 }
 
@@ -310,7 +329,7 @@ pub(crate) mod tests {
     fn bad_weights_files_are_clear_errors() {
         let dir = tempfile::tempdir().expect("tempdir");
         let d = dir.path();
-        saved_net(d, &Architecture::gyro());
+        let _ = saved_net(d, &Architecture::gyro());
         let weights_path = d.join(WEIGHTS_FILE);
         let good = std::fs::read(&weights_path).expect("read");
 
@@ -326,7 +345,7 @@ pub(crate) mod tests {
 
         // A valid weights file of another network (the accelerometer's): not the one named.
         let other = tempfile::tempdir().expect("tempdir");
-        saved_net(other.path(), &Architecture::acc());
+        let _ = saved_net(other.path(), &Architecture::acc());
         std::fs::copy(other.path().join(WEIGHTS_FILE), &weights_path).expect("copy");
         let e = err_text(SensorCalibrator::load(d, Sensor::Gyro));
         assert!(e.contains("do not belong together"), "{e}");
@@ -374,7 +393,7 @@ pub(crate) mod tests {
     #[test]
     fn torchscript_round_trip() {
         let dir = tempfile::tempdir().expect("tempdir");
-        saved_net(dir.path(), &Architecture::gyro());
+        let _ = saved_net(dir.path(), &Architecture::gyro());
         let native = SensorCalibrator::load(dir.path(), Sensor::Gyro).expect("load");
         let pt_dir = dir.path().join("ts");
         let pt = pt_dir.join(crate::calib::TORCHSCRIPT_FILE);

@@ -16,6 +16,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     };
     let mut tmp = tempfile::Builder::new().prefix(".driftlab-").suffix(".tmp").tempfile_in(dir).map_err(|e| Error::io(dir.display(), e))?;
     tmp.write_all(bytes).and_then(|()| tmp.as_file().sync_all()).map_err(|e| Error::io(path.display(), e))?;
+    // A temporary file is private (0600); the export should read like any other file.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(path).map_or(0o644, |m| m.permissions().mode() & 0o777);
+        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(mode)).map_err(|e| Error::io(path.display(), e))?;
+    }
     tmp.persist(path).map_err(|e| Error::io(path.display(), e.error))?;
     Ok(())
 }
@@ -30,4 +37,32 @@ pub fn write_csv_dir(report: &Report, dir: &Path) -> Result<Vec<std::path::PathB
         written.push(path);
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replaces_whole_files_and_fails_without_touching_the_old_one() {
+        let tmp = tempfile::tempdir().expect("tmp");
+        let path = tmp.path().join("report.json");
+        write_atomic(&path, b"first").expect("writes");
+        write_atomic(&path, b"second").expect("replaces");
+        assert_eq!(std::fs::read(&path).expect("read"), b"second");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            assert_eq!(std::fs::metadata(&path).expect("meta").permissions().mode() & 0o777, 0o644);
+        }
+        // Into a folder that does not exist: an error naming it, and nothing left behind.
+        let err = write_atomic(&tmp.path().join("missing/report.json"), b"x").expect_err("no folder");
+        assert!(err.to_string().contains("missing"), "{err}");
+        let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
+            .expect("list")
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            .collect();
+        assert!(leftovers.is_empty());
+    }
 }

@@ -3,7 +3,7 @@
 
 use driftlab_engine::metrics::OUTLIER_Z;
 use driftlab_engine::report::BiasReport;
-use driftlab_engine::{Sensor, style};
+use driftlab_engine::{style, Sensor};
 use egui::{Color32, RichText, Ui};
 use egui_plot::{Legend, MarkerShape, Plot, PlotPoint, Points};
 
@@ -141,7 +141,9 @@ fn bias_chart_ui(ui: &mut Ui, ws: &Workspace, sensor: Sensor, selected: usize, w
                     }
                 }
                 let color = axis_color(axis);
-                plot_ui.points(Points::new(format!("axis {a}"), egui_plot::PlotPoints::Owned(pts)).color(color).radius(4.5).shape(MarkerShape::Circle));
+                plot_ui.points(
+                    Points::new(format!("axis {a}"), egui_plot::PlotPoints::Owned(pts)).color(color).radius(4.5).shape(MarkerShape::Circle),
+                );
                 if !outliers.is_empty() {
                     plot_ui.points(
                         Points::new(format!("outlier (z > {OUTLIER_Z})"), egui_plot::PlotPoints::Owned(outliers))

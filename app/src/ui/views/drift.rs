@@ -142,7 +142,9 @@ fn window_plot_ui(ui: &mut Ui, id: &str, y_label: &str, values: &PerVariant<PerW
         for (v, pts) in &series {
             let color = plot::variant_color(*v, dark);
             plot_ui.line(plot::line(v.label(), pts.clone(), color, 1.5));
-            plot_ui.points(Points::new(v.label(), egui_plot::PlotPoints::Owned(pts.clone())).color(color).radius(3.0).shape(MarkerShape::Circle));
+            plot_ui.points(
+                Points::new(v.label(), egui_plot::PlotPoints::Owned(pts.clone())).color(color).radius(3.0).shape(MarkerShape::Circle),
+            );
         }
         plot::fit_log_bounds(plot_ui, &all_logs, f64::from(WINDOWS_S[WINDOWS_S.len() - 1]));
     });

@@ -90,7 +90,7 @@ pub fn unavailable_ui(ui: &mut Ui, data: &SequenceData, what: &str) {
         ui.vertical_centered(|ui| {
             ui.label(RichText::new(format!("{what} needs the time series, which a report does not hold")).heading());
             ui.label(format!(
-                "{} was opened from an evaluation report (JSON): its numbers are in “Tables” and “Sequences & biases”. Open the sequence itself (its EuRoC .zip) to draw this figure.",
+                "{} was opened from an evaluation report (JSON): its numbers are in “Error density”, “Position”, “Tables” and “Sequences & biases”. Open the sequence itself (its EuRoC .zip) to draw this figure.",
                 data.name()
             ));
         });

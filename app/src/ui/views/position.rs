@@ -115,30 +115,41 @@ pub fn ate_heatmap_ui(ui: &mut Ui, e: &Evaluation, width: f32, height: f32, dark
     let label_w = 70.0;
     let bar_w = 64.0;
     let top = 36.0;
-    let grid = Rect::from_min_max(
-        Pos2::new(rect.left() + label_w, rect.top() + top),
-        Pos2::new(rect.right() - bar_w - 8.0, rect.bottom() - 4.0),
-    );
+    let grid =
+        Rect::from_min_max(Pos2::new(rect.left() + label_w, rect.top() + top), Pos2::new(rect.right() - bar_w - 8.0, rect.bottom() - 4.0));
     let side = (grid.width().min(grid.height()) / 4.0).floor();
     let grid = Rect::from_min_size(grid.min, Vec2::splat(side * 4.0));
     let font = FontId::proportional((side * 0.17).clamp(11.0, 18.0));
-    painter.text(Pos2::new(grid.center().x, rect.top() + 2.0), Align2::CENTER_TOP, "angular-rate (gyro) variant", FontId::proportional(13.0), text_color);
     painter.text(
-        Pos2::new(rect.left() + 2.0, grid.top() - 4.0),
-        Align2::LEFT_BOTTOM,
-        "acc",
+        Pos2::new(grid.center().x, rect.top() + 2.0),
+        Align2::CENTER_TOP,
+        "angular-rate (gyro) variant",
         FontId::proportional(13.0),
         text_color,
     );
+    painter.text(Pos2::new(rect.left() + 2.0, grid.top() - 4.0), Align2::LEFT_BOTTOM, "acc", FontId::proportional(13.0), text_color);
     for (i, &acc) in Variant::ALL.iter().enumerate() {
         let y = grid.top() + side * (i as f32 + 0.5);
-        painter.text(Pos2::new(grid.left() - 8.0, y), Align2::RIGHT_CENTER, acc.label(), FontId::proportional(15.0), plot::variant_color(acc, dark));
+        painter.text(
+            Pos2::new(grid.left() - 8.0, y),
+            Align2::RIGHT_CENTER,
+            acc.label(),
+            FontId::proportional(15.0),
+            plot::variant_color(acc, dark),
+        );
         for (j, &gyro) in Variant::ALL.iter().enumerate() {
             if i == 0 {
                 let x = grid.left() + side * (j as f32 + 0.5);
-                painter.text(Pos2::new(x, grid.top() - 4.0), Align2::CENTER_BOTTOM, gyro.label(), FontId::proportional(15.0), plot::variant_color(gyro, dark));
+                painter.text(
+                    Pos2::new(x, grid.top() - 4.0),
+                    Align2::CENTER_BOTTOM,
+                    gyro.label(),
+                    FontId::proportional(15.0),
+                    plot::variant_color(gyro, dark),
+                );
             }
-            let cell = Rect::from_min_size(Pos2::new(grid.left() + side * j as f32, grid.top() + side * i as f32), Vec2::splat(side)).shrink(1.0);
+            let cell =
+                Rect::from_min_size(Pos2::new(grid.left() + side * j as f32, grid.top() + side * i as f32), Vec2::splat(side)).shrink(1.0);
             let value = values[i * 4 + j];
             let (fill, label) = match value {
                 Some(v) if v > 0.0 => (viridis((v.log10() - lo) / (hi - lo)), metres(v)),
@@ -147,7 +158,13 @@ pub fn ate_heatmap_ui(ui: &mut Ui, e: &Evaluation, width: f32, height: f32, dark
             };
             painter.rect_filled(cell, 2.0, fill);
             let luminance = 0.299 * f32::from(fill.r()) + 0.587 * f32::from(fill.g()) + 0.114 * f32::from(fill.b());
-            let ink = if value.is_none() { text_color } else if luminance > 140.0 { Color32::BLACK } else { Color32::WHITE };
+            let ink = if value.is_none() {
+                text_color
+            } else if luminance > 140.0 {
+                Color32::BLACK
+            } else {
+                Color32::WHITE
+            };
             painter.text(cell.center(), Align2::CENTER_CENTER, label, font.clone(), ink);
             let hover = ui.interact(cell, ui.scope_id().with(("ate", i, j)), Sense::hover());
             let key = combo_key(acc, gyro);
@@ -175,7 +192,13 @@ pub fn ate_heatmap_ui(ui: &mut Ui, e: &Evaluation, width: f32, height: f32, dark
     for d in 0..=decades {
         let y = bar.bottom() - bar.height() * d as f32 / decades.max(1) as f32;
         painter.line_segment([Pos2::new(bar.right(), y), Pos2::new(bar.right() + 4.0, y)], Stroke::new(1.0, text_color));
-        painter.text(Pos2::new(bar.right() + 6.0, y), Align2::LEFT_CENTER, decade_label(lo as i32 + d), FontId::proportional(11.0), text_color);
+        painter.text(
+            Pos2::new(bar.right() + 6.0, y),
+            Align2::LEFT_CENTER,
+            decade_label(lo as i32 + d),
+            FontId::proportional(11.0),
+            text_color,
+        );
     }
     painter.text(Pos2::new(bar.center().x, bar.top() - 4.0), Align2::CENTER_BOTTOM, "ATE", FontId::proportional(12.0), text_color);
 }
@@ -242,7 +265,9 @@ fn rte_plot_ui(ui: &mut Ui, e: &Evaluation, combos: &[(Variant, Variant)], dark:
     plot::window_plot("rte", "RTE [m]").width(w).height(h.max(150.0)).show(ui, |plot_ui| {
         for (name, color, pts) in &series {
             plot_ui.line(plot::line(name, pts.clone(), *color, 1.6));
-            plot_ui.points(Points::new(name.clone(), egui_plot::PlotPoints::Owned(pts.clone())).color(*color).radius(3.0).shape(MarkerShape::Circle));
+            plot_ui.points(
+                Points::new(name.clone(), egui_plot::PlotPoints::Owned(pts.clone())).color(*color).radius(3.0).shape(MarkerShape::Circle),
+            );
         }
         plot::fit_log_bounds(plot_ui, &logs, f64::from(WINDOWS_S[WINDOWS_S.len() - 1]));
     });

@@ -32,9 +32,10 @@ impl TablesView {
         }
         egui::ScrollArea::both().id_salt("tables-scroll").show(ui, |ui| {
             for table in &tables {
-                egui::CollapsingHeader::new(RichText::new(&table.title).strong()).id_salt(&table.name).default_open(tables.len() < 12).show(
-                    ui,
-                    |ui| {
+                egui::CollapsingHeader::new(RichText::new(&table.title).strong())
+                    .id_salt(&table.name)
+                    .default_open(tables.len() < 12)
+                    .show(ui, |ui| {
                         ui.horizontal(|ui| {
                             for format in TableFormat::ALL {
                                 if ui.button(format!("Copy {}", format.name())).clicked() {
@@ -51,8 +52,7 @@ impl TablesView {
                         table_ui(ui, table);
                         ui.label(RichText::new(&table.caption).italics().small());
                         ui.add_space(6.0);
-                    },
-                );
+                    });
             }
         });
     }

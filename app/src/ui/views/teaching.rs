@@ -134,8 +134,22 @@ impl TeachingView {
                         changed = true;
                     }
                 });
-                changed |= sensor_sliders_ui(ui, "Gyroscope", "rad/s", &mut self.config.gyro, &mut self.misalignment[0], [0.1, 0.02, 0.01, 2e-3, 2e-4]);
-                changed |= sensor_sliders_ui(ui, "Accelerometer", "m/s²", &mut self.config.acc, &mut self.misalignment[1], [0.5, 0.02, 0.01, 0.02, 0.02]);
+                changed |= sensor_sliders_ui(
+                    ui,
+                    "Gyroscope",
+                    "rad/s",
+                    &mut self.config.gyro,
+                    &mut self.misalignment[0],
+                    [0.1, 0.02, 0.01, 2e-3, 2e-4],
+                );
+                changed |= sensor_sliders_ui(
+                    ui,
+                    "Accelerometer",
+                    "m/s²",
+                    &mut self.config.acc,
+                    &mut self.misalignment[1],
+                    [0.5, 0.02, 0.01, 0.02, 0.02],
+                );
                 ui.horizontal(|ui| {
                     let l = ui.label("motion");
                     changed |= ui.add(egui::Slider::new(&mut self.config.motion, 0.0..=2.0)).labelled_by(l.id).changed();
@@ -198,18 +212,19 @@ impl TeachingView {
                 ui.set_width(w * 0.5);
                 ui.label(RichText::new("orientation error over time").strong());
                 let full = [0.0, data.duration_s()];
-                let resp = plot::time_plot("teaching-orientation", "orientation error [°]").width(w * 0.5 - 8.0).height(h).show(ui, |plot_ui| {
-                    let x_range = plot::visible_x(plot_ui, full);
-                    let cols = plot::columns(plot_ui);
-                    for v in Variant::MEASURED {
-                        let Some(err) = curves.orientation_error_deg.get(&v) else { continue };
-                        let pts = self.cache.get(data.id, v.key(), x_range, cols, |r, c| {
-                            plot::decimate_min_max(&curves.time_s[..err.len()], |i| err[i], r, c)
-                        });
-                        plot_ui.line(plot::line(v.label(), pts, plot::variant_color(v, dark), 1.5));
-                    }
-                    plot::time_plot_overlay(plot_ui, ctx.cursor, dark);
-                });
+                let resp =
+                    plot::time_plot("teaching-orientation", "orientation error [°]").width(w * 0.5 - 8.0).height(h).show(ui, |plot_ui| {
+                        let x_range = plot::visible_x(plot_ui, full);
+                        let cols = plot::columns(plot_ui);
+                        for v in Variant::MEASURED {
+                            let Some(err) = curves.orientation_error_deg.get(&v) else { continue };
+                            let pts = self.cache.get(data.id, v.key(), x_range, cols, |r, c| {
+                                plot::decimate_min_max(&curves.time_s[..err.len()], |i| err[i], r, c)
+                            });
+                            plot_ui.line(plot::line(v.label(), pts, plot::variant_color(v, dark), 1.5));
+                        }
+                        plot::time_plot_overlay(plot_ui, ctx.cursor, dark);
+                    });
                 plot::time_plot_interaction(&resp, ctx.cursor);
                 ui.label(RichText::new("trajectory from above").strong());
                 top_view_ui(ui, data, &ctx.settings.combos, dark, w * 0.5 - 8.0, h);

@@ -142,9 +142,9 @@ impl TrajectoryView {
         };
         let dark = ctx.dark();
         let gt = &curves.position_truth;
-        let (lo, hi) = gt.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), p| {
-            (lo.min(dvec(p)), hi.max(dvec(p)))
-        });
+        let (lo, hi) = gt
+            .iter()
+            .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.min(dvec(p)), hi.max(dvec(p))));
         if self.camera.is_none() || self.framed_for != data.id {
             self.camera = Some(OrbitCamera::framing(lo, hi));
             self.framed_for = data.id;
@@ -251,7 +251,8 @@ impl TrajectoryView {
         if let (Some(p), Some(r)) = (gt.get(k), curves.orientation_truth.get(k)) {
             let origin = dvec(p);
             let len = step * 0.6;
-            let axis_colors = [Color32::from_rgb(0xE6, 0x9F, 0x00), Color32::from_rgb(0x56, 0xB4, 0xE9), Color32::from_rgb(0xCC, 0x79, 0xA7)];
+            let axis_colors =
+                [Color32::from_rgb(0xE6, 0x9F, 0x00), Color32::from_rgb(0x56, 0xB4, 0xE9), Color32::from_rgb(0xCC, 0x79, 0xA7)];
             if let Some(o) = proj.project(origin) {
                 for (i, name) in ["x", "y", "z"].iter().enumerate() {
                     let col = r.matrix().column(i);
