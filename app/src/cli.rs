@@ -221,15 +221,22 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
     Ok(sequences)
 }
 
+/// The NN hook of an evaluation or a recording: the calibrators of `dir` where given, else none.
+#[cfg(feature = "torch")]
+pub(crate) fn calibrator_hook(
+    dir: Option<&Path>,
+) -> Result<impl FnMut(&Sequence, &mut driftlab_engine::Prepared) -> driftlab_engine::Result<()>> {
+    let calibrators = dir.map(crate::train::load_calibrators).transpose()?;
+    Ok(move |_: &Sequence, prepared: &mut driftlab_engine::Prepared| match &calibrators {
+        Some(c) => c.apply(prepared),
+        None => Ok(()),
+    })
+}
+
 fn eval(args: &EvalArgs) -> Result<()> {
     let sequences = load_sources(&args.sources)?;
     #[cfg(feature = "torch")]
-    let calibrators = args.calib.as_deref().map(crate::train::load_calibrators).transpose()?;
-    #[cfg(feature = "torch")]
-    let mut calibrate = |_: &Sequence, prepared: &mut driftlab_engine::Prepared| match &calibrators {
-        Some(c) => c.apply(prepared),
-        None => Ok(()),
-    };
+    let mut calibrate = calibrator_hook(args.calib.as_deref())?;
     #[cfg(not(feature = "torch"))]
     let mut calibrate = |_: &Sequence, _: &mut driftlab_engine::Prepared| Ok(());
     let report = Report::evaluate(&sequences, &EvalOptions::default(), &mut calibrate, &Bar::new("evaluating"))?;

@@ -28,6 +28,10 @@ pub struct RecordArgs {
     /// Open the recording in the Rerun viewer once written.
     #[arg(long)]
     pub open: bool,
+    /// Fill the NN variant with the calibrators of this folder (DIR/gyro/, DIR/acc/; see `driftlab train`).
+    #[cfg(feature = "torch")]
+    #[arg(long)]
+    pub calib: Option<PathBuf>,
 }
 
 /// `driftlab record` on its own, for callers that hold the words of a command line.
@@ -68,7 +72,11 @@ pub fn run(args: &RecordArgs) -> Result<record::RecordingSummary> {
     }
     let options = RecordOptions { display_rate_hz: args.display_rate, ..RecordOptions::default() };
     let bar = Bar::new("recording");
-    let (summary, skipped) = record::record_sequences(&args.out, &sequences, options, &mut |_, _| Ok(()), &bar)?;
+    #[cfg(feature = "torch")]
+    let mut calibrate = crate::cli::calibrator_hook(args.calib.as_deref())?;
+    #[cfg(not(feature = "torch"))]
+    let mut calibrate = |_: &driftlab_engine::Sequence, _: &mut driftlab_engine::Prepared| Ok(());
+    let (summary, skipped) = record::record_sequences(&args.out, &sequences, options, &mut calibrate, &bar)?;
     drop(bar);
     for (name, why) in &skipped {
         eprintln!("skipped {name}: {why}");

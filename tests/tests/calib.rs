@@ -15,6 +15,14 @@ struct Quiet;
 impl TrainObserver for Quiet {}
 
 /// A flight whose gyroscope has a large constant bias, scale error and misalignment.
+/// libtorch's thread count is process-wide: tests that set it run one at a time, so that the
+/// determinism test's single thread is not changed under it by another test.
+static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn torch_lock() -> std::sync::MutexGuard<'static, ()> {
+    TORCH.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 fn flight(seed: u64, duration_s: f64) -> (Sequence, SensorErrors) {
     let mut config = SyntheticConfig::adis16448(seed);
     config.duration_s = duration_s;
@@ -59,6 +67,7 @@ fn fit(truth: &[Vec3], x: &[Vec3]) -> (Matrix3<f64>, Vec3) {
 
 #[test]
 fn gyro_training_recovers_a_known_bias_and_misalignment() {
+    let _torch = torch_lock();
     calib::set_threads(2);
     let (train_seq, errors) = flight(11, 100.0);
     let dir = tempfile::tempdir().expect("tempdir");
@@ -99,6 +108,7 @@ fn weights_sha(dir: &std::path::Path) -> String {
 
 #[test]
 fn training_is_deterministic_for_a_seed() {
+    let _torch = torch_lock();
     calib::set_threads(1);
     let (seq, _) = flight(21, 40.0);
     let config = TrainConfig { epochs: 4, window: 1024, validate_every: 2, train_span_s: 30.0, seed: 5, ..TrainConfig::default() };
@@ -126,6 +136,7 @@ impl TrainObserver for CancelAfter {
 
 #[test]
 fn accelerometer_on_calibrated_gyro_fills_nn_in_the_evaluation() {
+    let _torch = torch_lock();
     calib::set_threads(2);
     let (seq, _) = flight(31, 40.0);
     let dir = tempfile::tempdir().expect("tempdir");
@@ -167,6 +178,7 @@ fn accelerometer_on_calibrated_gyro_fills_nn_in_the_evaluation() {
 #[test]
 fn bundled_weights_calibrate_the_held_out_recording() {
     let Some(path) = driftlab_tests::euroc_sequence("V1_01_easy") else { return };
+    let _torch = torch_lock();
     calib::set_threads(2);
     let calibrators = Calibrators::pretrained().expect("bundled weights");
     for c in [&calibrators.gyro, &calibrators.acc].into_iter().flatten() {
