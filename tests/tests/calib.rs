@@ -199,3 +199,39 @@ fn bundled_weights_calibrate_the_held_out_recording() {
     let bias_nn: f64 = nn.mean.iter().map(|x| x.abs()).sum();
     assert!(bias_nn < 0.3 * bias_raw, "gyro NN must remove most of the bias: {bias_nn} of {bias_raw}");
 }
+
+#[test]
+fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
+    use driftlab::ui::calibrators::{default_backend, NoCalibrators, TrainRequest};
+    use driftlab::ui::jobs::Job;
+    use driftlab::ui::workspace::evaluate_sequence;
+
+    let _torch = torch_lock();
+    let backend = default_backend();
+    assert_eq!(backend.status(), Ok(()), "this build has the calibrators");
+    assert_eq!(backend.loaded().len(), 2, "the pretrained gyroscope and accelerometer networks");
+    let (seq, _) = flight(31, 40.0);
+    let name = seq.name.clone();
+    let data = std::sync::Arc::new(evaluate_sequence(seq, &NoCalibrators).expect("evaluates"));
+    let request = TrainRequest { sensor: Sensor::Gyro, sequences: vec![name], epochs: 3, learning_rate: 0.01 };
+    let worker = backend.clone();
+    let mut job = Job::start("training", None, move |obs| worker.train(&[data], &request, obs));
+    let info = job.wait(std::time::Duration::from_secs(300)).expect("finishes").expect("trains");
+    assert_eq!(info.sensor, Sensor::Gyro);
+    assert_eq!(job.progress().curve.len(), 3, "one loss point per epoch");
+    let loaded = backend.loaded();
+    assert_eq!(loaded.len(), 1, "the new gyroscope replaces both: the old accelerometer read the old gyroscope");
+    assert!(loaded[0].details.iter().any(|(k, v)| k == "epochs (best)" && v.starts_with("3 ")), "{:?}", loaded[0].details);
+
+    // The trained network now fills NN.
+    let (seq, _) = flight(32, 10.0);
+    let mut prepared = Prepared::new(&seq).expect("aligns");
+    backend.apply(&seq, &mut prepared).expect("applies");
+    assert!(prepared.gyro.nn.is_some() && prepared.acc.nn.is_none());
+
+    let acc = TrainRequest { sensor: Sensor::Acc, sequences: vec![seq.name.clone()], epochs: 1, learning_rate: 0.01 };
+    let worker = backend.clone();
+    let mut job = Job::start("training", None, move |obs| worker.train(&[], &acc, obs));
+    let err = job.wait(std::time::Duration::from_secs(60)).expect("finishes").expect_err("acc from the window is refused");
+    assert!(err.to_string().contains("driftlab train --sensor acc"), "{err}");
+}

@@ -49,7 +49,7 @@ fn snapshot_view(view: ViewKind, dark: bool) {
         h.state_mut().wait_idle(Duration::from_secs(600));
         h.run_steps(6);
         assert_eq!(h.state().selected_name(), Some(driftlab::ui::views::teaching::TEACHING_NAME));
-        h.snapshot_options(&format!("ui_{}", view.key()), &SnapshotOptions::new().output_path(snapshot_dir()));
+        h.snapshot_options(format!("ui_{}", view.key()), &SnapshotOptions::new().output_path(snapshot_dir()));
         return;
     }
     app.cursor.t_s = 30.0;

@@ -101,14 +101,18 @@ mod torch {
     use std::sync::{Arc, Mutex, PoisonError};
 
     use anyhow::Context as _;
-    use driftlab_engine::calib::{self, Calibrators, SensorCalibrator};
+    use driftlab_engine::calib::{self, Architecture, Calibrators, EpochReport, SensorCalibrator, TrainConfig, TrainObserver};
+    use driftlab_engine::progress::Observer;
     use driftlab_engine::{Prepared, Sensor, Sequence};
 
     use super::{CalibratorBackend, CalibratorInfo, JobObserver, SequenceData, TrainRequest};
 
-    /// The loaded networks; `apply` runs on the evaluation workers, never on the UI thread.
+    /// The networks in use. libtorch tensors are not `Sync`, so they sit behind a mutex of
+    /// their own, swapped whole on load or training; the UI reads only `infos`, which no
+    /// computation holds.
     pub struct TorchCalibrators {
-        loaded: Mutex<(Calibrators, String)>,
+        nets: Mutex<Arc<Mutex<Calibrators>>>,
+        infos: Mutex<Vec<CalibratorInfo>>,
         status: Result<(), String>,
     }
 
@@ -117,13 +121,24 @@ mod torch {
         pub fn pretrained() -> TorchCalibrators {
             // One libtorch thread: the UI thread must keep a core.
             calib::set_threads(1);
+            let backend = TorchCalibrators {
+                nets: Mutex::new(Arc::new(Mutex::new(Calibrators { gyro: None, acc: None }))),
+                infos: Mutex::new(Vec::new()),
+                status: Ok(()),
+            };
             match Calibrators::pretrained() {
-                Ok(c) => TorchCalibrators { loaded: Mutex::new((c, "pretrained (assets/calib)".into())), status: Ok(()) },
-                Err(e) => TorchCalibrators {
-                    loaded: Mutex::new((Calibrators { gyro: None, acc: None }, String::new())),
-                    status: Err(format!("no pretrained calibrators: {e}")),
-                },
+                Ok(c) => {
+                    backend.replace(c, "pretrained (assets/calib)");
+                    backend
+                }
+                Err(e) => TorchCalibrators { status: Err(format!("no pretrained calibrators: {e}")), ..backend },
             }
+        }
+
+        fn replace(&self, calibrators: Calibrators, origin: &str) {
+            let infos = calibrators.gyro.iter().chain(calibrators.acc.iter()).map(|s| info(s, origin)).collect();
+            *self.infos.lock().unwrap_or_else(PoisonError::into_inner) = infos;
+            *self.nets.lock().unwrap_or_else(PoisonError::into_inner) = Arc::new(Mutex::new(calibrators));
         }
     }
 
@@ -145,7 +160,21 @@ mod torch {
             }
             None => details.push(("format".into(), "TorchScript module".into())),
         }
-        CalibratorInfo { sensor, name: name.into(), source: format!("{origin} {}", c.source().display()).trim().to_string(), details }
+        let source = if origin.is_empty() { c.source().display().to_string() } else { origin.to_string() };
+        CalibratorInfo { sensor, name: name.into(), source, details }
+    }
+
+    /// Feeds the panel's progress bar and loss curve, and its cancel button, to training.
+    struct Feed<'a>(&'a JobObserver);
+
+    impl TrainObserver for Feed<'_> {
+        fn epoch(&self, r: &EpochReport) {
+            self.0.progress(r.epoch as u64, r.epochs as u64, &format!("epoch {} of {}: loss {:.4e}", r.epoch, r.epochs, r.train_loss));
+            self.0.push_curve(r.epoch as f64, r.train_loss);
+        }
+        fn cancelled(&self) -> bool {
+            Observer::cancelled(self.0)
+        }
     }
 
     impl CalibratorBackend for TorchCalibrators {
@@ -153,26 +182,47 @@ mod torch {
             self.status.clone()
         }
         fn loaded(&self) -> Vec<CalibratorInfo> {
-            let guard = self.loaded.lock().unwrap_or_else(PoisonError::into_inner);
-            let (c, origin) = &*guard;
-            c.gyro.iter().chain(c.acc.iter()).map(|s| info(s, origin)).collect()
+            self.infos.lock().unwrap_or_else(PoisonError::into_inner).clone()
         }
         fn load(&self, path: &Path) -> anyhow::Result<CalibratorInfo> {
             let loaded = Calibrators::load(path).with_context(|| format!("loading calibrators from {}", path.display()))?;
             let first =
                 loaded.gyro.iter().chain(loaded.acc.iter()).next().map(|s| info(s, "")).context("no gyro/ or acc/ model in that folder")?;
-            *self.loaded.lock().unwrap_or_else(PoisonError::into_inner) = (loaded, String::new());
+            self.replace(loaded, "");
             Ok(first)
         }
         fn apply(&self, _sequence: &Sequence, prepared: &mut Prepared) -> anyhow::Result<()> {
-            let guard = self.loaded.lock().unwrap_or_else(PoisonError::into_inner);
-            guard.0.apply(prepared).context("running the calibrators")
+            let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone();
+            let guard = nets.lock().unwrap_or_else(PoisonError::into_inner);
+            guard.apply(prepared).context("running the calibrators")
         }
-        fn train(&self, _: &[Arc<SequenceData>], request: &TrainRequest, _: &JobObserver) -> anyhow::Result<CalibratorInfo> {
-            anyhow::bail!(
-                "training from the window is not wired yet: run `driftlab train --sensor {} --dataset PATH --train SEQ,... --out DIR`, then load DIR here",
-                request.sensor.key()
-            )
+        /// Trains the gyroscope calibrator on the chosen sequences (the paper's split: first 90 s
+        /// train, the rest validate) into a folder under the system's temporary directory, then
+        /// uses it. The accelerometer network depends on the gyroscope model it was trained with,
+        /// so it is trained from the command line, where both folders sit side by side.
+        fn train(&self, sequences: &[Arc<SequenceData>], request: &TrainRequest, observer: &JobObserver) -> anyhow::Result<CalibratorInfo> {
+            if request.sensor == Sensor::Acc {
+                anyhow::bail!(
+                    "the accelerometer network needs the gyroscope model it reads beside it: run `driftlab train --sensor acc --dataset PATH --train SEQ,... --out DIR` after training DIR/gyro, then load DIR here"
+                );
+            }
+            let train: Vec<Sequence> = sequences
+                .iter()
+                .filter(|s| request.sequences.contains(&s.sequence.name) && s.prepared.is_some())
+                .map(|s| s.sequence.clone())
+                .collect();
+            anyhow::ensure!(!train.is_empty(), "choose at least one loaded sequence with IMU data to train on");
+            let config = TrainConfig { epochs: request.epochs as usize, learning_rate: request.learning_rate, ..TrainConfig::default() };
+            let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+            let root = std::env::temp_dir().join(format!("driftlab-trained-{stamp}"));
+            let out = root.join(Sensor::Gyro.key());
+            calib::train(Sensor::Gyro, &Architecture::for_sensor(Sensor::Gyro), &train, &[], None, &config, &out, &Feed(observer))
+                .context("training the gyroscope calibrator")?;
+            let trained = Calibrators::load(&root).with_context(|| format!("loading the trained model from {}", root.display()))?;
+            let gyro = trained.gyro.as_ref().map(|g| info(g, "")).context("training wrote no model")?;
+            // The previous accelerometer network read the previous gyroscope: it no longer applies.
+            self.replace(trained, "");
+            Ok(gyro)
         }
     }
 }
