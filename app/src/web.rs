@@ -4,7 +4,8 @@
 //! The page may name a EuRoC zip or an evaluation report to open instead of the synthetic flights:
 //! `index.html?open=<url>`. The app publishes how far it got on the page, as `data-*` attributes of
 //! the element `#driftlab-status` (time to the first frame and to the first loaded sequence, the
-//! loaded sequences, whether it is busy, errors), for tests and for anyone curious.
+//! loaded sequences, whether it is busy, errors, and how smoothly the page drew while it was: frames
+//! drawn and the longest pause between two of them), for tests and for anyone curious.
 
 use std::fmt::Write as _;
 
@@ -56,6 +57,7 @@ async fn run() -> Result<(), String> {
                     status: String::new(),
                     shown: None,
                     settle_frames: 0,
+                    busy: BusyFrames::default(),
                 }))
             }),
         )
@@ -81,6 +83,20 @@ struct WebApp {
     shown: Option<(state::ViewKind, usize, u64)>,
     /// Frames still to draw after `shown` changed.
     settle_frames: u8,
+    busy: BusyFrames,
+}
+
+/// Frames drawn while the app was busy (loading, evaluating), and the longest pause between two:
+/// the page's one thread runs each step of the work between frames.
+#[derive(Default)]
+struct BusyFrames {
+    frames: u64,
+    longest_gap_ms: f64,
+    last_ms: Option<f64>,
+}
+
+fn now_ms() -> f64 {
+    web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now())
 }
 
 impl eframe::App for WebApp {
@@ -90,6 +106,16 @@ impl eframe::App for WebApp {
         }
         eframe::App::ui(&mut self.app, ui, frame);
         self.frames += 1;
+        let now = now_ms();
+        if self.app.busy() {
+            self.busy.frames += 1;
+            if let Some(last) = self.busy.last_ms {
+                self.busy.longest_gap_ms = self.busy.longest_gap_ms.max(now - last);
+            }
+            self.busy.last_ms = Some(now);
+        } else {
+            self.busy.last_ms = None;
+        }
         // A plot shown for the first time decimates its lines for last frame's bounds: draw a few
         // more frames after the view or the data changed, so that it settles without waiting
         // for the pointer to move (a browser repaints only on input or request).
@@ -121,7 +147,7 @@ impl WebApp {
         let names: Vec<&str> = self.app.workspace.entries.iter().map(|e| e.name()).collect();
         let errors = self.app.messages.iter().filter(|m| m.level == app::Level::Error).count();
         let mut status = format!("{}|{}|{errors}", names.join(","), self.app.busy());
-        let _ = write!(status, "|{}", self.frames.min(2));
+        let _ = write!(status, "|{}|{}", self.frames.min(2), self.busy.frames);
         if status == self.status {
             return;
         }
@@ -131,17 +157,17 @@ impl WebApp {
             let _ = el.set_attribute(key, value);
         };
         if self.frames == 1 {
-            let now_ms = web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now());
-            set("data-first-frame-ms", &format!("{now_ms:.0}"));
+            set("data-first-frame-ms", &format!("{:.0}", now_ms()));
         }
+        set("data-busy-frames", &self.busy.frames.to_string());
+        set("data-longest-busy-frame-ms", &format!("{:.0}", self.busy.longest_gap_ms));
         set("data-sequences", &names.join(","));
         set("data-busy", &self.app.busy().to_string());
         set("data-errors", &errors.to_string());
         let text: Vec<&str> = self.app.messages.iter().filter(|m| m.level == app::Level::Error).map(|m| m.text.as_str()).collect();
         set("data-error-text", &text.join("\n"));
         if !names.is_empty() && el.get_attribute("data-ready-ms").is_none() {
-            let now_ms = web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now());
-            set("data-ready-ms", &format!("{now_ms:.0}"));
+            set("data-ready-ms", &format!("{:.0}", now_ms()));
         }
     }
 }

@@ -332,6 +332,12 @@ fn the_web_app_draws_the_synthetic_flights() {
     assert_eq!(names.len(), 5, "the default is five synthetic flights: {status:?}");
     let first_frame_ms: f64 = status.get("firstFrameMs").and_then(|s| s.parse().ok()).expect("a first frame");
     eprintln!("first frame {first_frame_ms} ms after navigation; flights evaluated and drawn at {:?} ms", status.get("readyMs"));
+    // The page's one thread generates and evaluates the flights in steps and draws between them:
+    // the progress bar moves (a load and an evaluation per flight, each a frame of its own).
+    let busy_frames: u64 = status.get("busyFrames").and_then(|s| s.parse().ok()).expect("busy frames counted");
+    let longest: f64 = status.get("longestBusyFrameMs").and_then(|s| s.parse().ok()).expect("the longest pause measured");
+    eprintln!("while loading: {busy_frames} frames drawn, the longest pause between two {longest} ms");
+    assert!(busy_frames >= 5, "only {busy_frames} frames drawn while loading five flights: the page froze");
 
     // The screenshot shows the app, not a blank page: many colours, and the variants' own.
     let png = png.expect("a screenshot");

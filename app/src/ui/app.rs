@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
-use driftlab_engine::dataset::LoadOptions;
 use driftlab_engine::{Sensor, Variant};
 use egui::{Color32, RichText, Ui};
 
@@ -23,7 +22,7 @@ use super::views::tables::TablesView;
 use super::views::teaching::{TeachingView, TEACHING_NAME};
 use super::views::trajectory::TrajectoryView;
 use super::views::ViewCtx;
-use super::workspace::{self, Opened, Workspace};
+use super::workspace::{Opened, Opening, Source, Workspace};
 use super::{export, inbox, rerun_hook};
 
 /// Key of the settings in eframe's storage.
@@ -167,9 +166,7 @@ impl DriftlabApp {
         }
         let backend = self.backend.clone();
         let title = if paths.len() == 1 { format!("Opening {}", paths[0].display()) } else { format!("Opening {} paths", paths.len()) };
-        self.job = Some(Job::start(&title, self.repaint.clone(), move |obs| {
-            workspace::open_paths(&paths, &LoadOptions::default(), backend.as_ref(), obs)
-        }));
+        self.job = Some(Opening::start(&title, self.repaint.clone(), paths.into_iter().map(Source::Path).collect(), backend));
     }
 
     /// Loads EuRoC zips and JSON evaluation reports given as bytes (the browser's file picker
@@ -183,9 +180,7 @@ impl DriftlabApp {
         }
         let backend = self.backend.clone();
         let title = if files.len() == 1 { format!("Opening {}", files[0].name) } else { format!("Opening {} files", files.len()) };
-        self.job = Some(Job::start(&title, self.repaint.clone(), move |obs| {
-            inbox::open_files(files, &LoadOptions::default(), backend.as_ref(), obs)
-        }));
+        self.job = Some(Opening::start(&title, self.repaint.clone(), files.into_iter().map(Source::File).collect(), backend));
     }
 
     /// Generates and evaluates the built-in default: five synthetic flights.
@@ -196,30 +191,24 @@ impl DriftlabApp {
     /// Generates and evaluates synthetic flights on a worker.
     pub fn open_synthetic(&mut self, configs: Vec<SyntheticConfig>) {
         let backend = self.backend.clone();
-        self.job = Some(Job::start("Generating synthetic flights", self.repaint.clone(), move |obs| {
-            workspace::open_synthetic(&configs, backend.as_ref(), obs)
-        }));
+        self.job = Some(Opening::start(
+            "Generating synthetic flights",
+            self.repaint.clone(),
+            configs.into_iter().map(|c| Source::Synthetic(Box::new(c))).collect(),
+            backend,
+        ));
     }
 
     /// Re-evaluates every loaded sequence (after NN changed).
     pub fn reevaluate(&mut self) {
-        let sequences: Vec<_> = self.workspace.entries.iter().map(|e| e.sequence.clone()).collect();
+        let sequences: Vec<_> = self.workspace.entries.iter().filter(|e| !e.from_report()).map(|e| e.sequence.clone()).collect();
         let backend = self.backend.clone();
-        self.job = Some(Job::start("Evaluating", self.repaint.clone(), move |obs| {
-            let mut out = Opened::default();
-            for (i, seq) in sequences.into_iter().enumerate() {
-                if obs.is_cancelled() {
-                    out.cancelled = true;
-                    break;
-                }
-                driftlab_engine::progress::Observer::progress(obs, i as u64, 0, &seq.name);
-                match workspace::evaluate_sequence(seq, backend.as_ref()) {
-                    Ok(d) => out.sequences.push(d),
-                    Err(e) => out.failed.push(e),
-                }
-            }
-            out
-        }));
+        self.job = Some(Opening::start(
+            "Evaluating",
+            self.repaint.clone(),
+            sequences.into_iter().map(|s| Source::Loaded(Box::new(s))).collect(),
+            backend,
+        ));
     }
 
     /// The name of the selected sequence.

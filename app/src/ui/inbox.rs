@@ -2,17 +2,13 @@
 //! the page, a fetched `?open=` URL), and evaluation reports exported as JSON.
 //!
 //! Pickers and the browser's file reads are asynchronous, so what they deliver goes into an
-//! [`Inbox`] that the app drains every frame ([`take`]); [`open_files`] then loads EuRoC zips
-//! through the engine and turns JSON reports into table-only sequences.
+//! [`Inbox`] that the app drains every frame ([`take`]); the app then opens them as
+//! [`Source::File`](super::workspace::Source): EuRoC zips through the engine, JSON reports as
+//! table-only sequences.
 
 use std::sync::{Mutex, OnceLock};
 
-use driftlab_engine::dataset::{self, LoadOptions};
 use driftlab_engine::report::Report;
-
-use super::calibrators::CalibratorBackend;
-use super::jobs::JobObserver;
-use super::workspace::{self, Opened, SequenceData};
 
 /// One file's name (no folder: browsers do not tell) and contents.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -72,48 +68,6 @@ pub fn is_report(name: &str) -> bool {
     name.rsplit('.').next().is_some_and(|e| e.eq_ignore_ascii_case("json"))
 }
 
-/// Loads EuRoC `.zip` files and evaluates their sequences, and reads JSON reports into
-/// sequences that carry the report's numbers only (tables and biases; no time series).
-/// One bad file does not stop the others.
-pub fn open_files(files: Vec<FileBytes>, options: &LoadOptions, calibrators: &dyn CalibratorBackend, observer: &JobObserver) -> Opened {
-    let mut out = Opened::default();
-    let mut sequences = Vec::new();
-    let n = files.len() as u64;
-    for (i, file) in files.into_iter().enumerate() {
-        if observer.is_cancelled() {
-            out.cancelled = true;
-            return out;
-        }
-        driftlab_engine::progress::Observer::progress(&observer.stage(0, n), i as u64, n, &format!("reading {}", file.name));
-        if is_report(&file.name) {
-            match read_report(&file.name, &file.bytes) {
-                Ok(report) => out.sequences.extend(report.sequences.into_iter().map(SequenceData::from_evaluation)),
-                Err(e) => out.failed.push(e),
-            }
-            continue;
-        }
-        match dataset::load_zip_bytes(&file.name, file.bytes, options) {
-            Ok(loaded) => {
-                out.failed.extend(loaded.failed.iter().map(|(what, why)| format!("{what}: {why}")));
-                sequences.extend(loaded.sequences);
-            }
-            Err(e) => out.failed.push(e.to_string()),
-        }
-    }
-    for seq in sequences {
-        if observer.is_cancelled() {
-            out.cancelled = true;
-            break;
-        }
-        driftlab_engine::progress::Observer::progress(&observer.stage(n, 0), 0, n, &format!("evaluating {}", seq.name));
-        match workspace::evaluate_sequence(seq, calibrators) {
-            Ok(data) => out.sequences.push(data),
-            Err(e) => out.failed.push(e),
-        }
-    }
-    out
-}
-
 /// Parses a report written by `driftlab eval --json`.
 pub fn read_report(name: &str, bytes: &[u8]) -> Result<Report, String> {
     let report: Report = serde_json::from_slice(bytes).map_err(|e| {
@@ -171,9 +125,12 @@ mod tests {
     use super::*;
     use crate::ui::calibrators::NoCalibrators;
     use crate::ui::jobs::Job;
+    use crate::ui::workspace::{Opened, Opening, Source};
     use driftlab_engine::dataset::synthetic::SyntheticConfig;
+    use driftlab_engine::dataset::LoadOptions;
     use driftlab_engine::report::{evaluate, EvalOptions};
     use driftlab_engine::Prepared;
+    use std::sync::Arc;
 
     #[test]
     fn a_json_report_becomes_table_only_sequences() {
@@ -182,7 +139,7 @@ mod tests {
         let report = Report { sequences: vec![evaluate(&seq, &prepared, &EvalOptions::default())] };
         let bytes = serde_json::to_vec(&report).expect("reports serialise");
         let files = vec![FileBytes { name: "report.json".into(), bytes }, FileBytes { name: "bad.json".into(), bytes: b"{".to_vec() }];
-        let mut job = Job::start("test", None, move |obs| open_files(files, &LoadOptions::default(), &NoCalibrators, obs));
+        let mut job = Job::start("test", None, move |obs| open(files, obs));
         let opened = job.wait(std::time::Duration::from_secs(60)).expect("the job ends");
         assert_eq!(opened.sequences.len(), 1);
         let data = &opened.sequences[0];
@@ -198,12 +155,16 @@ mod tests {
         let dir = tempfile::tempdir().expect("temp dir");
         driftlab_engine::dataset::write_euroc(&seq, &dir.path().join("flight")).expect("write EuRoC");
         let files = vec![FileBytes { name: "flight.zip".into(), bytes: zip_folder(&dir.path().join("flight")) }];
-        let mut job = Job::start("test", None, move |obs| open_files(files, &LoadOptions::default(), &NoCalibrators, obs));
+        let mut job = Job::start("test", None, move |obs| open(files, obs));
         let opened = job.wait(std::time::Duration::from_secs(120)).expect("the job ends");
         assert!(opened.failed.is_empty(), "{:?}", opened.failed);
         assert_eq!(opened.sequences.len(), 1);
         assert!(opened.sequences[0].prepared.is_some() && opened.sequences[0].curves().is_some());
         assert_eq!(opened.sequences[0].name(), "flight");
+    }
+
+    fn open(files: Vec<FileBytes>, obs: &crate::ui::jobs::JobObserver) -> Opened {
+        Opening::new(files.into_iter().map(Source::File).collect(), LoadOptions::default(), Arc::new(NoCalibrators)).run(obs)
     }
 
     /// A zip of the EuRoC files under `dir` (deflated, as EuRoC ships them).

@@ -1,27 +1,27 @@
-//! Work off the UI thread: a [`spawn`] that uses a thread natively and runs inline on the web,
-//! and a [`Job`] handle with live progress, a cancel flag and the result.
+//! Work off the UI thread: a [`Job`] handle with live progress, a cancel flag and the result.
+//!
+//! Natively a job runs on its own thread. A browser page has one thread, so there a job runs in
+//! steps ([`Job::stepped`]), one per frame from [`Job::poll`]: the page draws the progress bar
+//! and answers the cancel button between steps.
 
 use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
 
 use driftlab_engine::progress::{CancelFlag, Observer};
 
-/// Runs `work` off the UI thread where the platform has threads (natively), inline on the web.
-pub fn spawn(name: &str, work: impl FnOnce() + Send + 'static) {
-    #[cfg(not(target_arch = "wasm32"))]
-    {
-        let spawned = std::thread::Builder::new().name(format!("driftlab-{name}")).spawn(work);
-        if let Err(e) = spawned {
-            // Without a thread there is nobody to send the result: say so rather than hang.
-            eprintln!("could not start worker {name}: {e}");
-        }
-    }
-    #[cfg(target_arch = "wasm32")]
-    {
-        let _ = name;
-        work();
+/// Runs `work` on a thread of its own.
+#[cfg(not(target_arch = "wasm32"))]
+fn spawn(name: &str, work: impl FnOnce() + Send + 'static) {
+    let spawned = std::thread::Builder::new().name(format!("driftlab-{name}")).spawn(work);
+    if let Err(e) = spawned {
+        // Without a thread there is nobody to send the result: say so rather than hang.
+        eprintln!("could not start worker {name}: {e}");
     }
 }
+
+/// One step of a job: `Some` with the result when it is done.
+#[cfg(target_arch = "wasm32")]
+type Stepper<T> = Box<dyn FnMut(&JobObserver) -> Option<T>>;
 
 /// How far a job got, as its observer last heard.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -103,22 +103,63 @@ pub struct Job<T> {
     cancel: CancelFlag,
     rx: Receiver<T>,
     finished: bool,
+    /// On the web: the steps still to run, one per [`Job::poll`].
+    #[cfg(target_arch = "wasm32")]
+    stepper: Option<(Stepper<T>, JobObserver, mpsc::Sender<T>)>,
 }
 
 impl<T: Send + 'static> Job<T> {
-    /// Starts `work` with an observer; `repaint` is woken on progress and when it ends.
+    /// Starts `work` with an observer; `repaint` is woken on progress and when it ends. On the
+    /// web it is a single step, run by the first [`Job::poll`] (after the frame that started it).
     pub fn start(title: &str, repaint: Option<egui::Context>, work: impl FnOnce(&JobObserver) -> T + Send + 'static) -> Job<T> {
+        let mut work = Some(work);
+        Job::stepped(title, repaint, move |obs| work.take().map(|w| w(obs)))
+    }
+
+    /// Starts work that runs in steps: `step` is called until it returns the result. Natively
+    /// the steps run back to back on a thread; on the web, one per [`Job::poll`].
+    pub fn stepped(title: &str, repaint: Option<egui::Context>, step: impl FnMut(&JobObserver) -> Option<T> + Send + 'static) -> Job<T> {
         let progress = Arc::new(Mutex::new(Progress::default()));
         let cancel = CancelFlag::default();
         let observer = JobObserver { progress: progress.clone(), cancel: cancel.clone(), repaint, offset: (0, 0) };
         let (tx, rx) = mpsc::channel();
-        spawn(title, move || {
-            let result = work(&observer);
-            // The receiver is gone only when the UI dropped the job: nobody wants the result.
-            let _ = tx.send(result);
+        #[cfg(not(target_arch = "wasm32"))]
+        let job = {
+            let mut step = step;
+            spawn(title, move || {
+                let result = loop {
+                    if let Some(result) = step(&observer) {
+                        break result;
+                    }
+                };
+                // The receiver is gone only when the UI dropped the job: nobody wants the result.
+                let _ = tx.send(result);
+                observer.wake();
+            });
+            Job { title: title.to_string(), progress, cancel, rx, finished: false }
+        };
+        #[cfg(target_arch = "wasm32")]
+        let job = {
             observer.wake();
-        });
-        Job { title: title.to_string(), progress, cancel, rx, finished: false }
+            let stepper: Stepper<T> = Box::new(step);
+            Job { title: title.to_string(), progress, cancel, rx, finished: false, stepper: Some((stepper, observer, tx)) }
+        };
+        job
+    }
+
+    /// On the web: runs the next step, and hands on its result when it was the last.
+    #[cfg(target_arch = "wasm32")]
+    fn run_step(&mut self) {
+        if let Some((step, observer, tx)) = self.stepper.as_mut() {
+            match step(observer) {
+                Some(result) => {
+                    let _ = tx.send(result);
+                    self.stepper = None;
+                }
+                // Come back next frame for the next step.
+                None => observer.wake(),
+            }
+        }
     }
 
     /// The result, once the work has ended (returned once).
@@ -126,6 +167,8 @@ impl<T: Send + 'static> Job<T> {
         if self.finished {
             return None;
         }
+        #[cfg(target_arch = "wasm32")]
+        self.run_step();
         match self.rx.try_recv() {
             Ok(value) => {
                 self.finished = true;
@@ -143,6 +186,10 @@ impl<T: Send + 'static> Job<T> {
     pub fn wait(&mut self, timeout: std::time::Duration) -> Option<T> {
         if self.finished {
             return None;
+        }
+        #[cfg(target_arch = "wasm32")]
+        while self.stepper.is_some() {
+            self.run_step();
         }
         let value = self.rx.recv_timeout(timeout).ok();
         self.finished = value.is_some();
@@ -199,6 +246,20 @@ mod tests {
         assert!(job.is_cancelling());
         let _ = go_tx.send(());
         assert_eq!(job.wait(Duration::from_secs(5)), Some(true));
+    }
+
+    #[test]
+    fn a_stepped_job_runs_until_its_result() {
+        let mut job = Job::stepped("test", None, {
+            let mut n = 0;
+            move |obs: &JobObserver| {
+                n += 1;
+                obs.progress(n, 3, "step");
+                (n == 3).then_some(n * 10)
+            }
+        });
+        assert_eq!(job.wait(Duration::from_secs(5)), Some(30));
+        assert_eq!(job.progress().done, 3);
     }
 
     #[test]

@@ -1,17 +1,20 @@
 //! The loaded sequences and their evaluations: what every view draws. Built on a worker by
 //! calling the engine (load, prepare, calibrate, evaluate); the UI only reads it.
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::dataset::{self, LoadOptions};
+use driftlab_engine::progress::Observer as _;
 use driftlab_engine::report::{self, BiasReport, EvalOptions, Evaluation, Report};
 use driftlab_engine::{Error, Prepared, Sequence};
 
 use super::calibrators::CalibratorBackend;
-use super::jobs::JobObserver;
+use super::inbox::{self, FileBytes};
+use super::jobs::{Job, JobObserver};
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
@@ -106,60 +109,120 @@ pub struct Opened {
     pub cancelled: bool,
 }
 
-/// Evaluates `sequences` one by one, reporting on `observer` from step `first_step` of
-/// `total_steps`; stops early when cancelled.
-fn evaluate_all(sequences: Vec<Sequence>, calibrators: &dyn CalibratorBackend, observer: &JobObserver, out: &mut Opened) {
-    let total = sequences.len() as u64;
-    for (i, seq) in sequences.into_iter().enumerate() {
-        if observer.is_cancelled() {
-            out.cancelled = true;
-            return;
-        }
-        driftlab_engine::progress::Observer::progress(observer, i as u64, total, &format!("evaluating {}", seq.name));
-        match evaluate_sequence(seq, calibrators) {
-            Ok(data) => out.sequences.push(data),
-            Err(e) => out.failed.push(e),
-        }
-    }
-    driftlab_engine::progress::Observer::progress(observer, total, total, "evaluated");
+/// Where sequences come from.
+#[derive(Debug)]
+pub enum Source {
+    /// A sequence folder, a EuRoC .zip, or a folder of them.
+    Path(PathBuf),
+    /// A file given as bytes (what a browser hands over): a EuRoC .zip or an evaluation report.
+    File(FileBytes),
+    /// A synthetic flight, generated.
+    Synthetic(Box<SyntheticConfig>),
+    /// A sequence already loaded, evaluated again (after NN changed).
+    Loaded(Box<Sequence>),
 }
 
-/// Loads every path (a sequence folder, a EuRoC .zip, or a folder of them) and evaluates what
-/// loaded. One bad path does not stop the others.
-pub fn open_paths(paths: &[PathBuf], options: &LoadOptions, calibrators: &dyn CalibratorBackend, observer: &JobObserver) -> Opened {
-    let mut out = Opened::default();
-    let mut sequences = Vec::new();
-    let n = paths.len() as u64;
-    for (i, path) in paths.iter().enumerate() {
-        if observer.is_cancelled() {
-            out.cancelled = true;
-            return out;
+impl Source {
+    fn name(&self) -> String {
+        match self {
+            Source::Path(p) => p.display().to_string(),
+            Source::File(f) => f.name.clone(),
+            Source::Synthetic(c) => c.name.clone(),
+            Source::Loaded(s) => s.name.clone(),
         }
-        // Loading takes the first half of the bar, evaluation the second.
-        let stage = observer.stage(i as u64, n.saturating_sub(i as u64 + 1) + n);
-        match dataset::load(path, options, &stage) {
-            Ok(loaded) => {
-                out.opened_paths.push(path.clone());
-                out.failed.extend(loaded.failed.iter().map(|(what, why)| format!("{what}: {why}")));
-                sequences.extend(loaded.sequences);
-            }
-            Err(Error::Cancelled) => {
-                out.cancelled = true;
+    }
+}
+
+/// Opens sources and evaluates their sequences in small steps: one per source loaded, one per
+/// sequence evaluated (each well under a second). Natively [`Job::stepped`] runs them back to
+/// back on a worker; on the web's one thread the page draws and answers Cancel between them.
+/// One bad source does not stop the others.
+pub struct Opening {
+    sources: VecDeque<Source>,
+    loaded: VecDeque<Sequence>,
+    options: LoadOptions,
+    calibrators: Arc<dyn CalibratorBackend>,
+    done: u64,
+    out: Opened,
+}
+
+impl Opening {
+    /// The work of opening `sources`, NN from `calibrators`.
+    pub fn new(sources: Vec<Source>, options: LoadOptions, calibrators: Arc<dyn CalibratorBackend>) -> Opening {
+        Opening { sources: sources.into(), loaded: VecDeque::new(), options, calibrators, done: 0, out: Opened::default() }
+    }
+
+    /// A job that opens `sources` with a progress bar and Cancel.
+    pub fn start(
+        title: &str,
+        repaint: Option<egui::Context>,
+        sources: Vec<Source>,
+        calibrators: Arc<dyn CalibratorBackend>,
+    ) -> Job<Opened> {
+        let mut opening = Opening::new(sources, LoadOptions::default(), calibrators);
+        Job::stepped(title, repaint, move |obs| opening.step(obs))
+    }
+
+    /// Runs every step (tests and headless use).
+    pub fn run(mut self, observer: &JobObserver) -> Opened {
+        loop {
+            if let Some(out) = self.step(observer) {
                 return out;
             }
-            Err(e) => out.failed.push(e.to_string()),
         }
     }
-    evaluate_all(sequences, calibrators, &observer.stage(n, n), &mut out);
-    out
-}
 
-/// Generates and evaluates synthetic flights (the built-in default, or the teaching flight).
-pub fn open_synthetic(configs: &[SyntheticConfig], calibrators: &dyn CalibratorBackend, observer: &JobObserver) -> Opened {
-    let mut out = Opened::default();
-    let sequences: Vec<Sequence> = configs.iter().map(synthetic::generate).collect();
-    evaluate_all(sequences, calibrators, observer, &mut out);
-    out
+    /// Runs the next step: evaluates a loaded sequence, or else loads the next source. Returns
+    /// what was opened once nothing is left, or when the user cancelled.
+    pub fn step(&mut self, observer: &JobObserver) -> Option<Opened> {
+        if observer.is_cancelled() {
+            self.out.cancelled = true;
+            return Some(std::mem::take(&mut self.out));
+        }
+        // Every source not yet loaded counts as a load and one evaluation.
+        let remaining = self.loaded.len() as u64 + 2 * self.sources.len() as u64;
+        let stage = observer.stage(self.done, remaining.saturating_sub(1));
+        self.done += 1;
+        if let Some(sequence) = self.loaded.pop_front() {
+            stage.progress(0, 1, &format!("evaluating {}", sequence.name));
+            match evaluate_sequence(sequence, self.calibrators.as_ref()) {
+                Ok(data) => self.out.sequences.push(data),
+                Err(e) => self.out.failed.push(e),
+            }
+            return None;
+        }
+        let Some(source) = self.sources.pop_front() else {
+            observer.progress(self.done, self.done, "done");
+            return Some(std::mem::take(&mut self.out));
+        };
+        stage.progress(0, 1, &format!("reading {}", source.name()));
+        match source {
+            Source::Path(path) => match dataset::load(&path, &self.options, &stage) {
+                Ok(loaded) => {
+                    self.out.opened_paths.push(path);
+                    self.take_loaded(loaded);
+                }
+                Err(Error::Cancelled) => self.out.cancelled = true,
+                Err(e) => self.out.failed.push(e.to_string()),
+            },
+            Source::File(file) if inbox::is_report(&file.name) => match inbox::read_report(&file.name, &file.bytes) {
+                Ok(report) => self.out.sequences.extend(report.sequences.into_iter().map(SequenceData::from_evaluation)),
+                Err(e) => self.out.failed.push(e),
+            },
+            Source::File(file) => match dataset::load_zip_bytes(&file.name, file.bytes, &self.options) {
+                Ok(loaded) => self.take_loaded(loaded),
+                Err(e) => self.out.failed.push(e.to_string()),
+            },
+            Source::Synthetic(config) => self.loaded.push_back(synthetic::generate(&config)),
+            Source::Loaded(sequence) => self.loaded.push_back(*sequence),
+        }
+        None
+    }
+
+    fn take_loaded(&mut self, loaded: dataset::Loaded) {
+        self.out.failed.extend(loaded.failed.iter().map(|(what, why)| format!("{what}: {why}")));
+        self.loaded.extend(loaded.sequences);
+    }
 }
 
 /// Every loaded sequence, with a light report (no time series) for tables and bias outliers.

@@ -13,7 +13,7 @@ use super::{number, ViewCtx, AXES};
 use crate::ui::calibrators::CalibratorBackend;
 use crate::ui::jobs::Job;
 use crate::ui::plot::{self, LineCache};
-use crate::ui::workspace::{self, Opened};
+use crate::ui::workspace::{Opened, Opening, Source};
 
 /// Name of the teaching flight in the sequence list.
 pub const TEACHING_NAME: &str = "teaching (synthetic, 60 s)";
@@ -96,8 +96,7 @@ impl TeachingView {
         let mut config = self.config.clone();
         config.gyro.misalignment = self.gyro_pattern.map(|r| r.map(|x| x * self.misalignment[0]));
         config.acc.misalignment = self.acc_pattern.map(|r| r.map(|x| x * self.misalignment[1]));
-        let backend = backend.clone();
-        self.job = Some(Job::start("teaching", repaint, move |obs| workspace::open_synthetic(&[config], backend.as_ref(), obs)));
+        self.job = Some(Opening::start("teaching", repaint, vec![Source::Synthetic(Box::new(config))], backend.clone()));
     }
 
     /// Waits for a running regeneration (tests and headless use).
