@@ -55,6 +55,10 @@ pub(crate) struct Sources {
     /// Add the built-in synthetic flights (the default when no --dataset is given).
     #[arg(long)]
     pub(crate) synthetic: bool,
+    /// Add the synthetic flight of this seed, `synthetic_NN` (repeatable; the built-in flights
+    /// are seeds 1 to 5: other seeds give flights of the same simulated IMU to train on).
+    #[arg(long = "synthetic-seed", value_name = "SEED")]
+    pub(crate) synthetic_seeds: Vec<u64>,
     /// Use pose-only ground truth (TUM .txt) even where the full state file exists.
     #[arg(long)]
     prefer_poses: bool,
@@ -198,9 +202,10 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
         }
         sequences.extend(loaded.sequences);
     }
-    if sources.synthetic || sources.dataset.is_none() {
+    if sources.synthetic || (sources.dataset.is_none() && sources.synthetic_seeds.is_empty()) {
         sequences.extend(SyntheticConfig::default_set().iter().map(dataset::synthetic::generate));
     }
+    sequences.extend(sources.synthetic_seeds.iter().map(|&seed| dataset::synthetic::generate(&SyntheticConfig::adis16448(seed))));
     if !sources.sequences.is_empty() {
         let known: Vec<String> = sequences.iter().map(|s| s.name.clone()).collect();
         for want in &sources.sequences {

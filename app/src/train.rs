@@ -58,7 +58,7 @@ pub struct TrainArgs {
     /// Validate and checkpoint every this many epochs (default 10).
     #[arg(long)]
     validate_every: Option<usize>,
-    /// Accelerometer loss: samples per segment `t` (default 200).
+    /// Accelerometer loss: samples per segment `t` (default 50).
     #[arg(long)]
     segment: Option<i64>,
     /// Accelerometer loss: weight λ1 of the squared mean error (default 1).

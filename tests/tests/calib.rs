@@ -23,21 +23,23 @@ fn torch_lock() -> std::sync::MutexGuard<'static, ()> {
     TORCH.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-fn flight(seed: u64, duration_s: f64) -> (Sequence, SensorErrors) {
-    let mut config = SyntheticConfig::adis16448(seed);
-    config.duration_s = duration_s;
-    config.gyro = SensorErrors {
-        scale: [0.03, -0.02, 0.025],
-        misalignment: [[0.0, 0.02, -0.015], [0.01, 0.0, 0.02], [-0.02, 0.015, 0.0]],
-        bias: [0.01, -0.02, 0.05],
-        bias_random_walk: 0.0,
-        noise_density: 1.6968e-4,
-    };
-    (generate(&config), config.gyro)
+/// The test's gyroscope: constant bias, and scale and misalignment of a few percent.
+const GYRO: SensorErrors = SensorErrors {
+    scale: [0.03, -0.02, 0.025],
+    misalignment: [[0.0, 0.02, -0.015], [0.01, 0.0, 0.02], [-0.02, 0.015, 0.0]],
+    bias: [0.01, -0.02, 0.05],
+    bias_random_walk: 0.0,
+    noise_density: 1.6968e-4,
+};
+
+/// A synthetic flight with the test's gyroscope.
+fn flight(seed: u64, duration_s: f64) -> Sequence {
+    generate(&SyntheticConfig { duration_s, gyro: GYRO, ..SyntheticConfig::adis16448(seed) })
 }
 
 fn quick_config(epochs: usize) -> TrainConfig {
-    TrainConfig { epochs, window: 4096, validate_every: 25, restart_period: 400, ..TrainConfig::default() }
+    // One cosine cycle, annealed to the lowest learning rate at the end.
+    TrainConfig { epochs, window: 2048, validate_every: 25, restart_period: epochs, ..TrainConfig::default() }
 }
 
 /// Least-squares fit `e ≈ M ω + c` of errors `e` on true rates `ω`: returns (M, c).
@@ -69,11 +71,14 @@ fn fit(truth: &[Vec3], x: &[Vec3]) -> (Matrix3<f64>, Vec3) {
 fn gyro_training_recovers_a_known_bias_and_misalignment() {
     let _torch = torch_lock();
     calib::set_threads(2);
-    let (train_seq, errors) = flight(11, 100.0);
+    // Four short flights of one sensor: varied motion is what tells the sensor from the flight
+    // (one 100 s flight leaves a third of the misalignment, learned as part of that flight).
+    let train_seqs: Vec<Sequence> = (0..4).map(|k| flight(11 + 2 * k, 40.0)).collect();
+    let errors = GYRO;
     let dir = tempfile::tempdir().expect("tempdir");
     let start = std::time::Instant::now();
     let meta =
-        calib::train(Sensor::Gyro, &Architecture::gyro(), &[train_seq], &[], None, &quick_config(600), &dir.path().join("gyro"), &Quiet)
+        calib::train(Sensor::Gyro, &Architecture::gyro(), &train_seqs, &[], None, &quick_config(400), &dir.path().join("gyro"), &Quiet)
             .expect("training");
     eprintln!(
         "trained {} epochs in {:.1} s, best epoch {}, loss {:.4}",
@@ -84,7 +89,7 @@ fn gyro_training_recovers_a_known_bias_and_misalignment() {
     );
 
     // Tested on another flight with the same sensor: what was learned is the sensor, not the flight.
-    let (test_seq, _) = flight(12, 60.0);
+    let test_seq = flight(12, 60.0);
     let mut prepared = Prepared::new(&test_seq).expect("prepare");
     let calibrators = Calibrators::load(dir.path()).expect("load");
     calibrators.apply(&mut prepared).expect("apply");
@@ -94,12 +99,13 @@ fn gyro_training_recovers_a_known_bias_and_misalignment() {
     let (m_nn, c_nn) = fit(truth, nn);
     let gain_error = errors.gain() - Matrix3::identity();
     eprintln!("raw: M−I fit {m_raw:.4} c {c_raw:.4}\nNN: {m_nn:.4} c {c_nn:.4}");
+    eprintln!("‖M−I‖ NN {:.4} of RAW {:.4}; bias NN {:?} of {:?}", m_nn.norm(), gain_error.norm(), c_nn.as_slice(), errors.bias);
     assert!((m_raw - gain_error).norm() < 2e-3, "the fit itself recovers the raw error model");
     for axis in 0..3 {
         assert!((c_raw[axis] - errors.bias[axis]).abs() < 1e-3);
         assert!(c_nn[axis].abs() < 0.1 * errors.bias[axis].abs(), "axis {axis}: bias {} left of {}", c_nn[axis], errors.bias[axis]);
     }
-    assert!(m_nn.norm() < 0.4 * gain_error.norm(), "scale and misalignment: ‖M−I‖ {} of {}", m_nn.norm(), gain_error.norm());
+    assert!(m_nn.norm() < 0.1 * gain_error.norm(), "scale and misalignment: ‖M−I‖ {} of {}", m_nn.norm(), gain_error.norm());
 }
 
 fn weights_sha(dir: &std::path::Path) -> String {
@@ -110,7 +116,7 @@ fn weights_sha(dir: &std::path::Path) -> String {
 fn training_is_deterministic_for_a_seed() {
     let _torch = torch_lock();
     calib::set_threads(1);
-    let (seq, _) = flight(21, 40.0);
+    let seq = flight(21, 40.0);
     let config = TrainConfig { epochs: 4, window: 1024, validate_every: 2, train_span_s: 30.0, seed: 5, ..TrainConfig::default() };
     let run = |config: &TrainConfig| {
         let dir = tempfile::tempdir().expect("tempdir");
@@ -121,6 +127,10 @@ fn training_is_deterministic_for_a_seed() {
     let a = run(&config);
     assert_eq!(a, run(&config), "same seed, same weights");
     assert_ne!(a, run(&TrainConfig { seed: 6, ..config.clone() }), "another seed, other weights");
+    // With two intra-op threads as well: the same thread count splits sums the same way.
+    calib::set_threads(2);
+    let b = run(&config);
+    assert_eq!(b, run(&config), "same seed and two threads, same weights");
 }
 
 /// Cancels after the second epoch.
@@ -138,7 +148,7 @@ impl TrainObserver for CancelAfter {
 fn accelerometer_on_calibrated_gyro_fills_nn_in_the_evaluation() {
     let _torch = torch_lock();
     calib::set_threads(2);
-    let (seq, _) = flight(31, 40.0);
+    let seq = flight(31, 40.0);
     let dir = tempfile::tempdir().expect("tempdir");
     let config = TrainConfig { epochs: 3, window: 2000, validate_every: 1, train_span_s: 30.0, ..TrainConfig::default() };
     calib::train(Sensor::Gyro, &Architecture::gyro(), std::slice::from_ref(&seq), &[], None, &config, &dir.path().join("gyro"), &Quiet)
@@ -193,11 +203,55 @@ fn bundled_weights_calibrate_the_held_out_recording() {
     eprintln!("gyro mean error RAW {:?} NN {:?}", raw.mean, nn.mean);
     let aoe = &e.orientation.aoe_deg;
     eprintln!("AOE RAW {:?} NN {:?}; AVE RAW {:?} NN {:?}", aoe.raw, aoe.nn, e.velocity.ave.raw, e.velocity.ave.nn);
-    // A regression guard well inside what the committed weights do (see README for the figures).
-    assert!(aoe.nn.expect("nn") < 0.25 * aoe.raw.expect("raw"), "gyro NN must cut the orientation drift");
-    let bias_raw: f64 = raw.mean.iter().map(|x| x.abs()).sum();
-    let bias_nn: f64 = nn.mean.iter().map(|x| x.abs()).sum();
-    assert!(bias_nn < 0.3 * bias_raw, "gyro NN must remove most of the bias: {bias_nn} of {bias_raw}");
+    // The goals, as guards of what the committed weights do (README: the figures). The
+    // x axis, 87 % of a 2 mrad/s bias, is guarded where it is, short of 90 %.
+    assert!(aoe.nn.expect("nn") < 3.0, "gyro NN AOE under 3°");
+    for (axis, need) in [(0, 0.8), (1, 0.9), (2, 0.9)] {
+        let removed = 1.0 - nn.mean[axis].abs() / raw.mean[axis].abs();
+        assert!(removed > need, "gyro NN removes {:.0} % of the bias on axis {axis}", 100.0 * removed);
+    }
+    let (raw, nn) = (e.signals.acc.raw.as_ref().expect("raw"), e.signals.acc.nn.as_ref().expect("nn"));
+    for axis in 0..3 {
+        assert!(nn.var[axis] < 0.5 * raw.var[axis], "acc NN halves the error variance on axis {axis}");
+    }
+    assert!(e.velocity.ave.nn.expect("nn") < e.velocity.ave.raw.expect("raw"), "acc NN below RAW's AVE");
+}
+
+#[test]
+fn bundled_synthetic_weights_calibrate_the_built_in_flights() {
+    let _torch = torch_lock();
+    calib::set_threads(2);
+    let calibrators = Calibrators::pretrained_synthetic().expect("bundled weights for the synthetic flights");
+    let defaults = SyntheticConfig::default_set();
+    for c in [&calibrators.gyro, &calibrators.acc].into_iter().flatten() {
+        let meta = c.meta().expect("native");
+        assert!(
+            meta.train.iter().chain(&meta.validation).all(|s| defaults.iter().all(|d| d.name != s.sequence)),
+            "never trained on the built-in flights"
+        );
+    }
+    let (mut ave_raw, mut ave_nn) = (0.0, 0.0);
+    for config in &defaults {
+        let seq = generate(config);
+        let mut prepared = Prepared::new(&seq).expect("prepare");
+        calibrators.apply(&mut prepared).expect("apply");
+        let e = driftlab_engine::report::evaluate(&seq, &prepared, &EvalOptions { densities: false, ..EvalOptions::default() });
+        let (raw, nn) = (e.signals.gyro.raw.as_ref().expect("raw"), e.signals.gyro.nn.as_ref().expect("nn"));
+        let bias_raw: f64 = raw.mean.iter().map(|x| x.abs()).sum();
+        let bias_nn: f64 = nn.mean.iter().map(|x| x.abs()).sum();
+        let aoe = &e.orientation.aoe_deg;
+        eprintln!("{}: gyro bias RAW {bias_raw:.4} NN {bias_nn:.4} rad/s; AOE RAW {:?} NN {:?}", seq.name, aoe.raw, aoe.nn);
+        // Regression guards well inside what the committed weights do (README: the figures).
+        assert!(bias_nn < 0.2 * bias_raw, "{}: the unit's gyro bias is learned: {bias_nn} of {bias_raw}", seq.name);
+        assert!(aoe.nn.expect("nn") < 0.25 * aoe.raw.expect("raw"), "{}: gyro NN must cut the orientation drift", seq.name);
+        let ate = &e.position.ate_60s;
+        let (ate_nn, ate_raw) = (ate.get(Variant::Nn, Variant::Nn).expect("nn"), ate.get(Variant::Raw, Variant::Raw).expect("raw"));
+        assert!(ate_nn < ate_raw, "{}: NN/NN ATE {ate_nn} must beat RAW/RAW {ate_raw}", seq.name);
+        ave_raw += e.velocity.ave.raw.expect("raw");
+        ave_nn += e.velocity.ave.nn.expect("nn");
+    }
+    // The per-flight part of the accelerometer bias is as large as the unit's: on average only.
+    assert!(ave_nn < 0.8 * ave_raw, "acc NN must lower the velocity drift over the flights: AVE {ave_nn} against {ave_raw}");
 }
 
 #[test]
@@ -209,8 +263,19 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
     let _torch = torch_lock();
     let backend = default_backend();
     assert_eq!(backend.status(), Ok(()), "this build has the calibrators");
-    assert_eq!(backend.loaded().len(), 2, "the pretrained gyroscope and accelerometer networks");
-    let (seq, _) = flight(31, 40.0);
+    assert_eq!(backend.loaded().len(), 4, "the pretrained gyroscope and accelerometer networks, for recordings and for synthetic flights");
+
+    // A synthetic flight gets the networks of the simulated IMU; the same data as a recording, EuRoC's.
+    let flown = flight(33, 10.0);
+    let as_recording = Sequence { synthetic: None, ..flown.clone() };
+    let nn = |seq: &Sequence| {
+        let mut prepared = Prepared::new(seq).expect("aligns");
+        backend.apply(seq, &mut prepared).expect("applies");
+        prepared.gyro.nn.expect("NN filled")
+    };
+    assert_ne!(nn(&flown), nn(&as_recording), "synthetic flights and recordings are calibrated by different networks");
+
+    let seq = flight(31, 40.0);
     let name = seq.name.clone();
     let data = std::sync::Arc::new(evaluate_sequence(seq, &NoCalibrators).expect("evaluates"));
     let request = TrainRequest { sensor: Sensor::Gyro, sequences: vec![name], epochs: 3, learning_rate: 0.01 };
@@ -224,7 +289,7 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
     assert!(loaded[0].details.iter().any(|(k, v)| k == "epochs (best)" && v.starts_with("3 ")), "{:?}", loaded[0].details);
 
     // The trained network now fills NN.
-    let (seq, _) = flight(32, 10.0);
+    let seq = flight(32, 10.0);
     let mut prepared = Prepared::new(&seq).expect("aligns");
     backend.apply(&seq, &mut prepared).expect("applies");
     assert!(prepared.gyro.nn.is_some() && prepared.acc.nn.is_none());

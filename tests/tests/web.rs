@@ -1,6 +1,6 @@
 //! The browser build end to end: `web/build.sh` builds `web/dist/`, a loopback HTTP server serves
 //! it, and headless Chromium (Debian's `chromium`, software WebGL2) loads the page, draws the app,
-//! and opens a EuRoC zip and an evaluation report through the page's `?open=<url>`.
+//! opens a EuRoC zip dropped on the page, and a zip and an evaluation report through `?open=<url>`.
 //!
 //! Chromium is driven through the DevTools protocol over a pipe, so the page runs in real time.
 //! The page publishes how far the app got as `data-*` attributes of `#driftlab-status`, which the
@@ -246,6 +246,26 @@ impl Browser {
         }
     }
 
+    /// Drags `file` over the page and drops it on the canvas, as a user does from a file manager.
+    fn drop_file(&mut self, file: &Path) {
+        let data = json!({ "items": [], "files": [file.display().to_string()], "dragOperationsMask": 1 });
+        for kind in ["dragEnter", "dragOver", "drop"] {
+            self.page("Input.dispatchDragEvent", json!({ "type": kind, "x": 640, "y": 400, "data": data }));
+        }
+    }
+
+    /// Polls the page until `done` holds for its status, or `timeout` passes.
+    fn wait_for(&mut self, timeout: Duration, done: impl Fn(&HashMap<String, String>) -> bool) -> HashMap<String, String> {
+        let start = Instant::now();
+        loop {
+            let status = self.status();
+            if done(&status) || start.elapsed() > timeout {
+                return status;
+            }
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+
     /// A PNG of the page as it is now.
     fn screenshot(&mut self) -> Vec<u8> {
         let shot = self.page("Page.captureScreenshot", json!({ "format": "png" }));
@@ -280,11 +300,16 @@ fn base64_decode(text: &str) -> Vec<u8> {
     out
 }
 
+/// One browser at a time: each wants the CPU for software rendering.
+fn one_browser() -> std::sync::MutexGuard<'static, ()> {
+    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Opens `url` in a fresh browser (one at a time: each wants the CPU for software rendering) and
 /// waits until the app is ready; returns its status and, with `screenshot`, a PNG.
 fn open_page(chromium: &Path, url: &str, screenshot: bool) -> (HashMap<String, String>, Option<Vec<u8>>) {
-    static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
-    let _guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _guard = one_browser();
     let mut browser = Browser::launch(chromium);
     browser.navigate(url);
     let status = browser.wait_until_ready(Duration::from_secs(300));
@@ -362,6 +387,25 @@ fn the_web_app_opens_a_euroc_zip_from_the_page() {
     let (status, _) = open_page(&chromium, &format!("http://{addr}/index.html?open=/fixtures/web_flight.zip"), false);
     assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
     assert_eq!(status.get("sequences").map(String::as_str), Some("web_flight"), "{status:?}");
+}
+
+#[test]
+fn a_euroc_zip_dropped_on_the_page_opens() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let _guard = one_browser();
+    let mut browser = Browser::launch(&chromium);
+    browser.navigate(&format!("http://{addr}/index.html"));
+    let status = browser.wait_until_ready(Duration::from_secs(300));
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    browser.drop_file(&fixture_dir.path().join("web_flight.zip"));
+    let status = browser.wait_for(Duration::from_secs(300), |s| {
+        s.get("sequences").is_some_and(|n| n.split(',').any(|n| n == "web_flight")) || s.get("errors").is_some_and(|e| e != "0")
+    });
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    let names: Vec<&str> = status.get("sequences").map(|s| s.split(',').collect()).unwrap_or_default();
+    assert_eq!(names.len(), 6, "the dropped flight joins the five synthetic ones: {status:?}");
 }
 
 #[test]

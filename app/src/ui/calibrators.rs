@@ -107,38 +107,61 @@ mod torch {
 
     use super::{CalibratorBackend, CalibratorInfo, JobObserver, SequenceData, TrainRequest};
 
-    /// The networks in use. libtorch tensors are not `Sync`, so they sit behind a mutex of
-    /// their own, swapped whole on load or training; the UI reads only `infos`, which no
-    /// computation holds.
+    /// The networks in use: one set for recordings and one for the synthetic flights (the
+    /// bundled ones differ: a calibrator learns one IMU, and the simulated one is not EuRoC's;
+    /// a loaded or trained set serves both). libtorch tensors are not `Sync`, so each set sits
+    /// behind a mutex of its own, swapped whole on load or training; the UI reads only `infos`,
+    /// which no computation holds.
     pub struct TorchCalibrators {
-        nets: Mutex<Arc<Mutex<Calibrators>>>,
+        nets: Mutex<Nets>,
         infos: Mutex<Vec<CalibratorInfo>>,
         status: Result<(), String>,
     }
 
+    type Shared = Arc<Mutex<Calibrators>>;
+
+    /// For recordings, and for synthetic flights.
+    #[derive(Clone)]
+    struct Nets {
+        recordings: Shared,
+        synthetic: Shared,
+    }
+
     impl TorchCalibrators {
-        /// Starts with the pretrained weights (`assets/calib/`), or none with the reason.
+        /// Starts with the pretrained weights (`assets/calib/` for recordings,
+        /// `assets/calib/synthetic/` for the synthetic flights), or none with the reason.
         pub fn pretrained() -> TorchCalibrators {
             // One libtorch thread: the UI thread must keep a core.
             calib::set_threads(1);
-            let backend = TorchCalibrators {
-                nets: Mutex::new(Arc::new(Mutex::new(Calibrators { gyro: None, acc: None }))),
-                infos: Mutex::new(Vec::new()),
-                status: Ok(()),
-            };
-            match Calibrators::pretrained() {
+            let none = || Arc::new(Mutex::new(Calibrators { gyro: None, acc: None }));
+            let mut infos = Vec::new();
+            let mut problems = Vec::new();
+            let mut take = |loaded: driftlab_engine::Result<Calibrators>, origin: &str| match loaded {
                 Ok(c) => {
-                    backend.replace(c, "pretrained (assets/calib)");
-                    backend
+                    infos.extend(c.gyro.iter().chain(c.acc.iter()).map(|s| info(s, origin)));
+                    Arc::new(Mutex::new(c))
                 }
-                Err(e) => TorchCalibrators { status: Err(format!("no pretrained calibrators: {e}")), ..backend },
+                Err(e) => {
+                    problems.push(format!("no pretrained calibrators: {e}"));
+                    none()
+                }
+            };
+            let recordings = take(Calibrators::pretrained(), "recordings: EuRoC's ADIS16448 (assets/calib)");
+            let synthetic = take(Calibrators::pretrained_synthetic(), "synthetic flights (assets/calib/synthetic)");
+            TorchCalibrators {
+                nets: Mutex::new(Nets { recordings, synthetic }),
+                // Either set alone still calibrates what it was made for.
+                status: if infos.is_empty() { Err(problems.join("; ")) } else { Ok(()) },
+                infos: Mutex::new(infos),
             }
         }
 
+        /// Uses `calibrators` for every sequence from now on.
         fn replace(&self, calibrators: Calibrators, origin: &str) {
             let infos = calibrators.gyro.iter().chain(calibrators.acc.iter()).map(|s| info(s, origin)).collect();
             *self.infos.lock().unwrap_or_else(PoisonError::into_inner) = infos;
-            *self.nets.lock().unwrap_or_else(PoisonError::into_inner) = Arc::new(Mutex::new(calibrators));
+            let shared = Arc::new(Mutex::new(calibrators));
+            *self.nets.lock().unwrap_or_else(PoisonError::into_inner) = Nets { recordings: shared.clone(), synthetic: shared };
         }
     }
 
@@ -191,9 +214,10 @@ mod torch {
             self.replace(loaded, "");
             Ok(first)
         }
-        fn apply(&self, _sequence: &Sequence, prepared: &mut Prepared) -> anyhow::Result<()> {
+        fn apply(&self, sequence: &Sequence, prepared: &mut Prepared) -> anyhow::Result<()> {
             let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone();
-            let guard = nets.lock().unwrap_or_else(PoisonError::into_inner);
+            let set = if sequence.synthetic.is_some() { nets.synthetic } else { nets.recordings };
+            let guard = set.lock().unwrap_or_else(PoisonError::into_inner);
             guard.apply(prepared).context("running the calibrators")
         }
         /// Trains the gyroscope calibrator on the chosen sequences (the paper's split: first 90 s

@@ -175,6 +175,23 @@ pub struct Calibrators {
     pub acc: Option<SensorCalibrator>,
 }
 
+/// The calibrators of `$dir` (under `assets/calib/` as `$sub`), from bytes built into the binary.
+#[cfg(any(driftlab_pretrained, driftlab_pretrained_synthetic))]
+macro_rules! bundled {
+    ($dir:literal, $sub:literal) => {{
+        macro_rules! asset {
+            ($f:literal) => {
+                include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/calib/", $sub, $f))
+            };
+        }
+        let gyro = SensorCalibrator::from_bytes(concat!($dir, "/gyro"), asset!("gyro/model.json"), asset!("gyro/weights.safetensors"))?;
+        let acc = SensorCalibrator::from_bytes(concat!($dir, "/acc"), asset!("acc/model.json"), asset!("acc/weights.safetensors"))?;
+        let calibrators = Calibrators { gyro: Some(gyro), acc: Some(acc) };
+        calibrators.check()?;
+        Ok(calibrators)
+    }};
+}
+
 impl Calibrators {
     /// Loads `dir/gyro/` and `dir/acc/` (either may be absent, not both), checking that an
     /// accelerometer network trained on calibrated angular rate finds the gyroscope network it
@@ -196,24 +213,28 @@ impl Calibrators {
         Ok(calibrators)
     }
 
-    /// The pretrained calibrators of the project's `assets/calib/`, built into the binary (see
-    /// the README for what they were trained on and what that means for other data).
+    /// The pretrained calibrators of the project's `assets/calib/`, built into the binary: for
+    /// EuRoC's ADIS16448 (see the README for what they were trained on and what that means for
+    /// other data).
     pub fn pretrained() -> Result<Calibrators> {
         #[cfg(driftlab_pretrained)]
         {
-            macro_rules! asset {
-                ($f:literal) => {
-                    include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/calib/", $f))
-                };
-            }
-            let gyro = SensorCalibrator::from_bytes("assets/calib/gyro", asset!("gyro/model.json"), asset!("gyro/weights.safetensors"))?;
-            let acc = SensorCalibrator::from_bytes("assets/calib/acc", asset!("acc/model.json"), asset!("acc/weights.safetensors"))?;
-            let calibrators = Calibrators { gyro: Some(gyro), acc: Some(acc) };
-            calibrators.check()?;
-            Ok(calibrators)
+            bundled!("assets/calib", "")
         }
         #[cfg(not(driftlab_pretrained))]
         Err(Error::file("assets/calib", "this build holds no pretrained calibrators (assets/calib/ was empty when it was compiled)"))
+    }
+
+    /// The pretrained calibrators of `assets/calib/synthetic/`, built into the binary: trained on
+    /// synthetic flights (seeds other than the built-in five) of the simulated ADIS16448, whose
+    /// frame and errors are not EuRoC's.
+    pub fn pretrained_synthetic() -> Result<Calibrators> {
+        #[cfg(driftlab_pretrained_synthetic)]
+        {
+            bundled!("assets/calib/synthetic", "synthetic/")
+        }
+        #[cfg(not(driftlab_pretrained_synthetic))]
+        Err(Error::file("assets/calib/synthetic", "this build holds no pretrained calibrators for the synthetic flights"))
     }
 
     /// Whether the accelerometer network gets the angular rate it was trained on.

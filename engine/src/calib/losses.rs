@@ -28,7 +28,8 @@ impl Default for GyroLoss {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MeanVarianceLoss {
     /// `t`, samples per segment, inside which bias and noise level are taken as constant:
-    /// 200 (1 s at 200 Hz; our choice, the paper gives none).
+    /// 50 (0.25 s at 200 Hz; our choice, the paper gives none: measured against 200 and 800,
+    /// see the README).
     pub segment: i64,
     /// `λ1`, weight of the squared mean error: 1 (our choice).
     pub lambda_mean: f64,
@@ -38,7 +39,7 @@ pub struct MeanVarianceLoss {
 
 impl Default for MeanVarianceLoss {
     fn default() -> Self {
-        MeanVarianceLoss { segment: 200, lambda_mean: 1.0, lambda_variance: 1.0 }
+        MeanVarianceLoss { segment: 50, lambda_mean: 1.0, lambda_variance: 1.0 }
     }
 }
 

@@ -74,12 +74,24 @@ pub struct SyntheticConfig {
 }
 
 impl SyntheticConfig {
-    /// A 120 s flight with the ADIS16448's noise densities and random walks (EuRoC
-    /// `imu0/sensor.yaml`), biases drawn from the seed near those EuRoC's estimator reports
-    /// (gyro about (0, 0.02, 0.08) rad/s), and per-mille scale and misalignment errors.
+    /// A 120 s flight of one simulated ADIS16448: EuRoC's noise densities and random walks
+    /// (`imu0/sensor.yaml`), per-mille scale and misalignment errors, and a turn-on bias that is
+    /// the unit's own plus a per-flight part. The unit's own is the mean of what EuRoC's
+    /// estimator reports over its eight sequences with a full state (gyro (−0.0020, 0.0226,
+    /// 0.0779) rad/s, acc (−0.019, 0.117, 0.074) m/s²); the per-flight part is drawn from the
+    /// seed with their spread (standard deviations (0.4, 2.0, 2.0) mrad/s and (0.01, 0.04,
+    /// 0.02) m/s²): like a real unit, flights share most of their bias, which is what lets a
+    /// calibrator trained on some flights remove it on others.
     pub fn adis16448(seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_b1a5);
-        let mut u = |lo: f64, hi: f64| rng.random_range(lo..hi);
+        let mut turn_on = |unit: [f64; 3], spread: [f64; 3]| -> [f64; 3] {
+            std::array::from_fn(|k| {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                unit[k] + spread[k] * z
+            })
+        };
+        let gyro_bias = turn_on([-0.0020, 0.0226, 0.0779], [0.0004, 0.0020, 0.0020]);
+        let acc_bias = turn_on([-0.019, 0.117, 0.074], [0.01, 0.04, 0.02]);
         SyntheticConfig {
             name: format!("synthetic_{seed:02}"),
             seed,
@@ -89,14 +101,14 @@ impl SyntheticConfig {
             gyro: SensorErrors {
                 scale: [0.004, -0.003, 0.005],
                 misalignment: [[0.0, 0.002, -0.001], [-0.0015, 0.0, 0.001], [0.001, -0.002, 0.0]],
-                bias: [u(-0.005, 0.005), u(0.015, 0.03), u(0.065, 0.085)],
+                bias: gyro_bias,
                 bias_random_walk: 1.9393e-5,
                 noise_density: 1.6968e-4,
             },
             acc: SensorErrors {
                 scale: [0.006, 0.004, -0.005],
                 misalignment: [[0.0, -0.003, 0.002], [0.002, 0.0, -0.001], [0.001, 0.003, 0.0]],
-                bias: [u(-0.05, 0.0), u(0.0, 0.12), u(0.0, 0.08)],
+                bias: acc_bias,
                 bias_random_walk: 3.0e-3,
                 noise_density: 2.0e-3,
             },

@@ -102,8 +102,12 @@ impl CalibratorsView {
         self.training = Training::Running(Job::start("training", repaint, move |obs| backend.train(&sequences, &request, obs)));
     }
 
-    /// Draws the panel.
+    /// Draws the panel, scrolling when the networks' details and the loss curve do not fit.
     pub fn ui(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, dark: bool) {
+        egui::ScrollArea::vertical().auto_shrink([false, false]).show(ui, |ui| self.panel(ui, backend, ws, dark));
+    }
+
+    fn panel(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, dark: bool) {
         self.poll();
         ui.label(RichText::new("Calibrators").heading().strong());
         let status = backend.status();
@@ -114,26 +118,38 @@ impl CalibratorsView {
         ui.add_space(6.0);
         ui.label(RichText::new("Loaded networks").strong());
         let loaded = backend.loaded();
-        egui::Grid::new("calibrators-loaded").striped(true).num_columns(3).show(ui, |ui| {
+        // One row per network (one per kind of data it serves, or one for all), one column per
+        // detail; the rest shows on hovering the network's name.
+        const IN_HOVER: [&str; 2] = ["weights sha256", "final training loss"];
+        let mut keys: Vec<&str> = Vec::new();
+        for (k, _) in loaded.iter().flat_map(|c| &c.details) {
+            if !keys.contains(&k.as_str()) && !IN_HOVER.contains(&k.as_str()) {
+                keys.push(k);
+            }
+        }
+        egui::Grid::new("calibrators-loaded").striped(true).num_columns(3 + keys.len()).show(ui, |ui| {
+            for title in ["signal", "network", "serves"].into_iter().chain(keys.iter().copied()) {
+                ui.label(RichText::new(title).weak());
+            }
+            ui.end_row();
             for sensor in Sensor::ALL {
-                ui.label(RichText::new(format!("{} (NN {})", sensor.quantity(), sensor.key())).strong());
-                match loaded.iter().find(|c| c.sensor == sensor) {
-                    Some(info) => {
-                        ui.label(RichText::new(&info.name).color(plot::variant_color(Variant::Nn, dark)));
-                        ui.label(&info.source);
-                        ui.end_row();
-                        for (k, v) in &info.details {
-                            ui.label("");
-                            ui.label(RichText::new(k).weak());
-                            ui.label(v);
-                            ui.end_row();
-                        }
+                let heading = RichText::new(sensor.quantity()).strong();
+                let of_sensor: Vec<_> = loaded.iter().filter(|c| c.sensor == sensor).collect();
+                if of_sensor.is_empty() {
+                    ui.label(heading.clone());
+                    ui.label(RichText::new(driftlab_engine::signals::NO_CALIBRATOR).weak());
+                    ui.end_row();
+                }
+                for info in of_sensor {
+                    ui.label(heading.clone());
+                    let hover: Vec<String> =
+                        info.details.iter().filter(|(k, _)| IN_HOVER.contains(&k.as_str())).map(|(k, v)| format!("{k}: {v}")).collect();
+                    ui.label(RichText::new(&info.name).color(plot::variant_color(Variant::Nn, dark))).on_hover_text(hover.join("\n"));
+                    ui.label(&info.source);
+                    for key in &keys {
+                        ui.label(info.details.iter().find(|(k, _)| k == key).map_or("—", |(_, v)| v.as_str()));
                     }
-                    None => {
-                        ui.label(RichText::new(driftlab_engine::signals::NO_CALIBRATOR).weak());
-                        ui.label("");
-                        ui.end_row();
-                    }
+                    ui.end_row();
                 }
             }
         });
@@ -215,7 +231,7 @@ impl CalibratorsView {
         };
         ui.label(RichText::new("training loss").strong());
         Plot::new("training-loss")
-            .height(ui.available_height().max(120.0))
+            .height(ui.available_height().max(240.0))
             .x_axis_label("epoch")
             .default_x_bounds(0.0, f64::from(self.request.epochs))
             .default_y_bounds(0.0, 1.0)
