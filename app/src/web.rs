@@ -1,8 +1,9 @@
 //! The browser build: the same app as the desktop, started on the page's canvas (`web/index.html`)
 //! by `eframe::WebRunner`, without the Rerun SDK and libtorch, which do not exist in a browser.
 //!
-//! The page may name a EuRoC zip or an evaluation report to open instead of the synthetic flights:
-//! `index.html?open=<url>`. The app publishes how far it got on the page, as `data-*` attributes of
+//! The page may name a EuRoC zip or an evaluation report to open instead of the synthetic flights,
+//! `index.html?open=<url>`, and a figure to download as PNG once loaded, `?export=<figure>`
+//! (`signals`, `density`, `drift`, `position`, `trajectory`, `biases`). The app publishes how far it got on the page, as `data-*` attributes of
 //! the element `#driftlab-status` (time to the first frame and to the first loaded sequence, the
 //! loaded sequences, whether it is busy, errors, and how smoothly the page drew while it was: frames
 //! drawn and the longest pause between two of them), for tests and for anyone curious.
@@ -40,6 +41,7 @@ async fn run() -> Result<(), String> {
         .dyn_into::<web_sys::HtmlCanvasElement>()
         .map_err(|_| format!("#{CANVAS_ID} is not a canvas"))?;
     let open_url = query_parameter(&window, "open");
+    let export = query_parameter(&window, "export");
     let fetch_url = open_url.clone();
     eframe::WebRunner::new()
         .start(
@@ -58,6 +60,7 @@ async fn run() -> Result<(), String> {
                     shown: None,
                     settle_frames: 0,
                     busy: BusyFrames::default(),
+                    export: export.as_deref().and_then(state::ViewKind::from_key),
                 }))
             }),
         )
@@ -84,6 +87,8 @@ struct WebApp {
     /// Frames still to draw after `shown` changed.
     settle_frames: u8,
     busy: BusyFrames,
+    /// The figure `?export=` asks for, until it is exported.
+    export: Option<state::ViewKind>,
 }
 
 /// Frames drawn while the app was busy (loading, evaluating), and the longest pause between two:
@@ -106,6 +111,12 @@ impl eframe::App for WebApp {
         }
         eframe::App::ui(&mut self.app, ui, frame);
         self.frames += 1;
+        if !self.app.busy() && !self.app.workspace.is_empty() {
+            if let Some(figure) = self.export.take() {
+                let name = self.app.selected_name().unwrap_or("figure").to_string();
+                self.app.export_png(figure, &name);
+            }
+        }
         let now = now_ms();
         if self.app.busy() {
             self.busy.frames += 1;

@@ -409,6 +409,37 @@ fn a_euroc_zip_dropped_on_the_page_opens() {
 }
 
 #[test]
+fn a_figure_downloads_as_png_from_the_page() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let _guard = one_browser();
+    let mut browser = Browser::launch(&chromium);
+    let downloads = tempfile::tempdir().expect("a downloads folder");
+    browser.call(None, "Browser.setDownloadBehavior", json!({ "behavior": "allow", "downloadPath": downloads.path() }));
+    browser.navigate(&format!("http://{addr}/index.html?export=signals"));
+    let file = downloads.path().join("synthetic_01_signals.png");
+    let start = Instant::now();
+    while !file.is_file() && start.elapsed() < Duration::from_secs(300) {
+        std::thread::sleep(Duration::from_millis(250));
+    }
+    let status = browser.status();
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    let bytes = std::fs::read(&file).unwrap_or_else(|e| panic!("no {} downloaded: {e}; {status:?}", file.display()));
+    if let Some(keep) = std::env::var_os("DRIFTLAB_WEB_EXPORT") {
+        std::fs::write(keep, &bytes).expect("keep the export");
+    }
+    let image = image::load_from_memory(&bytes).expect("a PNG").to_rgba8();
+    // The figure's panel of a 1280 × 800 page, without the menus and the sequence list.
+    assert!(image.width() > 800 && image.width() < 1280 && image.height() > 500 && image.height() < 800, "{:?}", image.dimensions());
+    // NN needs calibrators, which the browser has not.
+    for v in [Variant::Raw, Variant::Pb, Variant::Pgt] {
+        let n = count_near(&image, driftlab_engine::style::variant_rgb_on(v, false), 12);
+        assert!(n > 200, "{} drawn in {n} pixels only: the exported figure is not the signals", v.label());
+    }
+}
+
+#[test]
 fn the_web_app_opens_an_evaluation_report() {
     let Some(chromium) = chromium() else { return };
     let (fixture_dir, name) = fixtures();

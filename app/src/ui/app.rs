@@ -128,6 +128,20 @@ pub struct DriftlabApp {
     /// Frames still to draw after new data or input: plots decimate for the range they showed
     /// the frame before, so a change needs one more frame to settle.
     settle_frames: u8,
+    /// Where the current figure was drawn (the central panel), in points.
+    figure_rect: egui::Rect,
+    /// In the browser: a PNG export waiting for its screenshot.
+    #[cfg(target_arch = "wasm32")]
+    capture: Option<Capture>,
+}
+
+/// A browser PNG export: the figure is captured from the screen once it has settled.
+#[cfg(target_arch = "wasm32")]
+struct Capture {
+    file: String,
+    frames_to_wait: u8,
+    /// Filled by the screenshot's callback: the message to show.
+    done: Option<Arc<std::sync::Mutex<Option<Message>>>>,
 }
 
 impl DriftlabApp {
@@ -148,6 +162,9 @@ impl DriftlabApp {
             rerun_job: None,
             repaint: None,
             settle_frames: 0,
+            figure_rect: egui::Rect::NOTHING,
+            #[cfg(target_arch = "wasm32")]
+            capture: None,
         }
     }
 
@@ -342,7 +359,9 @@ impl DriftlabApp {
             egui::Panel::bottom("messages").show(ui, |ui| self.messages_ui(ui));
         }
         egui::Panel::left("sequences").resizable(true).default_size(230.0).show(ui, |ui| self.sidebar_ui(ui));
-        egui::CentralPanel::default().show(ui, |ui| self.central_ui(ui));
+        self.figure_rect = egui::CentralPanel::default().show(ui, |ui| self.central_ui(ui)).response.rect;
+        #[cfg(target_arch = "wasm32")]
+        self.capture_ui(&ctx);
         self.settings.cursor.speed = self.cursor.speed;
         self.settings.cursor.follow_hover = self.cursor.follow_hover;
         self.cursor.end_frame();
@@ -470,6 +489,10 @@ impl DriftlabApp {
 
     fn export_menu_ui(&mut self, ui: &mut Ui) {
         let figure = self.settings.view;
+        // The browser captures the figure as drawn; only the offscreen renderer takes a size.
+        #[cfg(target_arch = "wasm32")]
+        ui.label(RichText::new("PNG: the figure as on screen (the desktop app renders any size)").weak());
+        #[cfg(not(target_arch = "wasm32"))]
         ui.horizontal(|ui| {
             let size_label = ui.label("PNG size");
             ui.add(egui::DragValue::new(&mut self.settings.export_size[0]).range(320..=8000).suffix(" px")).labelled_by(size_label.id);
@@ -510,9 +533,52 @@ impl DriftlabApp {
         self.report_write(&path, result);
     }
 
+    /// In the browser: shows `figure`, then captures it from the screen (at the screen's size:
+    /// the offscreen renderer of the desktop app does not exist here) and downloads it.
     #[cfg(target_arch = "wasm32")]
-    fn export_png(&mut self, _figure: ViewKind, _name: &str) {
-        self.messages.push(Message { level: Level::Warning, text: "PNG export is not available in the browser yet".into() });
+    pub(crate) fn export_png(&mut self, figure: ViewKind, name: &str) {
+        self.settings.view = figure;
+        self.capture = Some(Capture { file: format!("{name}_{}.png", figure.key()), frames_to_wait: 3, done: None });
+    }
+
+    /// Drives a browser PNG export: waits for the figure to settle, asks for a screenshot, and
+    /// turns the figure's part of it into a downloaded PNG.
+    #[cfg(target_arch = "wasm32")]
+    fn capture_ui(&mut self, ctx: &egui::Context) {
+        let Some(capture) = self.capture.as_mut() else { return };
+        let Some(done) = &capture.done else {
+            ctx.request_repaint();
+            if capture.frames_to_wait > 0 {
+                capture.frames_to_wait -= 1;
+                return;
+            }
+            let done = Arc::new(std::sync::Mutex::new(None));
+            capture.done = Some(done.clone());
+            let (file, rect, ppp, wake) = (capture.file.clone(), self.figure_rect, ctx.pixels_per_point(), ctx.clone());
+            ctx.request_screenshot(move |image| {
+                let figure = image.region(&rect, Some(ppp));
+                let result = export::encode_png(&figure).and_then(|png| crate::web::download(&file, &png).map_err(anyhow::Error::msg));
+                let message = match result {
+                    Ok(()) => Message {
+                        level: Level::Info,
+                        text: format!(
+                            "downloaded {file} ({} × {} px, as on screen: the desktop app renders any size)",
+                            figure.width(),
+                            figure.height()
+                        ),
+                    },
+                    Err(e) => Message { level: Level::Error, text: format!("PNG export of {file} failed: {e:#}") },
+                };
+                *done.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(message);
+                wake.request_repaint();
+            });
+            return;
+        };
+        let message = done.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take();
+        if let Some(message) = message {
+            self.messages.push(message);
+            self.capture = None;
+        }
     }
 
     #[cfg(not(target_arch = "wasm32"))]

@@ -238,3 +238,17 @@ mod offscreen {
         driftlab_engine::report::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
     }
 }
+
+/// `image` as PNG bytes (the browser's figure export: a screen capture, downloaded).
+#[cfg(target_arch = "wasm32")]
+pub fn encode_png(image: &egui::ColorImage) -> Result<Vec<u8>> {
+    let [w, h] = image.size;
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, w as u32, h as u32);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().context("encoding the PNG")?;
+    writer.write_image_data(image.as_raw()).context("encoding the PNG")?;
+    writer.finish().context("encoding the PNG")?;
+    Ok(bytes)
+}
