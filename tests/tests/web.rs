@@ -234,16 +234,10 @@ impl Browser {
 
     /// Polls the page until the app has loaded something and is idle, or reported an error.
     fn wait_until_ready(&mut self, timeout: Duration) -> HashMap<String, String> {
-        let start = Instant::now();
-        loop {
-            let status = self.status();
+        self.wait_for(timeout, |status| {
             let loaded = status.get("sequences").is_some_and(|s| !s.is_empty()) && status.get("busy").is_some_and(|b| b == "false");
-            let failed = status.get("errors").is_some_and(|e| e != "0");
-            if loaded || failed || start.elapsed() > timeout {
-                return status;
-            }
-            std::thread::sleep(Duration::from_millis(200));
-        }
+            loaded || status.get("errors").is_some_and(|e| e != "0")
+        })
     }
 
     /// Drags `file` over the page and drops it on the canvas, as a user does from a file manager.
