@@ -294,9 +294,45 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
     backend.apply(&seq, &mut prepared).expect("applies");
     assert!(prepared.gyro.nn.is_some() && prepared.acc.nn.is_none());
 
-    let acc = TrainRequest { sensor: Sensor::Acc, sequences: vec![seq.name.clone()], epochs: 1, learning_rate: 0.01 };
+    // The accelerometer network trains on the gyroscope network's output, saved beside it.
+    let acc = TrainRequest { sensor: Sensor::Acc, sequences: vec![seq.name.clone()], epochs: 2, learning_rate: 0.01 };
+    let data = std::sync::Arc::new(evaluate_sequence(seq.clone(), &NoCalibrators).expect("evaluates"));
     let worker = backend.clone();
-    let mut job = Job::start("training", None, move |obs| worker.train(&[], &acc, obs));
-    let err = job.wait(std::time::Duration::from_secs(60)).expect("finishes").expect_err("acc from the window is refused");
-    assert!(err.to_string().contains("driftlab train --sensor acc"), "{err}");
+    let mut job = Job::start("training", None, move |obs| worker.train(&[data], &acc, obs));
+    let info = job.wait(std::time::Duration::from_secs(300)).expect("finishes").expect("trains");
+    assert_eq!(info.sensor, Sensor::Acc);
+    assert_eq!(backend.loaded().len(), 2, "the gyroscope network and the accelerometer network that reads it");
+    let mut prepared = Prepared::new(&seq).expect("aligns");
+    backend.apply(&seq, &mut prepared).expect("applies");
+    assert!(prepared.gyro.nn.is_some() && prepared.acc.nn.is_some());
+}
+
+#[test]
+fn the_window_trains_an_accelerometer_calibrator_on_the_bundled_gyroscope() {
+    use driftlab::ui::calibrators::{default_backend, NoCalibrators, TrainRequest};
+    use driftlab::ui::jobs::Job;
+    use driftlab::ui::workspace::evaluate_sequence;
+
+    let _torch = torch_lock();
+    let backend = default_backend();
+    let bundled_gyro =
+        Calibrators::pretrained_synthetic().expect("bundled").gyro.expect("a gyroscope network").weights_sha256().to_string();
+    let seq = flight(34, 12.0);
+    let data = std::sync::Arc::new(evaluate_sequence(seq.clone(), &NoCalibrators).expect("evaluates"));
+    let request = TrainRequest { sensor: Sensor::Acc, sequences: vec![seq.name.clone()], epochs: 2, learning_rate: 0.01 };
+    let worker = backend.clone();
+    let mut job = Job::start("training", None, move |obs| worker.train(&[data], &request, obs));
+    let info = job.wait(std::time::Duration::from_secs(300)).expect("finishes").expect("trains");
+    assert_eq!(info.sensor, Sensor::Acc);
+    let loaded = backend.loaded();
+    assert_eq!(loaded.len(), 2, "the synthetic flights' gyroscope network and the new accelerometer network");
+    let sha = |i: &driftlab::ui::calibrators::CalibratorInfo| i.details.iter().find(|(k, _)| k == "weights sha256").map(|(_, v)| v.clone());
+    let gyro = loaded.iter().find(|i| i.sensor == Sensor::Gyro).expect("the gyroscope network stays");
+    assert!(
+        bundled_gyro.starts_with(&sha(gyro).expect("a sha")),
+        "the bundled gyroscope network of the synthetic flights, saved as it was"
+    );
+    let mut prepared = Prepared::new(&seq).expect("aligns");
+    backend.apply(&seq, &mut prepared).expect("applies");
+    assert!(prepared.gyro.nn.is_some() && prepared.acc.nn.is_some());
 }

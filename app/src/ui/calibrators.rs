@@ -220,16 +220,12 @@ mod torch {
             let guard = set.lock().unwrap_or_else(PoisonError::into_inner);
             guard.apply(prepared).context("running the calibrators")
         }
-        /// Trains the gyroscope calibrator on the chosen sequences (the paper's split: first 90 s
-        /// train, the rest validate) into a folder under the system's temporary directory, then
-        /// uses it. The accelerometer network depends on the gyroscope model it was trained with,
-        /// so it is trained from the command line, where both folders sit side by side.
+        /// Trains a calibrator on the chosen sequences (the paper's split: first 90 s train, the
+        /// rest validate) into a folder under the system's temporary directory, then uses it for
+        /// every sequence. The accelerometer network reads the angular rate of the gyroscope
+        /// network serving those sequences (bundled, loaded or trained), saved beside it; a new
+        /// gyroscope network drops the accelerometer network, which read the previous one.
         fn train(&self, sequences: &[Arc<SequenceData>], request: &TrainRequest, observer: &JobObserver) -> anyhow::Result<CalibratorInfo> {
-            if request.sensor == Sensor::Acc {
-                anyhow::bail!(
-                    "the accelerometer network needs the gyroscope model it reads beside it: run `driftlab train --sensor acc --dataset PATH --train SEQ,... --out DIR` after training DIR/gyro, then load DIR here"
-                );
-            }
             let train: Vec<Sequence> = sequences
                 .iter()
                 .filter(|s| request.sequences.contains(&s.sequence.name) && s.prepared.is_some())
@@ -237,16 +233,40 @@ mod torch {
                 .collect();
             anyhow::ensure!(!train.is_empty(), "choose at least one loaded sequence with IMU data to train on");
             let config = TrainConfig { epochs: request.epochs as usize, learning_rate: request.learning_rate, ..TrainConfig::default() };
-            let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+            let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
             let root = std::env::temp_dir().join(format!("driftlab-trained-{stamp}"));
-            let out = root.join(Sensor::Gyro.key());
-            calib::train(Sensor::Gyro, &Architecture::for_sensor(Sensor::Gyro), &train, &[], None, &config, &out, &Feed(observer))
-                .context("training the gyroscope calibrator")?;
+            let sensor = request.sensor;
+            let gyro = if sensor == Sensor::Acc {
+                let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone();
+                let set = if train.iter().all(|s| s.synthetic.is_some()) { nets.synthetic } else { nets.recordings };
+                let guard = set.lock().unwrap_or_else(PoisonError::into_inner);
+                match &guard.gyro {
+                    Some(g) => {
+                        let dir = root.join(Sensor::Gyro.key());
+                        g.save(&dir).with_context(|| format!("saving the gyroscope network beside the new one in {}", dir.display()))?;
+                        Some(SensorCalibrator::load(&dir, Sensor::Gyro).context("reloading the gyroscope network")?)
+                    }
+                    None => None,
+                }
+            } else {
+                None
+            };
+            let out = root.join(sensor.key());
+            let what = match sensor {
+                Sensor::Gyro => "training the gyroscope calibrator",
+                Sensor::Acc => "training the accelerometer calibrator",
+            };
+            calib::train(sensor, &Architecture::for_sensor(sensor), &train, &[], gyro.as_ref(), &config, &out, &Feed(observer))
+                .context(what)?;
+            drop(gyro);
             let trained = Calibrators::load(&root).with_context(|| format!("loading the trained model from {}", root.display()))?;
-            let gyro = trained.gyro.as_ref().map(|g| info(g, "")).context("training wrote no model")?;
-            // The previous accelerometer network read the previous gyroscope: it no longer applies.
+            let new = match sensor {
+                Sensor::Gyro => trained.gyro.as_ref(),
+                Sensor::Acc => trained.acc.as_ref(),
+            };
+            let info = new.map(|c| info(c, "")).context("training wrote no model")?;
             self.replace(trained, "");
-            Ok(gyro)
+            Ok(info)
         }
     }
 }

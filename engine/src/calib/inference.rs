@@ -134,6 +134,27 @@ impl SensorCalibrator {
         Ok(out)
     }
 
+    /// Writes this calibrator to the sensor folder `dir`, atomically: `model.json` and
+    /// `weights.safetensors`, or its TorchScript `model.pt`. (A network trained on this one's
+    /// output must sit beside it, and libtorch modules cannot be copied in memory.)
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        match &self.model {
+            Model::Native(n) => {
+                let weights_sha256 = weights::save_weights(&n.vs, dir)?;
+                weights::save_meta(&ModelMeta { weights_sha256, ..n.meta.clone() }, dir)
+            }
+            Model::TorchScript(module) => {
+                std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+                let tmp =
+                    tempfile::Builder::new().prefix(".model-").suffix(".pt").tempfile_in(dir).map_err(|e| Error::io(dir.display(), e))?;
+                module.save(tmp.path()).map_err(|e| Error::file(tmp.path().display(), e.to_string()))?;
+                let target = dir.join(TORCHSCRIPT_FILE);
+                tmp.persist(&target).map_err(|e| Error::io(target.display(), e.error))?;
+                Ok(())
+            }
+        }
+    }
+
     /// Traces this calibrator (driftlab's own network only) into a TorchScript module at `path`
     /// that honours the contract of [`super`], so that other tools can run it.
     pub fn export_torchscript(&self, path: &Path) -> Result<()> {

@@ -175,6 +175,13 @@ impl CalibratorsView {
             ui.label("sensor");
             ui.selectable_value(&mut self.request.sensor, Sensor::Gyro, "gyroscope (DIG)");
             ui.selectable_value(&mut self.request.sensor, Sensor::Acc, "accelerometer (mean–variance)");
+            ui.label(
+                RichText::new(match self.request.sensor {
+                    Sensor::Gyro => "drops the accelerometer networks: they read the old gyroscope",
+                    Sensor::Acc => "reads the angular rate of the gyroscope network serving these sequences",
+                })
+                .weak(),
+            );
         });
         ui.horizontal(|ui| {
             let l = ui.label("epochs");
