@@ -340,6 +340,14 @@ fn count_near(image: &image::RgbaImage, target: [u8; 3], tolerance: i32) -> usiz
     image.pixels().filter(|p| (0..3).all(|c| (i32::from(p[c]) - i32::from(target[c])).abs() <= tolerance)).count()
 }
 
+/// RAW, PB and PGT each drawn in their colour (NN needs calibrators, which the browser has not).
+fn assert_signals_drawn(image: &image::RgbaImage, otherwise: &str) {
+    for v in [Variant::Raw, Variant::Pb, Variant::Pgt] {
+        let n = count_near(image, driftlab_engine::style::variant_rgb_on(v, false), 12);
+        assert!(n > 200, "{} drawn in {n} pixels only: {otherwise}", v.label());
+    }
+}
+
 #[test]
 fn the_web_app_draws_the_synthetic_flights() {
     let Some(chromium) = chromium() else { return };
@@ -367,10 +375,7 @@ fn the_web_app_draws_the_synthetic_flights() {
     assert_eq!((image.width(), image.height()), (1280, 800));
     let colours: HashSet<[u8; 3]> = image.pixels().map(|p| [p[0] >> 3, p[1] >> 3, p[2] >> 3]).collect();
     assert!(colours.len() > 100, "only {} distinct colours: a blank or unstyled page", colours.len());
-    for v in [Variant::Raw, Variant::Pb, Variant::Pgt] {
-        let n = count_near(&image, driftlab_engine::style::variant_rgb_on(v, false), 12);
-        assert!(n > 200, "{} drawn in {n} pixels only: the signals figure is missing", v.label());
-    }
+    assert_signals_drawn(&image, "the signals figure is missing");
 }
 
 #[test]
@@ -426,11 +431,7 @@ fn a_figure_downloads_as_png_from_the_page() {
     let image = image::load_from_memory(&bytes).expect("a PNG").to_rgba8();
     // The figure's panel of a 1280 × 800 page, without the menus and the sequence list.
     assert!(image.width() > 800 && image.width() < 1280 && image.height() > 500 && image.height() < 800, "{:?}", image.dimensions());
-    // NN needs calibrators, which the browser has not.
-    for v in [Variant::Raw, Variant::Pb, Variant::Pgt] {
-        let n = count_near(&image, driftlab_engine::style::variant_rgb_on(v, false), 12);
-        assert!(n > 200, "{} drawn in {n} pixels only: the exported figure is not the signals", v.label());
-    }
+    assert_signals_drawn(&image, "the exported figure is not the signals");
 }
 
 #[test]

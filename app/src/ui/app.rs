@@ -175,29 +175,32 @@ impl DriftlabApp {
 
     /// Loads and evaluates `paths` on a worker (a sequence folder, a EuRoC .zip, a folder of them).
     pub fn open_paths(&mut self, paths: Vec<PathBuf>) {
-        if paths.is_empty() {
-            return;
-        }
-        if let Some(job) = &self.job {
-            job.cancel();
-        }
-        let backend = self.backend.clone();
-        let title = if paths.len() == 1 { format!("Opening {}", paths[0].display()) } else { format!("Opening {} paths", paths.len()) };
-        self.job = Some(Opening::start(&title, self.repaint.clone(), paths.into_iter().map(Source::Path).collect(), backend));
+        let title = match &paths[..] {
+            [one] => format!("Opening {}", one.display()),
+            _ => format!("Opening {} paths", paths.len()),
+        };
+        self.open(title, paths.into_iter().map(Source::Path).collect());
     }
 
     /// Loads EuRoC zips and JSON evaluation reports given as bytes (the browser's file picker
     /// and drops, `?open=` URLs) on a worker.
     pub fn open_files(&mut self, files: Vec<inbox::FileBytes>) {
-        if files.is_empty() {
+        let title = match &files[..] {
+            [one] => format!("Opening {}", one.name),
+            _ => format!("Opening {} files", files.len()),
+        };
+        self.open(title, files.into_iter().map(Source::File).collect());
+    }
+
+    /// Opens `sources` on a worker, cancelling what was opening before.
+    fn open(&mut self, title: String, sources: Vec<Source>) {
+        if sources.is_empty() {
             return;
         }
         if let Some(job) = &self.job {
             job.cancel();
         }
-        let backend = self.backend.clone();
-        let title = if files.len() == 1 { format!("Opening {}", files[0].name) } else { format!("Opening {} files", files.len()) };
-        self.job = Some(Opening::start(&title, self.repaint.clone(), files.into_iter().map(Source::File).collect(), backend));
+        self.job = Some(Opening::start(&title, self.repaint.clone(), sources, self.backend.clone()));
     }
 
     /// Generates and evaluates the built-in default: five synthetic flights.
