@@ -210,25 +210,14 @@ impl DriftlabApp {
 
     /// Generates and evaluates synthetic flights on a worker.
     pub fn open_synthetic(&mut self, configs: Vec<SyntheticConfig>) {
-        let backend = self.backend.clone();
-        self.job = Some(Opening::start(
-            "Generating synthetic flights",
-            self.repaint.clone(),
-            configs.into_iter().map(|c| Source::Synthetic(Box::new(c))).collect(),
-            backend,
-        ));
+        self.open("Generating synthetic flights".into(), configs.into_iter().map(|c| Source::Synthetic(Box::new(c))).collect());
     }
 
     /// Re-evaluates every loaded sequence (after NN changed).
     pub fn reevaluate(&mut self) {
-        let sequences: Vec<_> = self.workspace.entries.iter().filter(|e| !e.from_report()).map(|e| e.sequence.clone()).collect();
-        let backend = self.backend.clone();
-        self.job = Some(Opening::start(
-            "Evaluating",
-            self.repaint.clone(),
-            sequences.into_iter().map(|s| Source::Loaded(Box::new(s))).collect(),
-            backend,
-        ));
+        let sources =
+            self.workspace.entries.iter().filter(|e| !e.from_report()).map(|e| Source::Loaded(Box::new(e.sequence.clone()))).collect();
+        self.open("Evaluating".into(), sources);
     }
 
     /// The name of the selected sequence.
