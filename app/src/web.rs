@@ -3,10 +3,11 @@
 //!
 //! The page may name a EuRoC zip or an evaluation report to open instead of the synthetic flights,
 //! `index.html?open=<url>`, and a figure to download as PNG once loaded, `?export=<figure>`
-//! (`signals`, `density`, `drift`, `position`, `trajectory`, `biases`). The app publishes how far it got on the page, as `data-*` attributes of
-//! the element `#driftlab-status` (time to the first frame and to the first loaded sequence, the
-//! loaded sequences, whether it is busy, errors, and how smoothly the page drew while it was: frames
-//! drawn and the longest pause between two of them), for tests and for anyone curious.
+//! (`signals`, `density`, `drift`, `position`, `trajectory`, `biases`). The app publishes how far
+//! it got on the page, as `data-*` attributes of the element `#driftlab-status` (time to the
+//! first frame and to the first loaded sequence, the loaded sequences, whether it is busy, errors,
+//! and how smoothly the page drew while it was: frames drawn and the longest pause between two of
+//! them), for tests and for anyone curious.
 
 use std::fmt::Write as _;
 

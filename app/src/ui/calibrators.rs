@@ -127,6 +127,17 @@ mod torch {
         synthetic: Shared,
     }
 
+    impl Nets {
+        /// The set that calibrates synthetic flights, or recordings.
+        fn serving(self, synthetic: bool) -> Shared {
+            if synthetic {
+                self.synthetic
+            } else {
+                self.recordings
+            }
+        }
+    }
+
     impl TorchCalibrators {
         /// Starts with the pretrained weights (`assets/calib/` for recordings,
         /// `assets/calib/synthetic/` for the synthetic flights), or none with the reason.
@@ -215,8 +226,7 @@ mod torch {
             Ok(first)
         }
         fn apply(&self, sequence: &Sequence, prepared: &mut Prepared) -> anyhow::Result<()> {
-            let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone();
-            let set = if sequence.synthetic.is_some() { nets.synthetic } else { nets.recordings };
+            let set = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone().serving(sequence.synthetic.is_some());
             let guard = set.lock().unwrap_or_else(PoisonError::into_inner);
             guard.apply(prepared).context("running the calibrators")
         }
@@ -237,8 +247,8 @@ mod torch {
             let root = std::env::temp_dir().join(format!("driftlab-trained-{stamp}"));
             let sensor = request.sensor;
             let gyro = if sensor == Sensor::Acc {
-                let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone();
-                let set = if train.iter().all(|s| s.synthetic.is_some()) { nets.synthetic } else { nets.recordings };
+                let synthetic = train.iter().all(|s| s.synthetic.is_some());
+                let set = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone().serving(synthetic);
                 let guard = set.lock().unwrap_or_else(PoisonError::into_inner);
                 match &guard.gyro {
                     Some(g) => {

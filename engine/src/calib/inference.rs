@@ -143,15 +143,7 @@ impl SensorCalibrator {
                 let weights_sha256 = weights::save_weights(&n.vs, dir)?;
                 weights::save_meta(&ModelMeta { weights_sha256, ..n.meta.clone() }, dir)
             }
-            Model::TorchScript(module) => {
-                std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
-                let tmp =
-                    tempfile::Builder::new().prefix(".model-").suffix(".pt").tempfile_in(dir).map_err(|e| Error::io(dir.display(), e))?;
-                module.save(tmp.path()).map_err(|e| Error::file(tmp.path().display(), e.to_string()))?;
-                let target = dir.join(TORCHSCRIPT_FILE);
-                tmp.persist(&target).map_err(|e| Error::io(target.display(), e.error))?;
-                Ok(())
-            }
+            Model::TorchScript(module) => save_module(module, &dir.join(TORCHSCRIPT_FILE)),
         }
     }
 
@@ -168,16 +160,21 @@ impl SensorCalibrator {
             })
         })
         .map_err(torch_err)?;
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
-        let tmp = tempfile::Builder::new().prefix(".model-").suffix(".pt").tempfile_in(dir).map_err(|e| Error::io(dir.display(), e))?;
-        module.save(tmp.path()).map_err(|e| Error::file(tmp.path().display(), e.to_string()))?;
-        tmp.persist(path).map_err(|e| Error::io(path.display(), e.error))?;
-        Ok(())
+        save_module(&module, path)
     }
+}
+
+/// Writes a TorchScript module to `path` atomically (temporary file beside it, then rename).
+fn save_module(module: &CModule, path: &Path) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+    let tmp = tempfile::Builder::new().prefix(".model-").suffix(".pt").tempfile_in(dir).map_err(|e| Error::io(dir.display(), e))?;
+    module.save(tmp.path()).map_err(|e| Error::file(tmp.path().display(), e.to_string()))?;
+    tmp.persist(path).map_err(|e| Error::io(path.display(), e.error))?;
+    Ok(())
 }
 
 fn first_line(s: &str) -> &str {
