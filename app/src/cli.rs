@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use driftlab_engine::dataset::{self, synthetic::SyntheticConfig, LoadOptions};
+use driftlab_engine::outliers::{BiasSource, OutlierRule};
 use driftlab_engine::progress::Observer;
 use driftlab_engine::report::{self, write_atomic, EvalOptions, Report};
 use driftlab_engine::Sequence;
@@ -62,6 +63,45 @@ pub(crate) struct Sources {
     /// Use pose-only ground truth (TUM .txt) even where the full state file exists.
     #[arg(long)]
     prefer_poses: bool,
+    /// Keep only what follows this many seconds from the start of each sequence (IMU and
+    /// ground truth together; e.g. a held-out tail: integration then starts from the ground
+    /// truth there).
+    #[arg(long, value_name = "S")]
+    from_s: Option<f64>,
+    /// Keep only what precedes this many seconds from the start of each sequence.
+    #[arg(long, value_name = "S")]
+    to_s: Option<f64>,
+}
+
+/// `seq` cut to `[from_s, to_s]` seconds from its first sample (of IMU and ground truth, the later).
+fn crop(seq: &mut Sequence, from_s: f64, to_s: f64) {
+    let gt = &mut seq.ground_truth;
+    let start = seq.imu.as_ref().map_or(gt.timestamp_ns[0], |imu| imu.timestamp_ns[0].max(gt.timestamp_ns[0]));
+    let keep = |t: i64| {
+        let s = (t - start) as f64 * 1e-9;
+        s >= from_s && s <= to_s
+    };
+    if let Some(imu) = &mut seq.imu {
+        let mask: Vec<bool> = imu.timestamp_ns.iter().map(|&t| keep(t)).collect();
+        let pick = |v: &mut Vec<driftlab_engine::Vec3>| *v = v.iter().zip(&mask).filter(|(_, &k)| k).map(|(x, _)| *x).collect();
+        pick(&mut imu.gyro_rad_s);
+        pick(&mut imu.acc_m_s2);
+        imu.timestamp_ns.retain(|&t| keep(t));
+    }
+    let mask: Vec<bool> = gt.timestamp_ns.iter().map(|&t| keep(t)).collect();
+    fn pick<T: Clone>(v: &mut Vec<T>, mask: &[bool]) {
+        *v = v.iter().zip(mask).filter(|(_, &k)| k).map(|(x, _)| x.clone()).collect();
+    }
+    pick(&mut gt.position_in_world, &mask);
+    pick(&mut gt.world_from_imu, &mask);
+    pick(&mut gt.velocity_in_world, &mask);
+    if let Some(b) = &mut gt.gyro_bias {
+        pick(b, &mask);
+    }
+    if let Some(b) = &mut gt.acc_bias {
+        pick(b, &mask);
+    }
+    gt.timestamp_ns.retain(|&t| keep(t));
 }
 
 #[derive(clap::Args)]
@@ -80,10 +120,37 @@ struct EvalArgs {
     /// Write one CSV per table into this folder.
     #[arg(long)]
     csv: Option<PathBuf>,
-    /// Fill the NN variant with the calibrators of this folder (DIR/gyro/, DIR/acc/; see `driftlab train`).
+    #[command(flatten)]
+    nn: NnArgs,
+    /// Family-wise false-flag rate of the bias-outlier test (Holm over all sequences × axes).
+    #[arg(long, default_value_t = driftlab_engine::outliers::DEFAULT_ALPHA)]
+    alpha: f64,
+    /// The per-sequence bias tested for outliers: the provided bias, RAW − PGT, or NN − PGT.
+    #[arg(long, value_enum, default_value_t = BiasSourceArg::Provided)]
+    bias_source: BiasSourceArg,
+}
+
+/// Which networks fill NN: by default the bundled set made for each sequence's IMU (EuRoC's
+/// ADIS16448, or the synthetic flights' simulated unit), none for any other IMU.
+#[derive(clap::Args)]
+pub struct NnArgs {
+    /// Fill NN with the calibrators of this folder (DIR/gyro/, DIR/acc/; see `driftlab train`) for every sequence.
     #[cfg(feature = "torch")]
+    #[arg(long, conflicts_with = "no_calib")]
+    pub(crate) calib: Option<PathBuf>,
+    /// Leave NN empty.
     #[arg(long)]
-    calib: Option<PathBuf>,
+    pub(crate) no_calib: bool,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum BiasSourceArg {
+    /// The ground truth's provided biases.
+    Provided,
+    /// The mean of RAW − PGT.
+    RawError,
+    /// The mean of NN − PGT: where the calibrator leaves bias behind.
+    NnError,
 }
 
 #[derive(clap::Args)]
@@ -220,31 +287,97 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
             eprintln!("warning: {w}");
         }
     }
+    if sources.from_s.is_some() || sources.to_s.is_some() {
+        let (from_s, to_s) = (sources.from_s.unwrap_or(0.0), sources.to_s.unwrap_or(f64::INFINITY));
+        for seq in &mut sequences {
+            crop(seq, from_s, to_s);
+            if seq.ground_truth.timestamp_ns.len() < 2 || seq.imu.as_ref().is_some_and(|i| i.timestamp_ns.len() < 2) {
+                bail!("{}: nothing left between {from_s} and {to_s} s", seq.name);
+            }
+            // The name stays: the cropped span is still data a network may have seen.
+            seq.source =
+                format!("{}, seconds {from_s} to {}", seq.source, if to_s.is_finite() { to_s.to_string() } else { "the end".into() });
+        }
+    }
     if sequences.is_empty() {
         bail!("no sequence to evaluate");
     }
     Ok(sequences)
 }
 
-/// The NN hook of an evaluation or a recording: the calibrators of `dir` where given, else none.
-#[cfg(feature = "torch")]
-pub(crate) fn calibrator_hook(
-    dir: Option<&Path>,
-) -> Result<impl FnMut(&Sequence, &mut driftlab_engine::Prepared) -> driftlab_engine::Result<()>> {
-    let calibrators = dir.map(crate::train::load_calibrators).transpose()?;
-    Ok(move |_: &Sequence, prepared: &mut driftlab_engine::Prepared| match &calibrators {
-        Some(c) => c.apply(prepared),
-        None => Ok(()),
+/// The NN hook of an evaluation or a recording: the calibrators of `--calib DIR` for every
+/// sequence, none with `--no-calib`, else the bundled set the engine's one rule picks for each
+/// sequence ([`driftlab_engine::provenance::bundled_set_for`]), the reason in NN's place where
+/// there is none.
+pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut driftlab_engine::Prepared) -> driftlab_engine::Result<()>> {
+    #[cfg(feature = "torch")]
+    let (given, bundled) = {
+        use driftlab_engine::calib::Calibrators;
+        let given = match (&nn.calib, nn.no_calib) {
+            (Some(dir), _) => Some(crate::train::load_calibrators(dir)?),
+            _ => None,
+        };
+        let bundled = (given.is_none() && !nn.no_calib).then(|| {
+            crate::train::set_threads(None);
+            (Calibrators::pretrained().map_err(|e| e.to_string()), Calibrators::pretrained_synthetic().map_err(|e| e.to_string()))
+        });
+        (given, bundled)
+    };
+    let no_calib = nn.no_calib;
+    Ok(move |seq: &Sequence, prepared: &mut driftlab_engine::Prepared| {
+        if no_calib {
+            prepared.set_nn_missing("--no-calib");
+            return Ok(());
+        }
+        #[cfg(feature = "torch")]
+        {
+            use driftlab_engine::provenance::{bundled_set_for, BundledSet};
+            if let Some(c) = &given {
+                return c.apply(prepared);
+            }
+            if let Some((euroc, synthetic)) = &bundled {
+                let set = bundled_set_for(seq).and_then(|set| match set {
+                    BundledSet::Euroc => euroc.as_ref().map_err(Clone::clone),
+                    BundledSet::Synthetic => synthetic.as_ref().map_err(Clone::clone),
+                });
+                match set {
+                    Ok(c) => return c.apply(prepared),
+                    Err(why) => prepared.set_nn_missing(&why),
+                }
+            }
+        }
+        #[cfg(not(feature = "torch"))]
+        {
+            let _ = seq;
+            prepared.set_nn_missing("this build has no calibrators (feature `torch`)");
+        }
+        Ok(())
     })
 }
 
 fn eval(args: &EvalArgs) -> Result<()> {
     let sequences = load_sources(&args.sources)?;
-    #[cfg(feature = "torch")]
-    let mut calibrate = calibrator_hook(args.calib.as_deref())?;
-    #[cfg(not(feature = "torch"))]
-    let mut calibrate = |_: &Sequence, _: &mut driftlab_engine::Prepared| Ok(());
-    let report = Report::evaluate(&sequences, &EvalOptions::default(), &mut calibrate, &Bar::new("evaluating"))?;
+    let mut calibrate = calibrator_hook(&args.nn)?;
+    let mut report = Report::evaluate(&sequences, &EvalOptions::default(), &mut calibrate, &Bar::new("evaluating"))?;
+    let source = match args.bias_source {
+        BiasSourceArg::Provided => BiasSource::Provided,
+        BiasSourceArg::RawError => BiasSource::RawError,
+        BiasSourceArg::NnError => BiasSource::NnError,
+    };
+    if !(args.alpha > 0.0 && args.alpha < 1.0) {
+        bail!("--alpha {} is not a probability between 0 and 1", args.alpha);
+    }
+    report.flag_bias_outliers(&OutlierRule { alpha: args.alpha, source });
+    for e in report.sequences.iter().filter(|e| e.nn_in_sample.any()) {
+        eprintln!(
+            "note: NN of {} is in-sample ({}): the network saw this sequence, so it is not a held-out result",
+            e.name,
+            e.nn_in_sample.describe()
+        );
+    }
+    if let Some(why) = &report.bias_outliers_untested {
+        eprintln!("note: bias outliers: {why}");
+    }
     let tables = report::tables(&report);
     if let Some(path) = &args.json {
         output(path, &serde_json::to_string_pretty(&report)?)?;

@@ -28,10 +28,8 @@ pub struct RecordArgs {
     /// Open the recording in the Rerun viewer once written.
     #[arg(long)]
     pub open: bool,
-    /// Fill the NN variant with the calibrators of this folder (DIR/gyro/, DIR/acc/; see `driftlab train`).
-    #[cfg(feature = "torch")]
-    #[arg(long)]
-    pub calib: Option<PathBuf>,
+    #[command(flatten)]
+    pub nn: crate::cli::NnArgs,
 }
 
 /// `driftlab record` on its own, for callers that hold the words of a command line.
@@ -72,10 +70,7 @@ pub fn run(args: &RecordArgs) -> Result<record::RecordingSummary> {
     }
     let options = RecordOptions { display_rate_hz: args.display_rate, ..RecordOptions::default() };
     let bar = Bar::new("recording");
-    #[cfg(feature = "torch")]
-    let mut calibrate = crate::cli::calibrator_hook(args.calib.as_deref())?;
-    #[cfg(not(feature = "torch"))]
-    let mut calibrate = |_: &driftlab_engine::Sequence, _: &mut driftlab_engine::Prepared| Ok(());
+    let mut calibrate = crate::cli::calibrator_hook(&args.nn)?;
     let (summary, skipped) = record::record_sequences(&args.out, &sequences, options, &mut calibrate, &bar)?;
     drop(bar);
     for (name, why) in &skipped {

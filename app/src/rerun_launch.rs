@@ -4,6 +4,7 @@
 //!
 //! Writing takes about a second per minute of flight: call these from a worker thread.
 
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -19,6 +20,11 @@ pub const VIEWER_VERSION: &str = "0.36.3";
 
 /// The viewer inside the project, as `make setup` installs it.
 pub const PROJECT_VIEWER: &str = ".tools/rerun/bin/rerun";
+
+/// Where the viewer's gRPC server listens. The viewer always starts one (for SDKs to stream
+/// to), on `0.0.0.0` unless told otherwise: anyone on the network could then read the
+/// recording. Loopback keeps it on this machine.
+pub const VIEWER_BIND: &str = "127.0.0.1";
 
 /// Environment variable naming a viewer to use instead of looking for one.
 pub const VIEWER_ENV: &str = "DRIFTLAB_RERUN";
@@ -170,13 +176,18 @@ pub fn viewer_version(exe: &Path) -> Option<String> {
     text.lines().find_map(|l| l.strip_prefix("rerun-cli ")).and_then(|rest| rest.split_whitespace().next()).map(str::to_string)
 }
 
+/// The viewer's command line for opening `rrd`: its server bound to [`VIEWER_BIND`].
+pub fn viewer_args(rrd: &Path) -> Vec<OsString> {
+    vec!["--bind".into(), VIEWER_BIND.into(), rrd.as_os_str().to_owned()]
+}
+
 /// Starts the viewer on `rrd`, detached; fails if it cannot start or quits at once with an
 /// error (no display, a broken install), quoting the end of what it printed.
 fn spawn(exe: &Path, rrd: &Path) -> Result<()> {
     let log_path = std::env::temp_dir().join("driftlab-rerun-viewer.log");
     let log = std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
     let mut child = Command::new(exe)
-        .arg(rrd)
+        .args(viewer_args(rrd))
         .stdin(Stdio::null())
         .stdout(log.try_clone().with_context(|| format!("opening {}", log_path.display()))?)
         .stderr(log)
@@ -219,6 +230,12 @@ mod tests {
         let name = p.file_name().and_then(|n| n.to_str()).unwrap_or_default();
         assert!(name.starts_with("V1_01_easy+my_flight_2-") && name.ends_with(".rrd"), "{name}");
         assert!(p.starts_with(std::env::temp_dir()));
+    }
+
+    #[test]
+    fn the_viewer_listens_on_loopback_only() {
+        let args = viewer_args(Path::new("/tmp/a.rrd"));
+        assert_eq!(args, [OsString::from("--bind"), OsString::from("127.0.0.1"), OsString::from("/tmp/a.rrd")]);
     }
 
     #[test]

@@ -10,7 +10,7 @@ fn driftlab(args: &[&str]) -> std::process::Output {
 fn eval_writes_the_documented_json_report() {
     let tmp = tempfile::tempdir().expect("tmp");
     let json_path = tmp.path().join("report.json");
-    let out = driftlab(&["eval", "--synthetic", "--sequence", "synthetic_01", "--json", json_path.to_str().expect("utf-8")]);
+    let out = driftlab(&["eval", "--synthetic", "--sequence", "synthetic_01", "--no-calib", "--json", json_path.to_str().expect("utf-8")]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json_path).expect("written")).expect("valid JSON");
     let seq = &report["sequences"][0];
@@ -25,7 +25,7 @@ fn eval_writes_the_documented_json_report() {
             assert_eq!(stats["var"].as_array().expect("var").len(), 3);
         }
         assert!(seq["signals"][sensor]["nn"].is_null());
-        assert_eq!(seq["signals"][sensor]["missing"]["nn"], "no calibrator loaded");
+        assert_eq!(seq["signals"][sensor]["missing"]["nn"], "--no-calib");
     }
     assert!(seq["velocity"]["ave"]["raw"].is_number());
     for window in ["1", "10", "20", "30", "40", "50", "60"] {
@@ -44,6 +44,32 @@ fn eval_writes_the_documented_json_report() {
     }
     assert_eq!(seq["biases"]["gyro_mean"].as_array().expect("array").len(), 3);
     assert!(seq["biases"]["outlier"].is_boolean());
+    assert_eq!(seq["biases"]["p_adjusted"].as_object().expect("object").len(), 6);
+    assert!(report["bias_outliers_untested"].as_str().is_some_and(|w| w.contains("at least 3")), "one sequence cannot be tested");
+    assert!(report["bias_outlier_rule"].as_str().is_some_and(|r| r.contains("Holm")));
+}
+
+/// The one rule of which networks fill NN by default, and the report naming them.
+#[cfg(feature = "torch")]
+#[test]
+fn eval_fills_nn_by_the_one_rule_and_names_the_networks() {
+    let out = driftlab(&["eval", "--synthetic", "--sequence", "synthetic_02", "--json", "-"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+    let seq = &report["sequences"][0];
+    assert!(seq["signals"]["gyro"]["nn"]["mean"].is_array(), "the synthetic flights' bundled networks fill NN");
+    let gyro = &seq["nn_networks"]["gyro"];
+    assert!(gyro["source"].as_str().is_some_and(|s| s.contains("synthetic")), "{gyro}");
+    assert_eq!(gyro["weights_sha256"].as_str().map(str::len), Some(64));
+    assert!(seq["nn_in_sample"]["gyro"].is_null() && seq["nn_in_sample"]["acc"].is_null(), "seeds 11–14 trained them, not 2");
+
+    // Trained on seed 11: in-sample, said on standard error and in every table.
+    let out = driftlab(&["eval", "--synthetic-seed", "11", "--markdown", "-"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(stderr.contains("NN of synthetic_11 is in-sample (gyro: train, acc: train)"), "{stderr}");
+    assert!(stdout.contains("synthetic_11 †") && stdout.contains("NN†"), "{stdout}");
+    assert!(stdout.matches("NN is in-sample").count() >= 8, "a footnote under every table");
 }
 
 #[test]

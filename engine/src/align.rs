@@ -68,16 +68,20 @@ pub fn align(imu: &Imu, gt: &GroundTruth) -> Result<Aligned> {
     let (gt_first, gt_last) = (gt.timestamp_ns[0], gt.timestamp_ns[gt.timestamp_ns.len() - 1]);
     let first = imu.timestamp_ns.partition_point(|&t| t < gt_first);
     let end = imu.timestamp_ns.partition_point(|&t| t <= gt_last);
+    // Fewer than two IMU samples inside the ground truth's span is no overlap, whether the IMU
+    // lies before it, after it, or around it with a gap covering it.
     if end < first + 2 {
         let (i0, i1) = (imu.timestamp_ns[0], imu.timestamp_ns[imu.timestamp_ns.len() - 1]);
+        let inside = end.saturating_sub(first);
         return Err(Error::file(
             &gt.source,
             format!(
-                "IMU ({:.3} to {:.3} s) and ground truth ({:.3} to {:.3} s) do not overlap (times in seconds since the epoch)",
+                "IMU ({:.3} to {:.3} s) and ground truth ({:.3} to {:.3} s) do not overlap: {inside} IMU sample{} inside the ground truth's span, at least 2 needed (times in seconds since the epoch)",
                 i0 as f64 * 1e-9,
                 i1 as f64 * 1e-9,
                 gt_first as f64 * 1e-9,
-                gt_last as f64 * 1e-9
+                gt_last as f64 * 1e-9,
+                if inside == 1 { "" } else { "s" }
             ),
         ));
     }

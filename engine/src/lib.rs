@@ -2,7 +2,7 @@
 //! calibration for 6DOF inertial odometry out (see the project's METHOD.md). No GUI here.
 //!
 //! The data's way: [`dataset`] → [`align`] → [`signals`] → [`kinematics`] → [`metrics`] →
-//! [`report`].
+//! [`report`] (with [`outliers`] across sequences and [`provenance`] of NN).
 
 pub mod align;
 #[cfg(feature = "torch")]
@@ -11,7 +11,9 @@ pub mod dataset;
 pub mod error;
 pub mod kinematics;
 pub mod metrics;
+pub mod outliers;
 pub mod progress;
+pub mod provenance;
 #[cfg(feature = "rerun")]
 pub mod record;
 pub mod report;

@@ -1,6 +1,6 @@
 //! The metrics of METHOD.md §6: signal error statistics and densities, velocity and orientation
 //! drift (AVE, RVE, AOE, ROE), position drift (ATE, RTE via [`crate::kinematics`]), and
-//! per-sequence bias statistics.
+//! per-sequence mean biases (tested across sequences in [`crate::outliers`]).
 //!
 //! Windowed metrics are O(n) per window: relative orientation over a window is
 //! `R̂_iᵀ R̂_{i+t}` of the integrated orientation, never a product of t increments.
@@ -185,37 +185,3 @@ pub fn roe_deg(truth: &[Rotation3<f64>], estimate: &[Rotation3<f64>], lag: usize
 pub fn mean_vector(values: &[Vec3]) -> [f64; 3] {
     (values.iter().sum::<Vec3>() / values.len().max(1) as f64).into()
 }
-
-/// Leave-one-out z-scores across sequences: how many standard deviations of the *other*
-/// sequences' values each value sits from their mean. Leaving the value out keeps an outlier
-/// from inflating the spread it is judged against, which with a dozen sequences matters more
-/// than robustness. `None` with fewer than four values.
-pub fn leave_one_out_z(values: &[f64]) -> Option<Vec<f64>> {
-    let n = values.len();
-    if n < 4 {
-        return None;
-    }
-    let (sum, sum_sq): (f64, f64) = values.iter().fold((0.0, 0.0), |(s, q), x| (s + x, q + x * x));
-    Some(
-        values
-            .iter()
-            .map(|x| {
-                let m = (n - 1) as f64;
-                let mean = (sum - x) / m;
-                let var = ((sum_sq - x * x) - m * mean * mean).max(0.0) / (m - 1.0);
-                let d = (x - mean).abs();
-                if var > 0.0 {
-                    d / var.sqrt()
-                } else if d > 0.0 {
-                    f64::INFINITY
-                } else {
-                    0.0
-                }
-            })
-            .collect(),
-    )
-}
-
-/// A sequence's mean bias on an axis is an outlier when it sits more than this many standard
-/// deviations of the other sequences from their mean.
-pub const OUTLIER_Z: f64 = 3.0;

@@ -145,6 +145,8 @@ pub struct Prepared {
     pub acc: SensorSignals,
     /// Why a variant is absent, per sensor (e.g. PB on pose-only ground truth).
     pub missing: BTreeMap<(Sensor, Variant), String>,
+    /// The network behind each sensor's NN, where a calibrator filled it.
+    pub nn_networks: BTreeMap<Sensor, crate::provenance::Network>,
 }
 
 /// Why NN is absent until a calibrator runs.
@@ -181,7 +183,7 @@ impl Prepared {
                 missing.insert((sensor, Variant::Pb), "pose-only ground truth has no provided biases".to_string());
             }
         }
-        Prepared { aligned, gyro, acc, missing }
+        Prepared { aligned, gyro, acc, missing, nn_networks: BTreeMap::new() }
     }
 
     /// One sensor's variants.
@@ -200,6 +202,15 @@ impl Prepared {
     /// Why `variant` of `sensor` is absent.
     pub fn why_missing(&self, sensor: Sensor, variant: Variant) -> Option<&str> {
         self.missing.get(&(sensor, variant)).map(String::as_str)
+    }
+
+    /// Says why no calibrator fills NN of either sensor.
+    pub fn set_nn_missing(&mut self, why: &str) {
+        for sensor in Sensor::ALL {
+            if self.sensor(sensor).nn.is_none() {
+                self.missing.insert((sensor, Variant::Nn), why.to_string());
+            }
+        }
     }
 
     /// Fills the NN variant of `sensor` with a calibrator's output, one value per interval.

@@ -15,6 +15,8 @@ fn euroc_like() -> impl Strategy<Value = String> {
         Just("".to_string()),
         Just("x".to_string()),
         Just("1403715273262142976".to_string()),
+        Just("1403715273.262142".to_string()),
+        Just("1403715273262142".to_string()),
         "[0-9.eE+-]{0,12}",
     ];
     let row = prop::collection::vec(field, 0..9).prop_map(|f| f.join(","));
@@ -28,12 +30,18 @@ proptest! {
     fn table_parser_never_panics_on_bytes(bytes in prop::collection::vec(any::<u8>(), 0..2000)) {
         let _ = parse("fuzz.csv", &bytes, 6, TimeUnit::Nanoseconds, &mut Vec::new());
         let _ = parse("fuzz.txt", &bytes, 7, TimeUnit::Seconds, &mut Vec::new());
+        let _ = parse("fuzz.csv", &bytes, 6, TimeUnit::NanosecondsOrInferred, &mut Vec::new());
     }
 
     #[test]
     fn table_parser_never_panics_on_near_csv(text in euroc_like()) {
         let mut warnings = Vec::new();
         if let Ok(rows) = parse("fuzz.csv", text.as_bytes(), 6, TimeUnit::Nanoseconds, &mut warnings) {
+            prop_assert!(rows.timestamp_ns.windows(2).all(|w| w[0] < w[1]), "kept rows increase");
+            prop_assert!(rows.values.iter().all(|v| v.is_finite()));
+        }
+        // The unit inferred from the stamps (seconds, microseconds): the same guarantees.
+        if let Ok(rows) = parse("fuzz.csv", text.as_bytes(), 6, TimeUnit::NanosecondsOrInferred, &mut warnings) {
             prop_assert!(rows.timestamp_ns.windows(2).all(|w| w[0] < w[1]), "kept rows increase");
             prop_assert!(rows.values.iter().all(|v| v.is_finite()));
         }

@@ -295,3 +295,233 @@ fn bad_quaternion_is_refused_with_its_line() {
     let err = load(&dir).expect_err("zero quaternion");
     assert!(err.to_string().contains("data.csv:6: quaternion norm"), "{err}");
 }
+
+/// A short flight on EuRoC's clock (nanoseconds since 1970, V1_02's start).
+fn epoch_flight(seed: u64) -> driftlab_engine::Sequence {
+    let mut flight = short_flight(seed);
+    for t in flight.imu.as_mut().expect("imu").timestamp_ns.iter_mut().chain(flight.ground_truth.timestamp_ns.iter_mut()) {
+        *t += 1_403_715_524_402_140_000;
+    }
+    flight
+}
+
+/// The IMU file of `dir` with its timestamps rewritten by `stamp` (nanoseconds in, text out).
+fn restamp_imu(dir: &Path, stamp: impl Fn(i64) -> String) {
+    let path = dir.join("mav0/imu0/data.csv");
+    let text = std::fs::read_to_string(&path).expect("read");
+    let out: String = text
+        .lines()
+        .map(|line| match line.split_once(',') {
+            Some((t, rest)) if !t.starts_with('#') => format!("{},{rest}\n", stamp(t.parse().expect("ns"))),
+            _ => format!("{line}\n"),
+        })
+        .collect();
+    std::fs::write(&path, out).expect("write");
+}
+
+#[test]
+fn seconds_and_microsecond_stamps_are_converted_and_said() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let flight = epoch_flight(14);
+    let dir = tmp.path().join("seq");
+    dataset::write_euroc(&flight, &dir).expect("writes");
+    let original = load(&dir).expect("loads");
+    let want = original.imu.as_ref().expect("imu").timestamp_ns.clone();
+    let samples = Prepared::new(&original).expect("aligns").aligned.len();
+
+    // V1_02 rewritten with `1403715524.402140`-style stamps, the header still saying [ns].
+    restamp_imu(&dir, |ns| format!("{}.{:06}", ns / 1_000_000_000, ns % 1_000_000_000 / 1000));
+    let seq = load(&dir).expect("seconds load");
+    let warning = seq.warnings.iter().find(|w| w.message.contains("timestamps are in seconds")).expect("said");
+    assert_eq!(warning.line, Some(2), "{warning}");
+    assert!(warning.message.contains("200 Hz") && warning.path.ends_with("imu0/data.csv"), "{warning}");
+    assert_eq!(seq.imu.as_ref().expect("imu").timestamp_ns, want, "the stamps are whole microseconds");
+    assert_eq!(Prepared::new(&seq).expect("aligns").aligned.len(), samples, "every sample kept");
+
+    std::fs::write(dir.join("mav0/imu0/data.csv"), "").expect("reset");
+    dataset::write_euroc(&flight, &dir).expect("writes");
+    restamp_imu(&dir, |ns| format!("{}", ns / 1000));
+    let seq = load(&dir).expect("microseconds load");
+    assert!(seq.warnings.iter().any(|w| w.message.contains("timestamps are in microseconds")), "{:?}", seq.warnings);
+    assert_eq!(seq.imu.as_ref().expect("imu").timestamp_ns, want);
+
+    // The ground truth in seconds too.
+    dataset::write_euroc(&flight, &dir).expect("writes");
+    let gt = dir.join("mav0/state_groundtruth_estimate0/data.csv");
+    let text = std::fs::read_to_string(&gt).expect("read");
+    let rewritten: String = text
+        .lines()
+        .map(|line| match line.split_once(',') {
+            Some((t, rest)) if !t.starts_with('#') => {
+                let ns: i64 = t.parse().expect("ns");
+                format!("{}.{:09},{rest}\n", ns / 1_000_000_000, ns % 1_000_000_000)
+            }
+            _ => format!("{line}\n"),
+        })
+        .collect();
+    std::fs::write(&gt, rewritten).expect("write");
+    let seq = load(&dir).expect("loads");
+    assert!(seq.warnings.iter().any(|w| w.path.ends_with("state_groundtruth_estimate0/data.csv") && w.message.contains("seconds")));
+    assert_eq!(seq.ground_truth.timestamp_ns, flight.ground_truth.timestamp_ns);
+
+    // Microseconds since 1970 at 10 Hz read as well as nanoseconds at 10 kHz: refused, with why.
+    let rows: String = (0..50).map(|i| format!("{},0.01,0.02,0.08,9.81,0.1,0.05\n", 1_403_715_524_402_140i64 + i * 100_000)).collect();
+    replace_imu(&dir, &format!("{IMU_HEADER}{rows}"));
+    let err = load(&dir).expect_err("ambiguous");
+    assert!(err.to_string().contains("imu0/data.csv:2: cannot tell the timestamps' unit"), "{err}");
+    assert!(err.to_string().contains("microseconds since 1970 at 10.0 Hz"), "{err}");
+}
+
+#[test]
+fn corrupt_values_are_skipped_with_their_lines_and_counted() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = folder(tmp.path(), "seq", 15);
+    let clean = load(&dir).expect("loads");
+    // Rows 2, 3 and 101 of the file are samples 0, 1 and 99.
+    let clean_gyro = &clean.imu.as_ref().expect("imu").gyro_rad_s;
+    let clean_mean = mean(clean_gyro.iter().enumerate().filter(|(i, _)| ![0, 1, 99].contains(i)).map(|(_, w)| w));
+    let path = dir.join("mav0/imu0/data.csv");
+    let text = std::fs::read_to_string(&path).expect("read");
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let corrupt = |line: &mut String, column: usize, value: &str| {
+        let mut fields: Vec<String> = line.split(',').map(String::from).collect();
+        fields[column] = value.to_string();
+        *line = fields.join(",");
+    };
+    corrupt(&mut lines[1], 1, "1e308"); // line 2
+    corrupt(&mut lines[2], 3, "1000"); // line 3: a 1000 rad/s spike
+    corrupt(&mut lines[100], 5, "-400"); // line 101: beyond 40 g
+    std::fs::write(&path, lines.join("\n") + "\n").expect("write");
+    let seq = load(&dir).expect("loads");
+    let warning = seq.warnings.iter().find(|w| w.message.contains("beyond the physical range")).expect("warned");
+    assert_eq!(warning.line, Some(2), "{warning}");
+    assert!(warning.message.starts_with("skipped 3 rows") && warning.message.contains("lines 2, 3, 101"), "{warning}");
+    assert!(warning.message.contains("first ω_x = 1e308 rad/s"), "{warning}");
+    let imu = seq.imu.as_ref().expect("imu");
+    assert_eq!(imu.timestamp_ns.len(), clean.imu.as_ref().expect("imu").timestamp_ns.len() - 3);
+    assert_eq!(mean(imu.gyro_rad_s.iter()), clean_mean, "the corrupt rows leave no trace");
+    let p = Prepared::new(&seq).expect("aligns");
+    let e = driftlab_engine::report::evaluate(&seq, &p, &driftlab_engine::EvalOptions::default());
+    assert!(e.warnings.iter().any(|w| w.contains("imu0/data.csv:2: skipped 3 rows")), "{:?}", e.warnings);
+    let raw = e.signals.gyro.get(Variant::Raw).expect("RAW statistics");
+    assert!(raw.var.iter().all(|v| v.is_finite() && *v < 1.0), "{raw:?}");
+
+    // A wider range declared by imu0/sensor.yaml keeps the spike (a sensor that can read it).
+    std::fs::write(dir.join("mav0/imu0/sensor.yaml"), "%YAML:1.0\nsensor_type: imu\ngyroscope_range: 2000.0 # rad/s\n").expect("write");
+    let seq = load(&dir).expect("loads");
+    let warning = seq.warnings.iter().find(|w| w.message.contains("beyond the physical range")).expect("warned");
+    assert!(warning.message.starts_with("skipped 2 rows") && warning.message.contains("|ω| ≤ 2000 rad/s"), "{warning}");
+    assert!(warning.message.contains("as imu0/sensor.yaml declares"), "{warning}");
+    std::fs::write(dir.join("mav0/imu0/sensor.yaml"), "gyroscope_range: wide\n").expect("write");
+    let err = load(&dir).expect_err("not a number");
+    assert!(err.to_string().ends_with("imu0/sensor.yaml:1: gyroscope_range: `wide` is not a positive number"), "{err}");
+}
+
+fn mean<'a>(values: impl Iterator<Item = &'a driftlab_engine::Vec3>) -> driftlab_engine::Vec3 {
+    let (sum, n) = values.fold((driftlab_engine::Vec3::zeros(), 0usize), |(s, n), v| (s + v, n + 1));
+    sum / n as f64
+}
+
+#[test]
+fn crlf_files_load_identically() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = folder(tmp.path(), "lf", 16);
+    let crlf = tmp.path().join("crlf");
+    dataset::write_euroc(&short_flight(16), &crlf).expect("writes");
+    for rel in ["mav0/imu0/data.csv", "mav0/state_groundtruth_estimate0/data.csv", "mav0/imu0/sensor.yaml"] {
+        let path = crlf.join(rel);
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            std::fs::write(&path, text.replace('\n', "\r\n")).expect("write");
+        }
+    }
+    let (a, b) = (load(&dir).expect("LF"), load(&crlf).expect("CRLF"));
+    let (ia, ib) = (a.imu.as_ref().expect("imu"), b.imu.as_ref().expect("imu"));
+    assert_eq!(ia.timestamp_ns, ib.timestamp_ns);
+    assert_eq!(ia.gyro_rad_s, ib.gyro_rad_s);
+    assert_eq!(ia.acc_m_s2, ib.acc_m_s2);
+    let (ga, gb) = (&a.ground_truth, &b.ground_truth);
+    assert_eq!(
+        (&ga.timestamp_ns, &ga.position_in_world, &ga.velocity_in_world),
+        (&gb.timestamp_ns, &gb.position_in_world, &gb.velocity_in_world)
+    );
+    assert_eq!((&ga.world_from_imu, &ga.gyro_bias, &ga.acc_bias), (&gb.world_from_imu, &gb.gyro_bias, &gb.acc_bias));
+    assert_eq!(a.imu_model, b.imu_model);
+    let messages = |s: &driftlab_engine::Sequence| s.warnings.iter().map(|w| (w.line, w.message.clone())).collect::<Vec<_>>();
+    assert_eq!(messages(&a), messages(&b));
+
+    // Messy CRLF: a header, a NaN row and a truncated last line, warned as with LF.
+    let messy = format!("{IMU_HEADER}{}", imu_rows(20, 0)).replacen("0.02,0.08", "NaN,0.08", 1) + "100000000,0.1,0.2";
+    replace_imu(&dir, &messy);
+    let lf = load(&dir).expect("LF");
+    replace_imu(&dir, &messy.replace('\n', "\r\n"));
+    let crlf = load(&dir).expect("CRLF");
+    assert_eq!(lf.imu.as_ref().expect("imu").timestamp_ns, crlf.imu.as_ref().expect("imu").timestamp_ns);
+    assert_eq!(messages(&lf), messages(&crlf));
+}
+
+#[test]
+fn imu_without_a_sample_inside_the_ground_truth_is_no_overlap() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("seq");
+    dataset::write_euroc(&epoch_flight(17), &dir).expect("writes");
+    let seq = load(&dir).expect("loads");
+    let (gt_first, gt_last) = (seq.ground_truth.timestamp_ns[0], *seq.ground_truth.timestamp_ns.last().expect("states"));
+    let cases: [(&str, String); 4] = [
+        ("entirely before", imu_rows(100, gt_first - 10_000_000_000)),
+        ("entirely after", imu_rows(100, gt_last + 1_000_000)),
+        // Around the span with a gap covering it: no sample inside.
+        ("around it", imu_rows(10, gt_first - 1_000_000_000) + &imu_rows(10, gt_last + 5_000_000)),
+        (
+            "one sample inside",
+            imu_rows(10, gt_first - 1_000_000_000) + &imu_rows(1, gt_first + 1_000_000_000) + &imu_rows(10, gt_last + 5_000_000),
+        ),
+    ];
+    for (what, rows) in cases {
+        replace_imu(&dir, &format!("{IMU_HEADER}{rows}"));
+        let seq = load(&dir).expect("files load");
+        let err = Prepared::new(&seq).expect_err(what);
+        assert!(err.to_string().contains("do not overlap") && err.to_string().contains("at least 2 needed"), "{what}: {err}");
+        let inside = if what == "one sample inside" { "1 IMU sample inside" } else { "0 IMU samples inside" };
+        assert!(err.to_string().contains(inside), "{what}: {err}");
+    }
+}
+
+#[test]
+fn low_rate_ground_truth_says_pgt_is_piecewise_constant() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let mut flight = short_flight(18);
+    let gt = &mut flight.ground_truth;
+    let keep: Vec<usize> = (0..gt.timestamp_ns.len()).step_by(10).collect();
+    let pick = |v: &[driftlab_engine::Vec3]| keep.iter().map(|&i| v[i]).collect::<Vec<_>>();
+    gt.timestamp_ns = keep.iter().map(|&i| gt.timestamp_ns[i]).collect();
+    gt.world_from_imu = keep.iter().map(|&i| gt.world_from_imu[i]).collect();
+    gt.position_in_world = pick(&gt.position_in_world);
+    gt.velocity_in_world = pick(&gt.velocity_in_world);
+    gt.gyro_bias = gt.gyro_bias.as_deref().map(pick);
+    gt.acc_bias = gt.acc_bias.as_deref().map(pick);
+    let dir = tmp.path().join("seq");
+    dataset::write_euroc(&flight, &dir).expect("writes");
+    let seq = load(&dir).expect("loads");
+    let w = seq.warnings.iter().find(|w| w.message.contains("ground truth at 20 Hz")).expect("warned");
+    assert!(w.message.contains("below the IMU's 200 Hz") && w.message.contains("piecewise constant"), "{w}");
+    assert!(!w.message.contains("smooth"), "{w}");
+    // And it is: PGT angular rate is constant over each 0.05 s interval.
+    let p = Prepared::new(&seq).expect("aligns");
+    let pgt = &p.gyro.pgt;
+    assert!((pgt[1] - pgt[2]).norm() < 1e-9 && (pgt[5] - pgt[8]).norm() < 1e-9, "{} {} {}", pgt[1], pgt[2], pgt[8]);
+}
+
+#[test]
+fn leica_positions_are_not_ground_truth() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = folder(tmp.path(), "seq", 19);
+    let state = dir.join("mav0/state_groundtruth_estimate0/data.csv");
+    let text = std::fs::read_to_string(&state).expect("read");
+    std::fs::remove_file(&state).expect("rm");
+    let leica: String = text.lines().skip(1).map(|l| l.split(',').take(4).collect::<Vec<_>>().join(",") + "\n").collect();
+    std::fs::create_dir_all(dir.join("mav0/leica0")).expect("mkdir");
+    std::fs::write(dir.join("mav0/leica0/data.csv"), format!("#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m]\n{leica}"))
+        .expect("write");
+    let err = load(&dir).expect_err("positions only");
+    assert!(err.to_string().contains("no ground truth") && err.to_string().contains("leica0/data.csv has positions only"), "{err}");
+}

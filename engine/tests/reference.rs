@@ -161,15 +161,18 @@ fn binned_density_matches_direct_kernel_sum_and_integrates_to_one() {
 }
 
 #[test]
-fn leave_one_out_z_matches_its_definition() {
+fn leave_one_out_t_matches_its_definition() {
+    use driftlab_engine::outliers;
     let values = [0.1, 0.12, 0.11, 0.13, 0.5];
-    let z = metrics::leave_one_out_z(&values).expect("enough values");
+    let tests = outliers::leave_one_out(&values).expect("enough values");
     for (i, &x) in values.iter().enumerate() {
         let others: Vec<f64> = values.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, &v)| v).collect();
-        let m = others.iter().sum::<f64>() / others.len() as f64;
-        let sd = (others.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (others.len() - 1) as f64).sqrt();
-        assert!(close(z[i], (x - m).abs() / sd, 1e-9));
+        let m = others.len() as f64;
+        let mean = others.iter().sum::<f64>() / m;
+        let sd = (others.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (m - 1.0)).sqrt();
+        assert!(close(tests[i].t, (x - mean) / (sd * (1.0 + 1.0 / m).sqrt()), 1e-9));
     }
-    assert!(z[4] > metrics::OUTLIER_Z && z[..4].iter().all(|&z| z < metrics::OUTLIER_Z), "{z:?}");
-    assert_eq!(metrics::leave_one_out_z(&[1.0, 2.0, 3.0]), None);
+    let adjusted = outliers::holm(&tests.iter().map(|t| t.p).collect::<Vec<_>>());
+    assert!(adjusted[4] < 0.05 && adjusted[..4].iter().all(|&p| p > 0.05), "{adjusted:?}");
+    assert!(outliers::leave_one_out(&[1.0, 2.0]).is_none());
 }

@@ -203,10 +203,11 @@ fn bundled_weights_calibrate_the_held_out_recording() {
     eprintln!("gyro mean error RAW {:?} NN {:?}", raw.mean, nn.mean);
     let aoe = &e.orientation.aoe_deg;
     eprintln!("AOE RAW {:?} NN {:?}; AVE RAW {:?} NN {:?}", aoe.raw, aoe.nn, e.velocity.ave.raw, e.velocity.ave.nn);
-    // The goals, as guards of what the committed weights do (README: the figures). The
-    // x axis, 87 % of a 2 mrad/s bias, is guarded where it is, short of 90 %.
-    assert!(aoe.nn.expect("nn") < 3.0, "gyro NN AOE under 3°");
-    for (axis, need) in [(0, 0.8), (1, 0.9), (2, 0.9)] {
+    // Guards of what the committed weights do (README: the figures, from assets/calib/train.sh):
+    // over 90 % of the bias removed on every axis; AOE 6.1°, above the earlier 3° goal, which a
+    // checkpoint chosen on the test sequence had met.
+    assert!(aoe.nn.expect("nn") < 8.0, "gyro NN AOE under 8°");
+    for (axis, need) in [(0, 0.9), (1, 0.9), (2, 0.9)] {
         let removed = 1.0 - nn.mean[axis].abs() / raw.mean[axis].abs();
         assert!(removed > need, "gyro NN removes {:.0} % of the bias on axis {axis}", 100.0 * removed);
     }
@@ -215,6 +216,63 @@ fn bundled_weights_calibrate_the_held_out_recording() {
         assert!(nn.var[axis] < 0.5 * raw.var[axis], "acc NN halves the error variance on axis {axis}");
     }
     assert!(e.velocity.ave.nn.expect("nn") < e.velocity.ave.raw.expect("raw"), "acc NN below RAW's AVE");
+}
+
+/// NN on data a bundled network saw is marked in-sample: V1_02_medium trained both networks,
+/// MH_01_easy trained the accelerometer network and validated the gyroscope network; the test
+/// sequence V1_01_easy is neither.
+#[test]
+fn bundled_networks_mark_their_own_data_in_sample() {
+    use driftlab_engine::provenance::InSample;
+    let Some(dir) = driftlab_tests::euroc_dir() else { return };
+    let _torch = torch_lock();
+    calib::set_threads(2);
+    let calibrators = Calibrators::pretrained().expect("bundled weights");
+    let mut sequences = Vec::new();
+    for name in ["V1_02_medium", "MH_01_easy", "V1_01_easy"] {
+        sequences.push(load_sequence(&dir.join(name), &LoadOptions::default()).expect("load"));
+    }
+    let report = Report::evaluate(
+        &sequences,
+        &EvalOptions { densities: false, ..EvalOptions::default() },
+        &mut |_, p| calibrators.apply(p),
+        &Silent,
+    )
+    .expect("evaluates");
+    let marks: Vec<_> = report.sequences.iter().map(|e| (e.name.as_str(), e.nn_in_sample.gyro, e.nn_in_sample.acc)).collect();
+    assert_eq!(
+        marks,
+        [
+            ("V1_02_medium", Some(InSample::Train), Some(InSample::Train)),
+            ("MH_01_easy", Some(InSample::Validation), Some(InSample::Train)),
+            ("V1_01_easy", None, None)
+        ]
+    );
+    let json = serde_json::to_value(&report).expect("serialises");
+    assert_eq!(json["sequences"][1]["nn_in_sample"]["gyro"], "validation");
+    assert!(json["sequences"][2]["nn_in_sample"]["acc"].is_null());
+    let tables = driftlab_engine::report::tables(&report);
+    assert!(tables.iter().all(|t| t.caption.contains("V1_02_medium (gyro: train, acc: train)")), "every table's footnote");
+}
+
+#[test]
+fn training_refuses_a_sequence_named_for_both_training_and_validation() {
+    let _torch = torch_lock();
+    let seq = flight(41, 6.0);
+    let out = tempfile::tempdir().expect("tmp");
+    let config = quick_config(2);
+    let err = calib::train(
+        Sensor::Gyro,
+        &Architecture::gyro(),
+        std::slice::from_ref(&seq),
+        std::slice::from_ref(&seq),
+        None,
+        &config,
+        out.path(),
+        &Quiet,
+    )
+    .expect_err("refused");
+    assert!(err.to_string().contains("both training and validation"), "{err}");
 }
 
 #[test]
@@ -265,15 +323,21 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
     assert_eq!(backend.status(), Ok(()), "this build has the calibrators");
     assert_eq!(backend.loaded().len(), 4, "the pretrained gyroscope and accelerometer networks, for recordings and for synthetic flights");
 
-    // A synthetic flight gets the networks of the simulated IMU; the same data as a recording, EuRoC's.
+    // A synthetic flight gets the networks of the simulated IMU; the same data as a recording of
+    // EuRoC's ADIS16448, EuRoC's; as a recording of an unnamed IMU, none, with the reason.
     let flown = flight(33, 10.0);
-    let as_recording = Sequence { synthetic: None, ..flown.clone() };
-    let nn = |seq: &Sequence| {
+    let as_euroc = Sequence { synthetic: None, imu_model: Some("VI-Sensor IMU (ADIS16448)".into()), ..flown.clone() };
+    let prepare = |seq: &Sequence| {
         let mut prepared = Prepared::new(seq).expect("aligns");
         backend.apply(seq, &mut prepared).expect("applies");
-        prepared.gyro.nn.expect("NN filled")
+        prepared
     };
-    assert_ne!(nn(&flown), nn(&as_recording), "synthetic flights and recordings are calibrated by different networks");
+    let nn = |seq: &Sequence| prepare(seq).gyro.nn.expect("NN filled");
+    assert_ne!(nn(&flown), nn(&as_euroc), "synthetic flights and recordings are calibrated by different networks");
+    let unknown = prepare(&Sequence { synthetic: None, imu_model: None, ..flown.clone() });
+    assert!(unknown.gyro.nn.is_none() && unknown.acc.nn.is_none());
+    let why = unknown.why_missing(Sensor::Gyro, Variant::Nn).expect("a reason");
+    assert!(why.contains("imu0/sensor.yaml"), "{why}");
 
     let seq = flight(31, 40.0);
     let name = seq.name.clone();

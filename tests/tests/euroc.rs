@@ -102,21 +102,34 @@ fn real_figures_are_physically_sensible() {
 }
 
 #[test]
-fn v2_02_accelerometer_bias_is_flagged_as_an_outlier() {
+fn v2_02_accelerometer_bias_is_the_most_deviant_cell() {
     let Some(dir) = euroc_dir() else { return };
     let loaded = dataset::load(&dir, &LoadOptions::default(), &Silent).expect("loads");
     let report = Report::evaluate(&loaded.sequences, &EvalOptions { densities: false, curves: false }, &mut |_, _| Ok(()), &Silent)
         .expect("evaluates");
-    let flagged: Vec<(&str, Vec<&String>)> =
-        report.sequences.iter().filter(|e| e.biases.outlier).map(|e| (e.name.as_str(), e.biases.outlier_axes.keys().collect())).collect();
-    assert!(flagged.iter().any(|(name, axes)| *name == "V2_02_medium" && axes.iter().any(|a| *a == "acc.x")), "{flagged:?}");
-    assert!(flagged.len() <= 2, "only the odd ones out: {flagged:?}");
+    // Every (sequence, axis) cell with a provided bias, by its Holm-adjusted p-value.
+    let mut cells: Vec<(f64, &str, &str)> = report
+        .sequences
+        .iter()
+        .flat_map(|e| e.biases.p_adjusted.iter().filter_map(move |(k, p)| p.map(|p| (p, e.name.as_str(), k.as_str()))))
+        .collect();
+    cells.sort_by(|a, b| a.0.total_cmp(&b.0));
+    eprintln!("most deviant cells (Holm-adjusted p): {:?}", &cells[..4]);
+    assert_eq!((cells[0].1, cells[0].2), ("V2_02_medium", "acc.x"), "{cells:?}");
+    assert_eq!(cells.len(), 8 * 6, "eight sequences with provided biases, six axes each");
+    let flagged: Vec<&str> = report.sequences.iter().filter(|e| e.biases.outlier).map(|e| e.name.as_str()).collect();
+    assert!(flagged.iter().all(|n| *n == "V2_02_medium"), "only the odd one out may be flagged: {flagged:?}");
     let json = serde_json::to_value(&report).expect("serialises");
+    assert!(json["bias_outlier_rule"].as_str().is_some_and(|r| r.contains("Holm")), "{}", json["bias_outlier_rule"]);
     let seq = &json["sequences"][9];
     assert_eq!(seq["name"], "V2_02_medium");
-    assert_eq!(seq["biases"]["outlier"], true);
+    assert_eq!(seq["biases"]["p_adjusted"].as_object().map(|m| m.len()), Some(6), "all six axes");
     assert!(seq["signals"]["gyro"]["raw"].is_null(), "no IMU: null with a reason");
     assert_eq!(seq["signals"]["gyro"]["missing"]["raw"], "no IMU data");
+    // Pose-only sequences have no provided bias: their axes are not tested, and say so with null.
+    let mh02 = &json["sequences"][1];
+    assert_eq!(mh02["name"], "MH_02_easy");
+    assert!(mh02["biases"]["p_adjusted"]["acc.x"].is_null());
 }
 
 #[test]

@@ -186,7 +186,7 @@ fn synthetic_recording_reads_back_with_the_documented_tree() {
         assert!(printed.has_static.contains(&strip) && !printed.timelines.contains_key(&strip), "{strip} is static");
         let body = format!("{root}/world/{name}/body");
         assert_eq!(printed.rows_with(&body, "Transform3D:translation"), display_rows, "{body}");
-        assert_eq!(printed.rows_with(&body, "TransformAxes3D:axis_length"), 1, "{body} is drawn as axes");
+        assert_eq!(printed.rows_with(&body, "Arrows3D:vectors"), 1, "{body} is drawn as three arrows");
         want.insert(strip);
         want.insert(body);
     }
@@ -213,6 +213,75 @@ fn synthetic_recording_reads_back_with_the_documented_tree() {
     assert!(summary.sequences[0].shown_in_3d.contains(&"pgt_pgt".to_string()), "{:?}", summary.sequences[0].shown_in_3d);
 }
 
+/// The first value of each static `<archetype>:colors` cell of `file`, per entity, as the viewer
+/// stores it (`0xRRGGBBAA`), read from `rerun rrd print -vvv`'s tables.
+fn static_colors(exe: &Path, file: &Path, archetype: &str) -> BTreeMap<String, u32> {
+    let column = format!("{archetype}:colors");
+    let mut colors = BTreeMap::new();
+    let (mut entity, mut index) = (String::new(), None);
+    for line in run_rerun(exe, &["rrd", "print", "-vvv"], file).lines() {
+        if let Some(rest) = line.strip_prefix("Chunk(") {
+            entity = rest.split(" - ").nth(1).unwrap_or_default().trim().to_string();
+            index = None;
+            continue;
+        }
+        let cells: Vec<&str> = line.split('┆').map(|c| c.trim_matches(|ch: char| ch == '│' || ch.is_whitespace())).collect();
+        if cells.first() == Some(&"RowId") {
+            index = cells.iter().position(|c| *c == column);
+        } else if let (Some(i), true) = (index, cells.first().is_some_and(|c| c.starts_with("row_"))) {
+            let first = cells.get(i).and_then(|c| c.trim_start_matches('[').split([',', ']']).next()).and_then(|n| n.trim().parse().ok());
+            colors.insert(entity.clone(), first.unwrap_or_else(|| panic!("{entity}: no colour in {line}")));
+        }
+    }
+    colors
+}
+
+/// `0xRRGGBBAA` of an opaque colour.
+fn rgba(c: driftlab_engine::style::Rgb) -> u32 {
+    u32::from_be_bytes([c.r, c.g, c.b, 0xFF])
+}
+
+/// The recording draws what the app draws: each combination in `Palette::combo`'s colour, all
+/// 16 different and unlike the ground truth's grey, and the body's arrows in the cursor's colour,
+/// which no trajectory uses.
+#[test]
+fn trajectories_and_bodies_take_the_apps_colours() {
+    use driftlab_engine::style::{Palette, CURSOR};
+    let Some(exe) = rerun_cli() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("colours.rrd");
+    let seq = synthetic::generate(&SyntheticConfig { duration_s: 5.0, ..SyntheticConfig::adis16448(3) });
+    let (prepared, curves) = prepared_with_nn(&seq);
+    let mut recorder = Recorder::create(&file, "colours", RecordOptions::default()).expect("create");
+    recorder.add(&seq.name, &prepared, &curves, &Silent).expect("add");
+    recorder.finish().expect("finish");
+    let palette = RecordOptions::default().palette;
+    assert_eq!(palette, Palette::DARK, "the viewer's background is dark");
+
+    let strips = static_colors(&exe, &file, "LineStrips3D");
+    let root = format!("/{}/world", seq.name);
+    let gt = strips.get(&format!("{root}/gt")).copied().expect("the ground truth's colour");
+    assert_eq!(gt, rgba(palette.gt));
+    let mut seen: BTreeMap<u32, String> = BTreeMap::from([(gt, "gt".to_string())]);
+    for acc in Variant::ALL {
+        for gyro in Variant::ALL {
+            let key = format!("{}_{}", acc.key(), gyro.key());
+            let color = strips.get(&format!("{root}/{key}")).copied().unwrap_or_else(|| panic!("no colour for {key} in {strips:?}"));
+            assert_eq!(color, rgba(palette.combo(acc, gyro)), "{key}: the app's colour");
+            if let Some(other) = seen.insert(color, key.clone()) {
+                panic!("{key} and {other} share the colour {color:#010x}");
+            }
+        }
+    }
+    let arrows = static_colors(&exe, &file, "Arrows3D");
+    assert_eq!(arrows.len(), 17, "the ground truth's and 16 combinations' bodies: {arrows:?}");
+    for (entity, color) in &arrows {
+        assert!(entity.ends_with("/body"), "{entity}");
+        assert_eq!(*color, rgba(CURSOR), "{entity}: the body's axes take the cursor's colour");
+        assert!(!seen.contains_key(color), "{entity}'s axes look like {}", seen[color]);
+    }
+}
+
 #[test]
 fn cli_records_v1_01_easy() {
     let Some(exe) = rerun_cli() else { return };
@@ -227,6 +296,8 @@ fn cli_records_v1_01_easy() {
         OsStr::new("V1_01_easy"),
         OsStr::new("--out"),
         file.as_os_str(),
+        // V1_01's IMU is the bundled EuRoC networks' ADIS16448: without this they would fill NN.
+        OsStr::new("--no-calib"),
     ])
     .expect("arguments");
     let summary = driftlab::record::run(&args).expect("record");
@@ -292,4 +363,67 @@ fn recorder_refuses_what_it_cannot_write() {
     let err = recorder.add("b", &other_prepared, &curves, &Silent).expect_err("curves of another sequence");
     assert!(err.to_string().contains("curves"), "{err}");
     recorder.finish().expect("finish");
+}
+
+/// The viewer that "Open in Rerun" and `record --open` start serves gRPC on loopback only: run
+/// through the launcher (a wrapper script around the real viewer that adds `--headless` and a
+/// free port), then read where it listens from its log and from `ss -ltn`.
+#[cfg(unix)]
+#[test]
+fn launched_viewer_listens_on_loopback_only() {
+    use std::os::unix::fs::PermissionsExt as _;
+    let Some(exe) = rerun_cli() else { return };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let port = std::net::TcpListener::bind("127.0.0.1:0").expect("free port").local_addr().expect("addr").port();
+    let (pid_file, log) = (dir.path().join("pid"), dir.path().join("viewer.log"));
+    let wrapper = dir.path().join("rerun");
+    let script = format!(
+        "#!/bin/sh\ncase \"$*\" in *--version*) exec '{exe}' --version;; esac\necho $$ > '{pid}'\nexec '{exe}' \"$@\" --headless --port {port} > '{log}' 2>&1\n",
+        exe = exe.display(),
+        pid = pid_file.display(),
+        log = log.display()
+    );
+    std::fs::write(&wrapper, script).expect("write wrapper");
+    std::fs::set_permissions(&wrapper, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+
+    let seq = synthetic::generate(&SyntheticConfig { duration_s: 5.0, ..SyntheticConfig::adis16448(3) });
+    let (prepared, curves) = prepared_with_nn(&seq);
+    let items = [RecordItem { name: &seq.name, prepared: &prepared, curves: &curves }];
+    let opened = rerun_launch::open_items(&items, &dir.path().join("l.rrd"), &Viewer::At(wrapper.clone()), &Silent).expect("record");
+    let pid = std::fs::read_to_string(&pid_file).unwrap_or_default().trim().to_string();
+    // The viewer and what it started (a pip-installed `rerun` is a Python script running the
+    // real binary as its child), by their ids.
+    let stop = || {
+        if !pid.is_empty() {
+            let _ = Command::new("pkill").args(["-TERM", "-P", &pid]).status();
+            let _ = Command::new("kill").arg(&pid).status();
+        }
+    };
+    if opened.viewer.is_none() {
+        stop();
+        panic!("the viewer did not start: {}", opened.message);
+    }
+
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+    let listening = loop {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        if let Some(line) = text.lines().find(|l| l.contains("Listening for gRPC connections on")) {
+            break Some(line.to_string());
+        }
+        if std::time::Instant::now() > deadline {
+            break None;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    };
+    let sockets = Command::new("ss").arg("-ltn").output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
+    stop();
+    let line = listening.unwrap_or_else(|| panic!("no gRPC server line in {}", std::fs::read_to_string(&log).unwrap_or_default()));
+    assert!(line.contains(&format!("on 127.0.0.1:{port}")), "{line}");
+    // `ss` where installed: every socket on that port is a loopback one.
+    if let Ok(sockets) = sockets {
+        let on_port: Vec<&str> =
+            sockets.lines().filter(|l| l.split_whitespace().nth(3).is_some_and(|a| a.ends_with(&format!(":{port}")))).collect();
+        assert!(!on_port.is_empty(), "ss shows nothing on port {port}:\n{sockets}");
+        assert!(on_port.iter().all(|l| l.split_whitespace().nth(3).is_some_and(|a| a.starts_with("127.0.0.1:"))), "{on_port:?}");
+    }
 }

@@ -330,7 +330,7 @@ fn fixtures() -> (tempfile::TempDir, String) {
     writer.finish().expect("zip finish");
     // An evaluation report as `driftlab eval --json` writes it.
     let prepared = Prepared::new(&seq).expect("synthetic flights prepare");
-    let report = Report { sequences: vec![evaluate(&seq, &prepared, &EvalOptions::default())] };
+    let report = Report { sequences: vec![evaluate(&seq, &prepared, &EvalOptions::default())], ..Report::default() };
     std::fs::write(dir.path().join("report.json"), serde_json::to_vec_pretty(&report).expect("serialise")).expect("write report");
     (dir, seq.name)
 }

@@ -25,6 +25,20 @@ use super::views::ViewCtx;
 use super::workspace::{Opened, Opening, Source, Workspace};
 use super::{export, inbox, rerun_hook};
 
+/// The interactions, as the "?" overlay lists them.
+pub const HELP: &[(&str, &str)] = &[
+    ("click or drag a time plot", "moves the time cursor (the solid purple line) in every view"),
+    ("hover a time plot", "shows a thin grey hover line in every time plot (it moves the cursor only with \"hover moves cursor\")"),
+    ("wheel over a time plot", "zooms every time plot's range about the pointer (ctrl-wheel and pinch too)"),
+    ("shift-wheel, horizontal wheel", "pans the range in time"),
+    ("double-click a time plot, \"All\"", "shows the whole sequence"),
+    ("range, ±5 s", "set the range of every time plot; y axes fit the data in it"),
+    ("space, ▶ Play", "play and pause; playback follows the clock at the chosen speed"),
+    ("click an ATE cell", "draws (or removes) that combination in RTE and 3D"),
+    ("3D: drag, right- or shift-drag, wheel", "orbit, pan, zoom the camera"),
+    ("other plots", "fixed: densities, windows and the top view neither pan nor zoom"),
+];
+
 /// Key of the settings in eframe's storage.
 pub const SETTINGS_KEY: &str = "driftlab-settings";
 
@@ -48,7 +62,9 @@ pub struct Views {
 }
 
 impl Views {
-    /// Draws figure `kind` of sequence `selected` (the time-free panels are drawn by the app).
+    /// Draws figure `kind` of sequence `selected` (the time-free panels are drawn by the app);
+    /// `export`: the figure alone, for a PNG (no controls, no hints).
+    #[allow(clippy::too_many_arguments)]
     pub fn figure_ui(
         &mut self,
         kind: ViewKind,
@@ -57,6 +73,7 @@ impl Views {
         selected: &mut usize,
         settings: &mut Settings,
         cursor: &mut TimeCursor,
+        export: bool,
     ) {
         if kind == ViewKind::Tables {
             self.tables.ui(ui, ws);
@@ -66,7 +83,7 @@ impl Views {
             ui.label("No sequence loaded.");
             return;
         };
-        let mut ctx = ViewCtx { data: &data, selected, workspace: ws, settings, cursor };
+        let mut ctx = ViewCtx { data: &data, selected, workspace: ws, settings, cursor, export };
         match kind {
             ViewKind::Signals => self.signals.ui(ui, &mut ctx),
             ViewKind::Density => self.density.ui(ui, &mut ctx),
@@ -133,6 +150,30 @@ pub struct DriftlabApp {
     /// In the browser: a PNG export waiting for its screenshot.
     #[cfg(target_arch = "wasm32")]
     capture: Option<Capture>,
+    /// The native save dialog (title, suggested name, extension); replaceable for tests.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub save_dialog: fn(&str, &str, &str) -> Option<PathBuf>,
+    /// Where an export goes when no file was chosen and the user asks for it anyway (the
+    /// current folder unless set).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fallback_dir: Option<PathBuf>,
+    /// An export whose dialog gave no file, offered in the messages bar.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub pending_save: Option<PendingSave>,
+    /// The "?" overlay documenting the interactions is open.
+    pub help_open: bool,
+}
+
+/// An export that can be written to a fallback path: what, and where.
+#[cfg(not(target_arch = "wasm32"))]
+#[derive(Debug, Clone, PartialEq)]
+pub struct PendingSave {
+    /// The figure.
+    pub figure: ViewKind,
+    /// PNG (the figure) or CSV (its numbers).
+    pub png: bool,
+    /// Where it would be written.
+    pub path: PathBuf,
 }
 
 /// A browser PNG export: the figure is captured from the screen once it has settled.
@@ -165,6 +206,13 @@ impl DriftlabApp {
             figure_rect: egui::Rect::NOTHING,
             #[cfg(target_arch = "wasm32")]
             capture: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            save_dialog: export::save_file,
+            #[cfg(not(target_arch = "wasm32"))]
+            fallback_dir: None,
+            #[cfg(not(target_arch = "wasm32"))]
+            pending_save: None,
+            help_open: false,
         }
     }
 
@@ -259,7 +307,8 @@ impl DriftlabApp {
             self.absorb(opened, true);
         }
         self.calibrators.poll();
-        if std::mem::take(&mut self.calibrators.reevaluate) && !self.workspace.is_empty() {
+        let teaching_trained = std::mem::take(&mut self.teaching.nn_changed);
+        if (std::mem::take(&mut self.calibrators.reevaluate) || teaching_trained) && !self.workspace.is_empty() {
             self.reevaluate();
         }
         if let Some(job) = self.rerun_job.as_mut() {
@@ -326,14 +375,16 @@ impl DriftlabApp {
         if (ctx.zoom_factor() - self.settings.ui_scale).abs() > 1e-3 {
             ctx.set_zoom_factor(self.settings.ui_scale);
         }
-        let (now, dt) = ctx.input(|i| (i.time, i.stable_dt.min(0.1)));
+        let (now, dt) = ctx.input(|i| (i.time, f64::from(i.stable_dt)));
         self.poll_jobs(now);
+        self.workspace.set_outlier_rule(self.settings.outlier_rule);
         self.take_dropped_files(&ctx);
         if let Some(d) = self.workspace.entries.get(self.selected) {
             self.cursor.duration_s = d.duration_s();
             self.settings.selected = Some(d.name().to_string());
         }
-        self.cursor.advance(f64::from(dt));
+        // Playback follows the clock (the input's time), not the number of frames drawn.
+        self.cursor.tick(now, dt);
         if ctx.input(|i| !i.events.is_empty() || i.pointer.is_decidedly_dragging()) {
             self.settle_frames = self.settle_frames.max(2);
         }
@@ -356,8 +407,23 @@ impl DriftlabApp {
         self.capture_ui(&ctx);
         self.settings.cursor.speed = self.cursor.speed;
         self.settings.cursor.follow_hover = self.cursor.follow_hover;
-        self.cursor.end_frame();
         self.drop_overlay_ui(&ctx);
+        self.help_ui(&ctx);
+    }
+
+    /// The "?" overlay: every interaction of the window, in one place.
+    fn help_ui(&mut self, ctx: &egui::Context) {
+        let mut open = self.help_open;
+        egui::Window::new("Interactions").open(&mut open).collapsible(false).resizable(false).show(ctx, |ui| {
+            egui::Grid::new("help").num_columns(2).striped(true).show(ui, |ui| {
+                for (what, how) in HELP {
+                    ui.label(RichText::new(*what).strong());
+                    ui.label(*how);
+                    ui.end_row();
+                }
+            });
+        });
+        self.help_open = open;
     }
 
     #[cfg(target_arch = "wasm32")]
@@ -462,6 +528,9 @@ impl DriftlabApp {
             ui.add(egui::DragValue::new(&mut self.settings.ui_scale).range(0.75..=2.5).speed(0.01).fixed_decimals(2))
                 .labelled_by(zoom_label.id)
                 .on_hover_text("1.5 or more to project in a lecture");
+            if ui.selectable_label(self.help_open, " ? ").on_hover_text("how to use the plots: mouse, wheel, keys").clicked() {
+                self.help_open = !self.help_open;
+            }
             if let Some(job) = &self.job {
                 ui.separator();
                 let p = job.progress();
@@ -508,21 +577,57 @@ impl DriftlabApp {
                     });
                 }
                 #[cfg(not(target_arch = "wasm32"))]
-                if let Some(path) = export::save_file("Save CSV", &format!("{name}_{}.csv", figure.key()), "csv") {
-                    let result = driftlab_engine::report::write_atomic(&path, csv.as_bytes());
-                    self.report_write(&path, result.map_err(anyhow::Error::from));
+                {
+                    let _ = csv;
+                    self.export_native(figure, &name, false);
                 }
             }
         }
     }
 
+    /// Asks where to save `figure` (PNG or CSV) and writes it. When the dialog gives no file,
+    /// says so, and offers to write it into the fallback folder: a desktop without a
+    /// file-dialog service (no xdg-desktop-portal) gives no file without showing anything.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn export_native(&mut self, figure: ViewKind, name: &str, png: bool) {
+        let ext = if png { "png" } else { "csv" };
+        let file = format!("{name}_{}.{ext}", figure.key());
+        let title = if png { "Save PNG" } else { "Save CSV" };
+        match (self.save_dialog)(title, &file, ext) {
+            Some(path) => self.write_export(figure, png, &path),
+            None => {
+                let dir = self.fallback_dir.clone().or_else(|| std::env::current_dir().ok()).unwrap_or_default();
+                let path = dir.join(&file);
+                self.messages.push(Message {
+                    level: Level::Warning,
+                    text: format!(
+                        "Export: no file was chosen: the save dialog was cancelled, or this desktop has no file-dialog service (xdg-desktop-portal). \"Save to {}\" below writes it there.",
+                        path.display()
+                    ),
+                });
+                self.pending_save = Some(PendingSave { figure, png, path });
+            }
+        }
+    }
+
+    /// Writes `figure` (PNG or CSV) of the selected sequence to `path` and says so.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn write_export(&mut self, figure: ViewKind, png: bool, path: &std::path::Path) {
+        let result = if png {
+            export::render_figure(figure, &self.workspace, self.selected, &self.settings, self.cursor.t_s, self.settings.export_size)
+                .and_then(|img| export::save_png(&img, path))
+        } else {
+            match export::figure_csv(figure, &self.workspace, self.selected) {
+                Some(csv) => driftlab_engine::report::write_atomic(path, csv.as_bytes()).map_err(anyhow::Error::from),
+                None => Err(anyhow::anyhow!("{} has no numbers to export", figure.title())),
+            }
+        };
+        self.report_write(path, result);
+    }
+
     #[cfg(not(target_arch = "wasm32"))]
     fn export_png(&mut self, figure: ViewKind, name: &str) {
-        let Some(path) = export::save_file("Save PNG", &format!("{name}_{}.png", figure.key()), "png") else { return };
-        let result =
-            export::render_figure(figure, &self.workspace, self.selected, &self.settings, self.cursor.t_s, self.settings.export_size)
-                .and_then(|img| export::save_png(&img, &path));
-        self.report_write(&path, result);
+        self.export_native(figure, name, true);
     }
 
     /// In the browser: shows `figure`, then captures it from the screen (at the screen's size:
@@ -612,7 +717,15 @@ impl DriftlabApp {
                     }
                     if outlier {
                         ui.label(RichText::new("●").color(super::views::OUTLIER))
-                            .on_hover_text("a bias outlier among the loaded sequences");
+                            .on_hover_text("a bias outlier among the loaded sequences (see Sequences & biases)");
+                    }
+                    let in_sample = e.evaluation.nn_in_sample;
+                    if in_sample.any() {
+                        ui.label(RichText::new("in-sample").small().strong().color(Color32::WHITE).background_color(super::views::IN_SAMPLE))
+                            .on_hover_text(format!(
+                                "NN of this sequence is in-sample ({}): the network was trained or validated on it, so its NN figures are not a held-out result",
+                                in_sample.describe()
+                            ));
                     }
                     if ui.small_button("×").on_hover_text("close").clicked() {
                         remove = Some(i);
@@ -652,7 +765,11 @@ impl DriftlabApp {
                 ui.label(e.imu_samples.to_string());
                 ui.end_row();
                 ui.label("ground truth");
-                ui.label(format!("{:?}, {:.0} Hz", e.ground_truth.kind, e.ground_truth.rate_hz).to_lowercase());
+                let kind = match e.ground_truth.kind {
+                    driftlab_engine::dataset::GroundTruthKind::Full => "full state",
+                    driftlab_engine::dataset::GroundTruthKind::PoseOnly => "pose-only",
+                };
+                ui.label(format!("{kind}, {:.0} Hz", e.ground_truth.rate_hz));
                 ui.end_row();
                 ui.label("warnings");
                 ui.label(e.warnings.len().to_string());
@@ -687,7 +804,7 @@ impl DriftlabApp {
             }
             ui.checkbox(&mut self.cursor.follow_hover, "hover moves cursor");
             ui.separator();
-            let [mut t0, mut t1] = self.cursor.visible.unwrap_or([0.0, duration]);
+            let [mut t0, mut t1] = self.cursor.shown_range(duration);
             let range_label = ui.label("range");
             let a = ui
                 .add(egui::DragValue::new(&mut t0).range(0.0..=duration).speed(0.1).suffix(" s").fixed_decimals(1))
@@ -714,6 +831,16 @@ impl DriftlabApp {
             ui.label(RichText::new(format!("Messages ({errors} errors)")).strong());
             if ui.small_button("Clear").clicked() {
                 self.messages.clear();
+            }
+            #[cfg(not(target_arch = "wasm32"))]
+            if let Some(p) = self.pending_save.clone() {
+                if ui.button(format!("Save to {}", p.path.display())).clicked() {
+                    self.pending_save = None;
+                    self.write_export(p.figure, p.png, &p.path);
+                }
+                if ui.small_button("Dismiss").clicked() {
+                    self.pending_save = None;
+                }
             }
         });
         egui::ScrollArea::vertical().id_salt("messages").max_height(90.0).stick_to_bottom(true).show(ui, |ui| {
@@ -749,6 +876,7 @@ impl DriftlabApp {
                             workspace: &self.workspace,
                             settings: &mut self.settings,
                             cursor: &mut self.cursor,
+                            export: false,
                         };
                         self.teaching.ui(ui, Some(&mut ctx));
                     }
@@ -771,7 +899,7 @@ impl DriftlabApp {
                 });
             }
             _ => {
-                self.views.figure_ui(view, ui, &self.workspace, &mut self.selected, &mut self.settings, &mut self.cursor);
+                self.views.figure_ui(view, ui, &self.workspace, &mut self.selected, &mut self.settings, &mut self.cursor, false);
             }
         }
     }

@@ -103,13 +103,14 @@ mod torch {
     use anyhow::Context as _;
     use driftlab_engine::calib::{self, Architecture, Calibrators, EpochReport, SensorCalibrator, TrainConfig, TrainObserver};
     use driftlab_engine::progress::Observer;
+    use driftlab_engine::provenance::{bundled_set_for, BundledSet};
     use driftlab_engine::{Prepared, Sensor, Sequence};
 
     use super::{CalibratorBackend, CalibratorInfo, JobObserver, SequenceData, TrainRequest};
 
-    /// The networks in use: one set for recordings and one for the synthetic flights (the
-    /// bundled ones differ: a calibrator learns one IMU, and the simulated one is not EuRoC's;
-    /// a loaded or trained set serves both). libtorch tensors are not `Sync`, so each set sits
+    /// The networks in use: one bundled set for EuRoC's ADIS16448 and one for the synthetic
+    /// flights (a calibrator learns one IMU, and the simulated one is not EuRoC's; other IMUs
+    /// get none), or the set the user loaded or trained, which serves every sequence. libtorch tensors are not `Sync`, so each set sits
     /// behind a mutex of its own, swapped whole on load or training; the UI reads only `infos`,
     /// which no computation holds.
     pub struct TorchCalibrators {
@@ -120,20 +121,24 @@ mod torch {
 
     type Shared = Arc<Mutex<Calibrators>>;
 
-    /// For recordings, and for synthetic flights.
+    /// The bundled sets, and the one the user loaded or trained, which serves every sequence.
     #[derive(Clone)]
     struct Nets {
         recordings: Shared,
         synthetic: Shared,
+        user: Option<Shared>,
     }
 
     impl Nets {
-        /// The set that calibrates synthetic flights, or recordings.
-        fn serving(self, synthetic: bool) -> Shared {
-            if synthetic {
-                self.synthetic
-            } else {
-                self.recordings
+        /// The set that calibrates `seq`: the user's, else the bundled set the engine's one rule
+        /// picks (the same as the command line's), else why there is none.
+        fn serving(self, seq: &Sequence) -> Result<Shared, String> {
+            if let Some(user) = self.user {
+                return Ok(user);
+            }
+            match bundled_set_for(seq)? {
+                BundledSet::Euroc => Ok(self.recordings),
+                BundledSet::Synthetic => Ok(self.synthetic),
             }
         }
     }
@@ -160,7 +165,7 @@ mod torch {
             let recordings = take(Calibrators::pretrained(), "recordings: EuRoC's ADIS16448 (assets/calib)");
             let synthetic = take(Calibrators::pretrained_synthetic(), "synthetic flights (assets/calib/synthetic)");
             TorchCalibrators {
-                nets: Mutex::new(Nets { recordings, synthetic }),
+                nets: Mutex::new(Nets { recordings, synthetic, user: None }),
                 // Either set alone still calibrates what it was made for.
                 status: if infos.is_empty() { Err(problems.join("; ")) } else { Ok(()) },
                 infos: Mutex::new(infos),
@@ -171,8 +176,7 @@ mod torch {
         fn replace(&self, calibrators: Calibrators, origin: &str) {
             let infos = calibrators.gyro.iter().chain(calibrators.acc.iter()).map(|s| info(s, origin)).collect();
             *self.infos.lock().unwrap_or_else(PoisonError::into_inner) = infos;
-            let shared = Arc::new(Mutex::new(calibrators));
-            *self.nets.lock().unwrap_or_else(PoisonError::into_inner) = Nets { recordings: shared.clone(), synthetic: shared };
+            self.nets.lock().unwrap_or_else(PoisonError::into_inner).user = Some(Arc::new(Mutex::new(calibrators)));
         }
     }
 
@@ -226,9 +230,14 @@ mod torch {
             Ok(first)
         }
         fn apply(&self, sequence: &Sequence, prepared: &mut Prepared) -> anyhow::Result<()> {
-            let set = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone().serving(sequence.synthetic.is_some());
-            let guard = set.lock().unwrap_or_else(PoisonError::into_inner);
-            guard.apply(prepared).context("running the calibrators")
+            let set = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone().serving(sequence);
+            match set {
+                Ok(set) => set.lock().unwrap_or_else(PoisonError::into_inner).apply(prepared).context("running the calibrators"),
+                Err(why) => {
+                    prepared.set_nn_missing(&why);
+                    Ok(())
+                }
+            }
         }
         /// Trains a calibrator on the chosen sequences (the paper's split: first 90 s train, the
         /// rest validate) into a folder under the system's temporary directory, then uses it for
@@ -247,10 +256,9 @@ mod torch {
             let root = std::env::temp_dir().join(format!("driftlab-trained-{stamp}"));
             let sensor = request.sensor;
             let gyro = if sensor == Sensor::Acc {
-                let synthetic = train.iter().all(|s| s.synthetic.is_some());
-                let set = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone().serving(synthetic);
-                let guard = set.lock().unwrap_or_else(PoisonError::into_inner);
-                match &guard.gyro {
+                let set = self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone().serving(&train[0]);
+                let guard = set.as_ref().map(|s| s.lock().unwrap_or_else(PoisonError::into_inner));
+                match guard.as_ref().ok().and_then(|g| g.gyro.as_ref()) {
                     Some(g) => {
                         let dir = root.join(Sensor::Gyro.key());
                         g.save(&dir).with_context(|| format!("saving the gyroscope network beside the new one in {}", dir.display()))?;

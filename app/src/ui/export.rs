@@ -176,7 +176,7 @@ pub fn save_file(title: &str, name: &str, extension: &str) -> Option<PathBuf> {
 }
 
 #[cfg(not(target_arch = "wasm32"))]
-pub use offscreen::{render_figure, save_png};
+pub use offscreen::{figure_harness, render_figure, save_png};
 
 #[cfg(not(target_arch = "wasm32"))]
 mod offscreen {
@@ -201,6 +201,20 @@ mod offscreen {
         cursor_s: f64,
         size: [u32; 2],
     ) -> Result<image::RgbaImage> {
+        let mut harness = figure_harness(figure, ws, selected, settings, cursor_s, size)?;
+        harness.render().map_err(|e| anyhow!("rendering {} offscreen: {e}", figure.key()))
+    }
+
+    /// The offscreen drawing behind [`render_figure`], settled, for tests to look into (its
+    /// widgets are in its accessibility tree).
+    pub fn figure_harness<'a>(
+        figure: ViewKind,
+        ws: &'a Workspace,
+        selected: usize,
+        settings: &Settings,
+        cursor_s: f64,
+        size: [u32; 2],
+    ) -> Result<Harness<'a>> {
         if ws.entries.get(selected).is_none() {
             return Err(anyhow!("no sequence to draw"));
         }
@@ -216,16 +230,15 @@ mod offscreen {
             .with_accessibility_check(false)
             .with_context_setup(crate::ui::fonts::install)
             .wgpu()
-            .build_ui(|ui| {
+            .build_ui(move |ui| {
                 ui.ctx().set_theme(theme);
                 egui::CentralPanel::default().show(ui, |ui| {
-                    views.figure_ui(figure, ui, ws, &mut selected, &mut settings, &mut cursor);
+                    views.figure_ui(figure, ui, ws, &mut selected, &mut settings, &mut cursor, true);
                 });
-                cursor.end_frame();
             });
-        // Plots settle their bounds over a few frames (decimation follows the drawn range).
+        // Layout settles over a couple of frames (text sizes, panel widths).
         harness.run_steps(4);
-        harness.render().map_err(|e| anyhow!("rendering {} offscreen: {e}", figure.key()))
+        Ok(harness)
     }
 
     /// Writes `image` as a PNG to `path` (atomically).

@@ -136,7 +136,7 @@ mod tests {
     fn a_json_report_becomes_table_only_sequences() {
         let seq = driftlab_engine::dataset::synthetic::generate(&SyntheticConfig::default_set()[0]);
         let prepared = Prepared::new(&seq).expect("synthetic flights prepare");
-        let report = Report { sequences: vec![evaluate(&seq, &prepared, &EvalOptions::default())] };
+        let report = Report { sequences: vec![evaluate(&seq, &prepared, &EvalOptions::default())], ..Report::default() };
         let bytes = serde_json::to_vec(&report).expect("reports serialise");
         let files = vec![FileBytes { name: "report.json".into(), bytes }, FileBytes { name: "bad.json".into(), bytes: b"{".to_vec() }];
         let mut job = Job::start("test", None, move |obs| open(files, obs));

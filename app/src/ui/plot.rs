@@ -1,11 +1,17 @@
 //! What every figure shares: the variant colours, decimation of long lines to what the pixels
-//! can show (min/max per pixel column, cached), and time plots linked to the one time cursor.
+//! can show (min/max per pixel column, cached), and time plots driven by the one time cursor.
+//!
+//! Drawing rules, so that no series hides another: lines are drawn RAW, NN, PB, PGT, each one
+//! narrower than the one before ([`variant_width`]), so a variant covered by the next still
+//! shows as a rim on both sides, and PB is dashed ([`variant_style`]) so that NN, which is often
+//! right under it, shows through its gaps; the ground truth is a wide band in its own grey under
+//! everything. Legends are not drawn inside plots: each figure has its key above the plots.
 
 use std::collections::HashMap;
 
 use driftlab_engine::{style, Variant};
 use egui::{Color32, Id, Stroke};
-use egui_plot::{GridMark, Legend, Line, Plot, PlotBounds, PlotPoint, PlotResponse, PlotUi, VLine};
+use egui_plot::{GridMark, Line, LineStyle, Plot, PlotBounds, PlotPoint, PlotResponse, PlotUi, VLine};
 
 use super::cursor::TimeCursor;
 
@@ -16,21 +22,84 @@ pub fn variant_color(variant: Variant, dark: bool) -> Color32 {
     Color32::from_rgb(r, g, b)
 }
 
-/// Colour of ground truth.
+/// Colour of ground truth: a grey no variant uses, drawn as a wide band ([`TRUTH_WIDTH`]).
 pub fn truth_color(dark: bool) -> Color32 {
     let [r, g, b] = style::ground_truth_rgb(dark);
     Color32::from_rgb(r, g, b)
 }
 
-/// Colour of a position combination (acceleration `acc`, angular rate `gyro`): the variant's own
-/// colour where both are the same variant, otherwise the rest of the Okabe–Ito palette.
-pub fn combo_color(acc: Variant, gyro: Variant, dark: bool) -> Color32 {
-    if acc == gyro {
-        return variant_color(acc, dark);
-    }
-    let i = Variant::ALL.iter().position(|&v| v == acc).unwrap_or(0) * 4 + Variant::ALL.iter().position(|&v| v == gyro).unwrap_or(0);
-    let [r, g, b] = style::EXTRA[i % style::EXTRA.len()];
+/// Width of the ground truth's band, points: wider than any estimate drawn over it.
+pub const TRUTH_WIDTH: f32 = 5.0;
+
+/// Colour of the time cursor and of what is drawn at it (Okabe–Ito reddish purple).
+pub fn cursor_color() -> Color32 {
+    let [r, g, b] = style::CURSOR.to_array();
     Color32::from_rgb(r, g, b)
+}
+
+/// Line width of `variant` in overlaid plots: each narrower than the one drawn before it.
+pub fn variant_width(variant: Variant) -> f32 {
+    match variant {
+        Variant::Raw => 3.0,
+        Variant::Nn => 2.2,
+        Variant::Pb => 1.6,
+        Variant::Pgt => 1.0,
+    }
+}
+
+/// Line style of `variant`: PB dashed so that what is under it shows through.
+pub fn variant_style(variant: Variant) -> LineStyle {
+    match variant {
+        Variant::Pb => LineStyle::Dashed { length: 7.0 },
+        _ => LineStyle::Solid,
+    }
+}
+
+/// A line of `variant` by the drawing rules above.
+pub fn variant_line<'a>(variant: Variant, points: Vec<PlotPoint>, dark: bool) -> Line<'a> {
+    line(variant.label(), points, variant_color(variant, dark), variant_width(variant)).style(variant_style(variant))
+}
+
+/// The ground truth's band.
+pub fn truth_line<'a>(points: Vec<PlotPoint>, dark: bool) -> Line<'a> {
+    line("GT", points, truth_color(dark), TRUTH_WIDTH)
+}
+
+/// Colour of a position combination (acceleration `acc`, angular rate `gyro`): the hue of the
+/// acceleration variant, a shade of it for the angular-rate variant (see `driftlab_engine::style`).
+pub fn combo_color(acc: Variant, gyro: Variant, dark: bool) -> Color32 {
+    let [r, g, b] = style::Palette::for_background(dark).combo(acc, gyro).to_array();
+    Color32::from_rgb(r, g, b)
+}
+
+/// Whether a combination is drawn dashed: where its two variants differ.
+pub fn combo_dashed(acc: Variant, gyro: Variant) -> bool {
+    acc != gyro
+}
+
+/// The line of a combination, solid or dashed.
+pub fn combo_line<'a>(acc: Variant, gyro: Variant, points: Vec<PlotPoint>, dark: bool) -> Line<'a> {
+    let l = line(&combo_label(acc, gyro), points, combo_color(acc, gyro, dark), 1.8);
+    if combo_dashed(acc, gyro) {
+        l.style(LineStyle::Dashed { length: 9.0 })
+    } else {
+        l
+    }
+}
+
+/// A key entry drawn as the series is: a short line of `color`, `width`, dashed or not.
+pub fn key_swatch_ui(ui: &mut egui::Ui, label: &str, color: Color32, width: f32, dashed: bool) {
+    let (rect, _) = ui.allocate_exact_size(egui::Vec2::new(26.0, 12.0), egui::Sense::hover());
+    let stroke = Stroke::new(width, color);
+    let (a, b) = (rect.left_center(), rect.right_center());
+    if dashed {
+        ui.painter().extend(egui::Shape::dashed_line(&[a, b], stroke, 6.0, 3.0));
+    } else {
+        ui.painter().line_segment([a, b], stroke);
+    }
+    // One entry is never broken across lines.
+    ui.add(egui::Label::new(label).wrap_mode(egui::TextWrapMode::Extend));
+    ui.add_space(8.0);
 }
 
 /// `"acc RAW · gyro PB"`: how figures name a combination.
@@ -133,15 +202,16 @@ impl LineCache {
     }
 }
 
-/// The link group of every time plot: one x range, one hover crosshair.
+/// The link group of every time plot: one hover line (the range is the cursor's, not linked).
 pub fn time_link() -> Id {
     Id::unique("driftlab-time-axis")
 }
 
-/// A plot over time: x in seconds, linked to every other time plot, legend in RAW, NN, PB, PGT order.
+/// A plot over time: x in seconds. Its bounds are set every frame from the cursor's range and
+/// the data in it ([`time_plot_overlay`]), so egui_plot's own pan, zoom and memory are off; the
+/// wheel and double-click act on the shared range instead ([`time_plot_interaction`]).
 pub fn time_plot<'a>(id_salt: &str, y_label: &str) -> Plot<'a> {
     Plot::new(id_salt)
-        .link_axis(time_link(), [true, false])
         .link_cursor(time_link(), [true, false])
         .x_axis_label("time [s]")
         .y_axis_label(y_label.to_string())
@@ -149,19 +219,63 @@ pub fn time_plot<'a>(id_salt: &str, y_label: &str) -> Plot<'a> {
         .y_grid_spacer(nice_grid_spacer)
         .x_axis_formatter(step_ticks)
         .y_axis_formatter(step_ticks)
-        .allow_drag([false, false])
-        .allow_boxed_zoom(true)
+        .cursor_color(hover_color())
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .allow_axis_zoom_drag(false)
+        .allow_double_click_reset(false)
         .y_axis_min_width(48.0)
 }
 
-/// The x range a time plot should decimate for: what it showed last frame, or all of
-/// `full` while its bounds follow the data.
-pub fn visible_x(plot_ui: &PlotUi<'_>, full: [f64; 2]) -> [f64; 2] {
-    let b = plot_ui.plot_bounds();
-    if plot_ui.auto_bounds().x || !b.is_valid_x() {
-        full
-    } else {
-        [b.min()[0], b.max()[0]]
+/// A figure that does not follow time (densities, window lengths, the top view): fixed bounds,
+/// no pan or zoom, so the wheel cannot push its data out of sight.
+pub fn static_plot<'a>(id_salt: &str) -> Plot<'a> {
+    Plot::new(id_salt)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_boxed_zoom(false)
+        .allow_axis_zoom_drag(false)
+        .allow_double_click_reset(false)
+        .y_axis_min_width(48.0)
+}
+
+/// The hover line: thin, dashed-looking grey, unlike the solid purple time cursor.
+pub fn hover_color() -> Color32 {
+    Color32::from_gray(140).gamma_multiply(0.7)
+}
+
+/// The y extent of the lines of a time plot, to fit its axis to what the range shows.
+#[derive(Debug, Clone, Copy)]
+pub struct YFit {
+    lo: f64,
+    hi: f64,
+}
+
+impl Default for YFit {
+    fn default() -> Self {
+        YFit { lo: f64::INFINITY, hi: f64::NEG_INFINITY }
+    }
+}
+
+impl YFit {
+    /// Takes in the points of `points` inside `x_range`.
+    pub fn add(&mut self, points: &[PlotPoint], x_range: [f64; 2]) {
+        for p in points.iter().filter(|p| p.x >= x_range[0] && p.x <= x_range[1] && p.y.is_finite()) {
+            self.lo = self.lo.min(p.y);
+            self.hi = self.hi.max(p.y);
+        }
+    }
+    /// The y bounds: the extent plus 5 % either side (a flat line gets ±1 or ±5 % of itself).
+    pub fn bounds(&self) -> Option<[f64; 2]> {
+        if !self.lo.is_finite() {
+            return None;
+        }
+        let span = self.hi - self.lo;
+        let pad = if span > 1e-12 { 0.05 * span } else { (0.05 * self.hi.abs()).max(1e-3) };
+        Some([self.lo - pad, self.hi + pad])
     }
 }
 
@@ -170,24 +284,17 @@ pub fn columns(plot_ui: &PlotUi<'_>) -> usize {
     (plot_ui.response().rect.width().max(64.0) * plot_ui.ctx().pixels_per_point()) as usize
 }
 
-/// Inside a time plot: applies a pending time-range request, remembers the visible range, and
-/// draws the cursor line.
-pub fn time_plot_overlay(plot_ui: &mut PlotUi<'_>, cursor: &mut TimeCursor, dark: bool) {
-    if let Some([t0, t1]) = cursor.pending_range {
-        plot_ui.set_plot_bounds_x(t0..=t1);
-    }
-    if cursor.pending_reset {
-        plot_ui.set_auto_bounds([true, true]);
-    }
-    let b = plot_ui.plot_bounds();
-    if b.is_valid_x() {
-        cursor.visible = Some([b.min()[0], b.max()[0]]);
-    }
-    let color = if dark { Color32::from_rgb(0xF0, 0xE4, 0x42) } else { Color32::from_rgb(0x40, 0x40, 0x40) };
-    plot_ui.vline(VLine::new("", cursor.t_s).stroke(Stroke::new(1.25, color)).allow_hover(false));
+/// Inside a time plot, after its lines: sets this frame's bounds (x: the cursor's range, y: the
+/// data in it) and draws the time cursor, a solid purple line.
+pub fn time_plot_overlay(plot_ui: &mut PlotUi<'_>, cursor: &TimeCursor, x_range: [f64; 2], fit: YFit) {
+    let [y0, y1] = fit.bounds().unwrap_or([-1.0, 1.0]);
+    plot_ui.set_plot_bounds(PlotBounds::from_min_max([x_range[0], y0], [x_range[1], y1]));
+    plot_ui.vline(VLine::new("time cursor", cursor.t_s).stroke(Stroke::new(2.0, cursor_color())).allow_hover(false));
 }
 
-/// After a time plot: a click or a drag (or, when chosen, a plain hover) moves the cursor.
+/// After a time plot: a click or a drag (or, when chosen, a plain hover) moves the cursor; the
+/// wheel zooms every time plot's range about the pointer (shift-wheel or a horizontal wheel
+/// pans it); a double-click shows the whole sequence.
 pub fn time_plot_interaction<R>(response: &PlotResponse<R>, cursor: &mut TimeCursor) {
     let r = &response.response;
     let pos = if r.clicked() || r.dragged_by(egui::PointerButton::Primary) {
@@ -199,6 +306,28 @@ pub fn time_plot_interaction<R>(response: &PlotResponse<R>, cursor: &mut TimeCur
     };
     if let Some(pos) = pos {
         cursor.set(response.transform.value_from_position(pos).x);
+    }
+    if r.double_clicked() {
+        cursor.reset_zoom();
+    }
+    let Some(hover) = r.hover_pos() else { return };
+    let (scroll, zoom, shift) = r.ctx.input(|i| (i.smooth_scroll_delta, i.zoom_delta(), i.modifiers.shift));
+    let duration = cursor.duration_s;
+    if duration <= 0.0 {
+        return;
+    }
+    let at = response.transform.value_from_position(hover).x;
+    // egui turns ctrl-wheel and pinches into zoom_delta, and shift-wheel into a horizontal scroll.
+    let (pan_px, zoom_px) = if shift { (scroll.x + scroll.y, 0.0) } else { (scroll.x, scroll.y) };
+    if zoom != 1.0 {
+        cursor.zoom_about(at, f64::from(zoom), duration);
+    } else if zoom_px != 0.0 {
+        cursor.zoom_about(at, f64::from(zoom_px * 0.004).exp(), duration);
+    }
+    if pan_px != 0.0 {
+        let [t0, t1] = cursor.shown_range(duration);
+        let per_px = (t1 - t0) / f64::from(r.rect.width().max(1.0));
+        cursor.pan_by(-f64::from(pan_px) * per_px, duration);
     }
 }
 
@@ -279,20 +408,13 @@ pub fn nice_grid_spacer(input: egui_plot::GridInput) -> Vec<GridMark> {
     marks
 }
 
-/// A plot of values over window lengths (RVE, ROE, RTE), y on a log scale.
+/// A plot of values over window lengths (RVE, ROE, RTE), y on a log scale; its key is outside.
 pub fn window_plot<'a>(id_salt: &str, y_label: &str) -> Plot<'a> {
-    Plot::new(id_salt)
+    static_plot(id_salt)
         .x_axis_label("window length [s]")
         .y_axis_label(format!("{y_label} (log scale)"))
         .y_axis_formatter(log10_ticks)
         .x_grid_spacer(egui_plot::uniform_grid_spacer(|_| [5.0, 10.0, 30.0]))
-        .legend(Legend::default().follow_insertion_order(true).background_alpha(0.85))
-        .allow_drag(false)
-        .allow_scroll(false)
-        .allow_zoom(false)
-        .allow_boxed_zoom(false)
-        .include_x(0.0)
-        .y_axis_min_width(48.0)
         .label_formatter(|hover| match hover {
             egui_plot::HoverPosition::NearDataPoint { plot_name, position, .. } => {
                 Some(format!("{plot_name}\n{:.0} s: {}", position.x, driftlab_engine::report::format_number(10f64.powf(position.y))))
@@ -305,7 +427,8 @@ pub fn window_plot<'a>(id_salt: &str, y_label: &str) -> Plot<'a> {
 pub fn fit_log_bounds(plot_ui: &mut PlotUi<'_>, log_values: &[f64], x_max: f64) {
     let (lo, hi) = log_values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     if lo.is_finite() && hi.is_finite() {
-        plot_ui.set_plot_bounds(PlotBounds::from_min_max([0.0, lo.floor() - 0.1], [x_max + 2.0, hi.ceil() + 0.1]));
+        // A margin either side of the first and last window, so their markers are whole.
+        plot_ui.set_plot_bounds(PlotBounds::from_min_max([-2.0, lo.floor() - 0.1], [x_max + 4.0, hi.ceil() + 0.1]));
     }
 }
 

@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use driftlab_engine::outliers::OutlierRule;
 use driftlab_engine::Variant;
 use serde::{Deserialize, Serialize};
 
@@ -149,6 +150,8 @@ pub struct Settings {
     pub export_size: [u32; 2],
     /// Zoom of the whole interface (1.5 or more to project in a lecture).
     pub ui_scale: f32,
+    /// How the biases view flags outliers: α and the bias examined.
+    pub outlier_rule: OutlierRule,
 }
 
 impl Default for Settings {
@@ -168,6 +171,7 @@ impl Default for Settings {
             cursor: TimeCursor::default(),
             export_size: [1600, 1000],
             ui_scale: 1.0,
+            outlier_rule: OutlierRule::default(),
         }
     }
 }

@@ -8,6 +8,7 @@ use std::sync::Arc;
 
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::dataset::{self, LoadOptions};
+use driftlab_engine::outliers::OutlierRule;
 use driftlab_engine::progress::Observer as _;
 use driftlab_engine::report::{self, BiasReport, EvalOptions, Evaluation, Report};
 use driftlab_engine::{Error, Prepared, Sequence};
@@ -69,6 +70,7 @@ impl SequenceData {
             ground_truth,
             warnings: Vec::new(),
             synthetic: None,
+            imu_model: None,
         };
         SequenceData { id: NEXT_ID.fetch_add(1, Ordering::Relaxed), sequence, prepared: None, evaluation }
     }
@@ -232,6 +234,8 @@ pub struct Workspace {
     pub entries: Vec<Arc<SequenceData>>,
     /// The evaluations without their time series, bias outliers flagged across all sequences.
     pub report: Report,
+    /// How the biases view flags outliers (α and the bias examined).
+    pub outlier_rule: OutlierRule,
 }
 
 impl Workspace {
@@ -271,7 +275,18 @@ impl Workspace {
     }
 
     fn refresh_report(&mut self) {
-        self.report = Report { sequences: self.entries.iter().map(|e| Evaluation { curves: None, ..e.evaluation.clone() }).collect() };
-        self.report.flag_bias_outliers();
+        self.report = Report {
+            sequences: self.entries.iter().map(|e| Evaluation { curves: None, ..e.evaluation.clone() }).collect(),
+            ..Report::default()
+        };
+        self.report.flag_bias_outliers(&self.outlier_rule);
+    }
+
+    /// Flags bias outliers by `rule` from now on.
+    pub fn set_outlier_rule(&mut self, rule: OutlierRule) {
+        if rule != self.outlier_rule {
+            self.outlier_rule = rule;
+            self.report.flag_bias_outliers(&rule);
+        }
     }
 }

@@ -9,6 +9,7 @@ use super::weights::{self, GyroInput, LoadedNet, ModelMeta, META_FILE, WEIGHTS_F
 use super::{imu_tensor, torch_err};
 use crate::dataset::Vec3;
 use crate::error::{Error, Result};
+use crate::provenance::Network;
 use crate::signals::{Prepared, Sensor};
 
 /// File name of a TorchScript calibrator inside a sensor folder.
@@ -109,6 +110,16 @@ impl SensorCalibrator {
     /// sha256 of the weights file (or of the TorchScript file).
     pub fn weights_sha256(&self) -> &str {
         &self.weights_sha256
+    }
+
+    /// This network as reports name it, with the data it saw.
+    pub fn network(&self) -> Network {
+        Network {
+            source: self.source.display().to_string(),
+            weights_sha256: self.weights_sha256.clone(),
+            train: self.meta().map(|m| m.train.clone()).unwrap_or_default(),
+            validation: self.meta().map(|m| m.validation.clone()).unwrap_or_default(),
+        }
     }
 
     /// The calibrated signal `[1, n, 3]` of inputs `[1, n, 6]` (f32, `ã` then `ω`), in
@@ -312,13 +323,12 @@ impl Calibrators {
     pub fn apply(&self, prepared: &mut Prepared) -> Result<()> {
         let m = prepared.aligned.len() - 1;
         let (gyro, acc) = self.calibrate(&prepared.aligned.gyro_raw, &prepared.aligned.acc_raw)?;
-        if let Some(mut g) = gyro {
-            g.truncate(m);
-            prepared.set_nn(Sensor::Gyro, g)?;
-        }
-        if let Some(mut a) = acc {
-            a.truncate(m);
-            prepared.set_nn(Sensor::Acc, a)?;
+        for (calibrator, values) in [(&self.gyro, gyro), (&self.acc, acc)] {
+            if let (Some(c), Some(mut v)) = (calibrator, values) {
+                v.truncate(m);
+                prepared.set_nn(c.sensor(), v)?;
+                prepared.nn_networks.insert(c.sensor(), c.network());
+            }
         }
         Ok(())
     }

@@ -353,6 +353,13 @@ pub fn train(
     if train.is_empty() {
         return Err(Error::file(out_dir.display(), "no training sequence"));
     }
+    // Validation on training data would pick the checkpoint that fits them best, and call it held out.
+    if let Some(both) = train.iter().find(|t| validation.iter().any(|v| v.name == t.name)) {
+        return Err(Error::file(
+            out_dir.display(),
+            format!("{} is named for both training and validation: validation must be data the network does not train on", both.name),
+        ));
+    }
     if architecture.sensor != sensor {
         return Err(Error::file(
             out_dir.display(),

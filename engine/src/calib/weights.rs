@@ -10,7 +10,6 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
 
@@ -39,22 +38,7 @@ pub enum GyroInput {
     Calibrated { weights_sha256: String },
 }
 
-/// The stretch of one sequence that training or validation used.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DataSpan {
-    /// Sequence name.
-    pub sequence: String,
-    /// Where it was loaded from, as the loader reported it.
-    pub source: String,
-    /// First and one-past-last sample, in the aligned sequence.
-    pub samples: [usize; 2],
-    /// The same in seconds from the first aligned sample.
-    pub time_s: [f64; 2],
-    /// sha256 of the inputs of the span: little-endian f64 bytes of, per sample, the time, the
-    /// raw angular rate and specific force, then the ground-truth orientation (row-major) and
-    /// velocity: the same data gives the same checksum whatever file it was read from.
-    pub sha256: String,
-}
+pub use crate::provenance::{sha256_hex, span_sha256, DataSpan};
 
 /// What `model.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -93,11 +77,6 @@ pub struct ModelMeta {
     pub training_time_s: f64,
     /// sha256 of `weights.safetensors`.
     pub weights_sha256: String,
-}
-
-/// Hex sha256 of `bytes`.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Writes the variables of `vs` to `dir/weights.safetensors` atomically (temporary file, then
@@ -227,32 +206,6 @@ pub fn load_dir(dir: &Path) -> Result<LoadedNet> {
     let meta = parse_meta(&meta_path.display().to_string(), &meta_bytes)?;
     let weights = std::fs::read(&weights_path).map_err(|e| Error::io(weights_path.display(), e))?;
     load_net(meta, &weights_path.display().to_string(), &weights)
-}
-
-/// The checksum of [`DataSpan::sha256`].
-pub(crate) fn span_sha256(
-    time_s: &[f64],
-    gyro: &[crate::Vec3],
-    acc: &[crate::Vec3],
-    truth: &crate::align::Trajectory,
-    range: std::ops::Range<usize>,
-) -> String {
-    let mut h = Sha256::new();
-    for k in range {
-        h.update(time_s[k].to_le_bytes());
-        for v in [gyro[k], acc[k]] {
-            for x in v.iter() {
-                h.update(x.to_le_bytes());
-            }
-        }
-        for x in truth.world_from_imu[k].matrix().transpose().iter() {
-            h.update(x.to_le_bytes());
-        }
-        for x in truth.velocity_in_world[k].iter() {
-            h.update(x.to_le_bytes());
-        }
-    }
-    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// Sensor of a metadata file, for messages.

@@ -5,31 +5,46 @@ use std::io::{Cursor, Read, Seek};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use nalgebra::{Quaternion, UnitQuaternion};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
+use super::poses::{noise_floor, smooth_orientation, SMOOTH_ORIENTATION_ABOVE_RAD_S};
 use super::table::{self, Rows, TimeUnit};
-use super::{differentiate, GroundTruth, GroundTruthKind, Imu, Sequence, Vec3};
+use super::{differentiate, sensor_yaml, GroundTruth, GroundTruthKind, Imu, Sequence, Vec3};
 use crate::error::{Error, Result, Warning};
 use crate::progress::Observer;
 
 const IMU: &str = "mav0/imu0/data.csv";
+const IMU_SENSOR: &str = "mav0/imu0/sensor.yaml";
 const STATE_DIR: &str = "mav0/state_groundtruth_estimate0";
-const POSE_CSVS: [&str; 2] = ["mav0/mocap0/data.csv", "mav0/vicon0/data.csv"];
+/// Marker poses (world_from_marker; TUM-VI's `mocap0`, EuRoC's `vicon0`, or `leica0`, which
+/// EuRoC gives as prism positions only), each folder with its `sensor.yaml` holding `T_BS`.
+const POSE_CSVS: [&str; 3] = ["mav0/mocap0/data.csv", "mav0/vicon0/data.csv", "mav0/leica0/data.csv"];
+
+/// Physical range of IMU readings per axis, beyond which a value is a corrupt row, not motion:
+/// 35 rad/s (2000 °/s, the widest common MEMS gyroscope range) and 40 g. A `sensor.yaml` may
+/// declare wider ones (`gyroscope_range` in rad/s, `accelerometer_range` in m/s²).
+const GYRO_RANGE_RAD_S: f64 = 35.0;
+const ACC_RANGE_M_S2: f64 = 392.4; // 40 g
 
 /// How to read a sequence.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadOptions {
     /// Half-width of the smoothing differentiator that derives velocity from pose-only ground
-    /// truth, seconds (a local quadratic fit over ±this; 0.1 s keeps millimetre position noise
-    /// below 0.1 m/s² in PGT acceleration at 200 Hz).
+    /// truth, seconds (a tapered local quadratic fit over ±this; at 200 Hz, 0.1 s turns 1 mm of
+    /// position noise into about 0.12 m/s² of PGT acceleration noise).
     pub velocity_half_window_s: f64,
+    /// Half-width of the fit that smooths pose-only orientation where it is noisy (see
+    /// [`super::SMOOTH_ORIENTATION_ABOVE_RAD_S`]), seconds (a tapered local quartic over ±this; at
+    /// 200 Hz, 0.2 s turns 0.1° of orientation noise into about 0.008 rad/s of
+    /// PGT angular-rate noise, and keeps 98 % of a 3 Hz rotation; 0 leaves it unsmoothed).
+    pub orientation_half_window_s: f64,
     /// Use a pose-only file (TUM `.txt`) even where the full 17-column state file exists.
     pub prefer_poses: bool,
 }
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        LoadOptions { velocity_half_window_s: 0.1, prefer_poses: false }
+        LoadOptions { velocity_half_window_s: 0.1, orientation_half_window_s: 0.2, prefer_poses: false }
     }
 }
 
@@ -274,20 +289,75 @@ impl<R: Read + Seek> Source for ZipSource<R> {
 
 fn read_sequence(source: &mut dyn Source, options: &LoadOptions) -> Result<Sequence> {
     let mut warnings = Vec::new();
+    let imu_yaml = source.read(IMU_SENSOR)?;
+    let range = imu_range(&source.display(IMU_SENSOR), imu_yaml.as_deref())?;
     let imu = match source.read(IMU)? {
-        Some(bytes) => Some(read_imu(&source.display(IMU), &bytes, &mut warnings)?),
+        Some(bytes) => Some(read_imu(&source.display(IMU), &bytes, &range, &mut warnings)?),
         None => {
             warnings.push(Warning::new(source.display(IMU), None, "no IMU data: only ground-truth statistics (biases) can be shown"));
             None
         }
     };
-    let ground_truth = read_ground_truth(source, options, &mut warnings)?;
-    Ok(Sequence { name: source.name(), source: source.display(""), imu, ground_truth, warnings, synthetic: None })
+    let imu_rate_hz = imu.as_ref().map(|imu| 1.0 / super::median_dt_s(&imu.timestamp_ns));
+    let ground_truth = read_ground_truth(source, options, imu_rate_hz, &mut warnings)?;
+    let imu_model = imu_yaml.as_deref().and_then(|bytes| sensor_yaml::text(bytes, "comment"));
+    Ok(Sequence { name: source.name(), source: source.display(""), imu, ground_truth, warnings, synthetic: None, imu_model })
 }
 
-/// Reads `imu0/data.csv`: timestamp [ns] and w_RS_S xyz, a_RS_S xyz.
-pub(crate) fn read_imu(path: &str, bytes: &[u8], warnings: &mut Vec<Warning>) -> Result<Imu> {
-    let rows = table::parse(path, bytes, 6, TimeUnit::Nanoseconds, warnings)?;
+/// Per-axis limits of IMU readings: the defaults, or wider ones that `imu0/sensor.yaml` declares.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ImuRange {
+    gyro_rad_s: f64,
+    acc_m_s2: f64,
+    declared: bool,
+}
+
+fn imu_range(path: &str, yaml: Option<&[u8]>) -> Result<ImuRange> {
+    let mut range = ImuRange { gyro_rad_s: GYRO_RANGE_RAD_S, acc_m_s2: ACC_RANGE_M_S2, declared: false };
+    let Some(yaml) = yaml else { return Ok(range) };
+    if let Some((_, v)) = sensor_yaml::positive_scalar(path, yaml, "gyroscope_range")?.filter(|&(_, v)| v > range.gyro_rad_s) {
+        range.gyro_rad_s = v;
+        range.declared = true;
+    }
+    if let Some((_, v)) = sensor_yaml::positive_scalar(path, yaml, "accelerometer_range")?.filter(|&(_, v)| v > range.acc_m_s2) {
+        range.acc_m_s2 = v;
+        range.declared = true;
+    }
+    Ok(range)
+}
+
+/// Reads `imu0/data.csv`: timestamp [ns] and w_RS_S xyz, a_RS_S xyz. Rows with a value beyond
+/// `range` are skipped and warned: one corrupt number (`1e308`, a 1000 rad/s spike) would
+/// otherwise dominate every mean and variance of the sequence.
+pub(crate) fn read_imu(path: &str, bytes: &[u8], range: &ImuRange, warnings: &mut Vec<Warning>) -> Result<Imu> {
+    let mut rows = table::parse(path, bytes, 6, TimeUnit::NanosecondsOrInferred, warnings)?;
+    const AXES: [&str; 6] = ["ω_x", "ω_y", "ω_z", "a_x", "a_y", "a_z"];
+    let mut first_bad = None;
+    let dropped = rows.retain(|r| {
+        let limit = |k: usize| if k < 3 { range.gyro_rad_s } else { range.acc_m_s2 };
+        let bad = (0..6).find(|&k| r[k].abs() > limit(k));
+        if let (Some(k), None) = (bad, &first_bad) {
+            // `1e308`, not 309 digits.
+            let value = if r[k].abs() >= 1e6 { format!("{:e}", r[k]) } else { r[k].to_string() };
+            first_bad = Some(format!("{} = {value} {}", AXES[k], if k < 3 { "rad/s" } else { "m/s²" }));
+        }
+        bad.is_none()
+    });
+    if let (Some(&first), Some(example)) = (dropped.first(), first_bad) {
+        let n = dropped.len();
+        let plural = if n == 1 { "" } else { "s" };
+        warnings.push(Warning::new(
+            path,
+            Some(first as usize),
+            format!(
+                "skipped {n} row{plural} with a value beyond the physical range (per axis |ω| ≤ {} rad/s, |a| ≤ {} m/s²{}): line{plural} {}; first {example}",
+                range.gyro_rad_s,
+                range.acc_m_s2,
+                if range.declared { ", as imu0/sensor.yaml declares" } else { "" },
+                table::list_lines(dropped.iter().map(|&l| l as usize)),
+            ),
+        ));
+    }
     if rows.len() < 2 {
         return Err(Error::file(path, "fewer than two IMU samples"));
     }
@@ -323,7 +393,12 @@ fn warn_gaps(path: &str, rows: &Rows, warnings: &mut Vec<Warning>) {
     }
 }
 
-fn read_ground_truth(source: &mut dyn Source, options: &LoadOptions, warnings: &mut Vec<Warning>) -> Result<GroundTruth> {
+fn read_ground_truth(
+    source: &mut dyn Source,
+    options: &LoadOptions,
+    imu_rate_hz: Option<f64>,
+    warnings: &mut Vec<Warning>,
+) -> Result<GroundTruth> {
     let state = format!("{STATE_DIR}/data.csv");
     let tum: Vec<String> = source.list(STATE_DIR).into_iter().filter(|n| n.ends_with(".txt")).map(|n| format!("{STATE_DIR}/{n}")).collect();
     let mut candidates: Vec<String> = Vec::new();
@@ -335,50 +410,104 @@ fn read_ground_truth(source: &mut dyn Source, options: &LoadOptions, warnings: &
         candidates.extend(tum.iter().cloned());
     }
     candidates.extend(POSE_CSVS.iter().map(|s| s.to_string()));
+    let mut positions_only: Option<String> = None;
     for rel in candidates {
         let Some(bytes) = source.read(&rel)? else { continue };
         let path = source.display(&rel);
-        let gt = parse_ground_truth(&path, &bytes, rel.ends_with(".txt"), options, warnings)?;
-        if gt.rate_hz() < 100.0 {
+        // The state file and TUM files hold IMU poses; the marker folders hold the marker's.
+        let marker_dir = POSE_CSVS.contains(&rel.as_str()).then(|| rel.trim_end_matches("/data.csv").to_string());
+        if marker_dir.is_some() && table::first_row_width(&bytes) == Some(4) {
+            warnings.push(Warning::new(
+                &path,
+                None,
+                "positions only (no orientation, as EuRoC's leica0 prism): not usable as ground truth, since PGT angular rate and body-frame acceleration need the orientation; skipped",
+            ));
+            positions_only.get_or_insert(path);
+            continue;
+        }
+        let body_from_sensor = match &marker_dir {
+            Some(dir) => Some(marker_extrinsics(source, dir, warnings)?),
+            None => None,
+        };
+        let gt = parse_ground_truth(&path, &bytes, rel.ends_with(".txt"), options, body_from_sensor.as_ref(), warnings)?;
+        let (rate, imu_rate) = (gt.rate_hz(), imu_rate_hz.unwrap_or(100.0));
+        if rate < 0.9 * imu_rate {
             warnings.push(Warning::new(
                 &path,
                 None,
                 format!(
-                    "ground truth at {:.0} Hz, below the IMU rate: interpolated, so PGT signals are smooth between states",
-                    gt.rate_hz()
+                    "ground truth at {rate:.0} Hz, below the IMU's {imu_rate:.0} Hz: interpolated linearly (slerp for orientation), so PGT is piecewise constant between states (constant acceleration and angular rate over each {:.3} s interval)",
+                    1.0 / rate
                 ),
-            ));
-        }
-        if gt.kind == GroundTruthKind::PoseOnly {
-            warnings.push(Warning::new(
-                &path,
-                None,
-                "pose-only ground truth: velocity derived by a smoothing differentiator; PB unavailable (no provided biases)",
             ));
         }
         return Ok(gt);
     }
+    let also = positions_only.map_or(String::new(), |p| format!(" ({p} has positions only)"));
     Err(Error::file(
         source.display("mav0"),
-        format!("no ground truth: expected {STATE_DIR}/data.csv, a TUM pose file ({STATE_DIR}/*.txt), or {}", POSE_CSVS.join(" or ")),
+        format!(
+            "no ground truth: expected {STATE_DIR}/data.csv, a TUM pose file ({STATE_DIR}/*.txt), or poses in {}{also}",
+            POSE_CSVS.join(" or ")
+        ),
     ))
+}
+
+/// `T_BS` (body = IMU from marker) of the marker folder `dir`, or identity, said, when its
+/// `sensor.yaml` or the `T_BS` in it is absent.
+fn marker_extrinsics(source: &mut dyn Source, dir: &str, warnings: &mut Vec<Warning>) -> Result<Isometry3<f64>> {
+    let rel = format!("{dir}/sensor.yaml");
+    let path = source.display(&rel);
+    let found = match source.read(&rel)? {
+        Some(bytes) => sensor_yaml::body_from_sensor(&path, &bytes)?,
+        None => None,
+    };
+    let t_bs = match found {
+        Some(t_bs) => {
+            warnings.push(Warning::new(
+                &path,
+                None,
+                format!(
+                    "marker poses taken to the IMU frame with T_BS (rotation {:.2}°, lever arm {:.3} m)",
+                    t_bs.rotation.angle().to_degrees(),
+                    t_bs.translation.vector.norm()
+                ),
+            ));
+            t_bs
+        }
+        None => {
+            warnings.push(Warning::new(
+                &path,
+                None,
+                "no T_BS (marker to IMU) here: identity assumed, so PGT is the marker's motion, in its axes, not the IMU's",
+            ));
+            Isometry3::identity()
+        }
+    };
+    Ok(t_bs)
 }
 
 /// Parses a ground-truth file: EuRoC's 17-column state, an 8-column pose CSV
 /// (t [ns], p xyz, q wxyz), or TUM text (t [s], p xyz, q xyzw).
+///
+/// Marker poses are first taken to the IMU: `world_from_imu = world_from_marker · T_BS⁻¹`
+/// (`T_BS` maps marker coordinates to the IMU's, so the IMU sits at `p_marker − R_imu p_BS`).
+/// Pose-only ground truth then gets its orientation smoothed where it is noisy, and its velocity
+/// from the IMU positions (the lever arm's `ω × r` included); the noise floor left in PGT is warned.
 pub(crate) fn parse_ground_truth(
     path: &str,
     bytes: &[u8],
     tum: bool,
     options: &LoadOptions,
+    body_from_sensor: Option<&Isometry3<f64>>,
     warnings: &mut Vec<Warning>,
 ) -> Result<GroundTruth> {
     let width = table::first_row_width(bytes).ok_or_else(|| Error::file(path, "no data rows"))?;
     let (unit, kind) = match (tum, width) {
         (true, 8) => (TimeUnit::Seconds, GroundTruthKind::PoseOnly),
         (true, n) => return Err(Error::file(path, format!("TUM pose file: expected 8 fields (t tx ty tz qx qy qz qw), found {n}"))),
-        (false, 17) => (TimeUnit::Nanoseconds, GroundTruthKind::Full),
-        (false, 8) => (TimeUnit::Nanoseconds, GroundTruthKind::PoseOnly),
+        (false, 17) => (TimeUnit::NanosecondsOrInferred, GroundTruthKind::Full),
+        (false, 8) => (TimeUnit::NanosecondsOrInferred, GroundTruthKind::PoseOnly),
         (false, n) => {
             return Err(Error::file(
                 path,
@@ -406,14 +535,56 @@ pub(crate) fn parse_ground_truth(
         }
         world_from_imu.push(UnitQuaternion::from_quaternion(q));
     }
-    let position_in_world: Vec<Vec3> = (0..rows.len()).map(|i| v3(rows.row(i), 0)).collect();
+    let mut position_in_world: Vec<Vec3> = (0..rows.len()).map(|i| v3(rows.row(i), 0)).collect();
     let (velocity_in_world, gyro_bias, acc_bias) = match kind {
         GroundTruthKind::Full => (
             (0..rows.len()).map(|i| v3(rows.row(i), 7)).collect(),
             Some((0..rows.len()).map(|i| v3(rows.row(i), 10)).collect()),
             Some((0..rows.len()).map(|i| v3(rows.row(i), 13)).collect()),
         ),
-        GroundTruthKind::PoseOnly => (differentiate(&rows.timestamp_ns, &position_in_world, options.velocity_half_window_s), None, None),
+        GroundTruthKind::PoseOnly => {
+            let (h_v, h_r) = (options.velocity_half_window_s, options.orientation_half_window_s);
+            // Each pose to the IMU first, so that what follows treats IMU poses whatever the file.
+            if let Some(t_bs) = body_from_sensor {
+                let imu_from_marker = t_bs.inverse();
+                for (p, q) in position_in_world.iter_mut().zip(world_from_imu.iter_mut()) {
+                    let world_from_imu = Isometry3::from_parts(Translation3::from(*p), *q) * imu_from_marker;
+                    *p = world_from_imu.translation.vector;
+                    *q = world_from_imu.rotation;
+                }
+            }
+            let floor = noise_floor(&rows.timestamp_ns, &position_in_world, &world_from_imu, h_v, h_r);
+            // Smoothing trades true fast rotation for noise: only where the noise is worth it.
+            let smooth = h_r > 0.0 && floor.is_some_and(|f| f.gyro_unsmoothed_rad_s > SMOOTH_ORIENTATION_ABOVE_RAD_S);
+            if smooth {
+                world_from_imu = smooth_orientation(&rows.timestamp_ns, &world_from_imu, h_r);
+            }
+            let said = match floor {
+                None => "too few states to estimate the noise floor this leaves in PGT".to_string(),
+                Some(f) => {
+                    let (gyro, how) = if smooth {
+                        (f.gyro_rad_s, format!("orientation smoothed (±{h_r} s: {:.3} rad/s of noise unsmoothed)", f.gyro_unsmoothed_rad_s))
+                    } else {
+                        (
+                            f.gyro_unsmoothed_rad_s,
+                            format!("orientation not smoothed (its jitter leaves under {SMOOTH_ORIENTATION_ABOVE_RAD_S} rad/s in PGT, and smoothing would also remove true fast rotation)"),
+                        )
+                    };
+                    format!(
+                        "{how}; estimated pose noise {:.3} mm, {:.4}° per axis, which leaves about {gyro:.4} rad/s in PGT angular rate and {:.4} m/s² in PGT acceleration (RMS per axis: the noise floor of X − PGT)",
+                        f.position_m * 1e3,
+                        f.rotation_rad.to_degrees(),
+                        f.acc_m_s2
+                    )
+                }
+            };
+            warnings.push(Warning::new(
+                path,
+                None,
+                format!("pose-only ground truth: velocity from a smoothing differentiator (±{h_v} s), {said}; PB unavailable (no provided biases)"),
+            ));
+            (differentiate(&rows.timestamp_ns, &position_in_world, h_v), None, None)
+        }
     };
     Ok(GroundTruth {
         kind,
@@ -445,6 +616,9 @@ pub fn write(seq: &Sequence, dir: &Path) -> Result<()> {
             let _ = writeln!(s, "{t},{},{},{},{},{},{}", w.x, w.y, w.z, a.x, a.y, a.z);
         }
         write_file(IMU, s)?;
+        if let Some(model) = &seq.imu_model {
+            write_file(IMU_SENSOR, format!("%YAML:1.0\nsensor_type: imu\ncomment: {model}\n"))?;
+        }
     }
     let gt = &seq.ground_truth;
     let mut s = String::new();

@@ -3,11 +3,12 @@
 
 mod euroc;
 mod poses;
+mod sensor_yaml;
 pub mod synthetic;
 pub mod table;
 
 pub use euroc::{load, load_sequence, load_zip_bytes, write as write_euroc, LoadOptions, Loaded};
-pub use poses::differentiate;
+pub use poses::{differentiate, noise_floor, smooth_orientation, PgtNoiseFloor, SMOOTH_ORIENTATION_ABOVE_RAD_S};
 
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -81,6 +82,9 @@ pub struct Sequence {
     pub warnings: Vec<Warning>,
     /// The error model a synthetic sequence was generated with (its exact answer).
     pub synthetic: Option<synthetic::SyntheticConfig>,
+    /// What `mav0/imu0/sensor.yaml` says the IMU is (its `comment`), where the recording has one:
+    /// decides which bundled networks may calibrate it.
+    pub imu_model: Option<String>,
 }
 
 /// Median interval of increasing timestamps, seconds (1 for fewer than two).

@@ -165,6 +165,9 @@ fn envelope(t: f64, ramp: f64) -> [f64; 3] {
     ]
 }
 
+/// The IMU of every synthetic flight, as `Sequence::imu_model` names it.
+pub const SIMULATED_IMU: &str = "simulated ADIS16448 (driftlab synthetic flights)";
+
 /// Generates the sequence `config` describes.
 pub fn generate(config: &SyntheticConfig) -> Sequence {
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
@@ -237,6 +240,7 @@ pub fn generate(config: &SyntheticConfig) -> Sequence {
         },
         warnings: Vec::new(),
         synthetic: Some(config.clone()),
+        imu_model: Some(SIMULATED_IMU.to_string()),
     }
 }
 

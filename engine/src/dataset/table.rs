@@ -13,6 +13,12 @@ pub enum TimeUnit {
     Nanoseconds,
     /// TUM: decimal seconds.
     Seconds,
+    /// Integer (or decimal) microseconds.
+    Microseconds,
+    /// Declared nanoseconds (EuRoC's `#timestamp [ns]`), unless the stamps' magnitude and
+    /// spacing say seconds or microseconds: then converted, with a warning naming the unit
+    /// (files rewritten by other tools keep the header but not the unit). See [`infer_unit`].
+    NanosecondsOrInferred,
 }
 
 /// Rows of a numeric table: timestamps apart, values row-major.
@@ -41,6 +47,26 @@ impl Rows {
     pub fn row(&self, i: usize) -> &[f64] {
         &self.values[i * self.width..(i + 1) * self.width]
     }
+    /// Keeps the rows whose values pass `keep`; returns the source lines of those dropped.
+    pub fn retain(&mut self, mut keep: impl FnMut(&[f64]) -> bool) -> Vec<u32> {
+        let width = self.width;
+        let mut dropped = Vec::new();
+        let mut kept = 0;
+        for i in 0..self.len() {
+            if keep(&self.values[i * width..(i + 1) * width]) {
+                self.timestamp_ns[kept] = self.timestamp_ns[i];
+                self.lines[kept] = self.lines[i];
+                self.values.copy_within(i * width..(i + 1) * width, kept * width);
+                kept += 1;
+            } else {
+                dropped.push(self.lines[i]);
+            }
+        }
+        self.timestamp_ns.truncate(kept);
+        self.lines.truncate(kept);
+        self.values.truncate(kept * width);
+        dropped
+    }
 }
 
 /// How many fields the first data row has: tells 17-column state files from 8-column poses.
@@ -59,7 +85,12 @@ pub fn first_row_width(text: &[u8]) -> Option<usize> {
 /// value, and a truncated last line. Refused with file, line and reason: text in a number
 /// field of a data row, a data row with the wrong number of fields, a file with no data row.
 /// Duplicate timestamps keep the first row (warned); a timestamp that goes backwards is refused.
+/// [`TimeUnit::NanosecondsOrInferred`] first settles the unit from the stamps (see [`infer_unit`]).
 pub fn parse(path: &str, text: &[u8], width: usize, unit: TimeUnit, warnings: &mut Vec<Warning>) -> Result<Rows> {
+    let unit = match unit {
+        TimeUnit::NanosecondsOrInferred => settle_unit(path, text, warnings)?,
+        unit => unit,
+    };
     let mut rows = Rows {
         width,
         timestamp_ns: Vec::with_capacity(text.len() / 64),
@@ -143,6 +174,89 @@ pub fn parse(path: &str, text: &[u8], width: usize, unit: TimeUnit, warnings: &m
     Ok(rows)
 }
 
+/// How many data rows [`settle_unit`] looks at: enough for a robust median step.
+const UNIT_SAMPLE_ROWS: usize = 1000;
+
+/// The unit of a file declaring nanoseconds, from its first data rows (see [`infer_unit`]);
+/// a conversion is warned, an ambiguous file refused.
+fn settle_unit(path: &str, text: &[u8], warnings: &mut Vec<Warning>) -> Result<TimeUnit> {
+    let mut stamps: Vec<(usize, &str, f64)> = Vec::new();
+    for (line_no, line) in lines(text) {
+        let mut fields = split(line);
+        let Some(first) = fields.next() else { continue };
+        let Some(value) = parse_f64(first).filter(|v| v.is_finite()) else { continue };
+        if fields.all(|f| f.is_empty()) {
+            continue;
+        }
+        stamps.push((line_no, first, value));
+        if stamps.len() == UNIT_SAMPLE_ROWS {
+            break;
+        }
+    }
+    let mut steps: Vec<f64> = stamps.windows(2).map(|w| w[1].2 - w[0].2).collect();
+    if steps.is_empty() {
+        return Ok(TimeUnit::Nanoseconds);
+    }
+    let mid = steps.len() / 2;
+    let step = *steps.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let (line, first, value) = stamps[0];
+    // A step as written, without the digits f64 invents at 1.4e9 s.
+    let step_text = ((step * 1e6).round() / 1e6).to_string();
+    match infer_unit(value, step) {
+        Ok(TimeUnit::Nanoseconds) => Ok(TimeUnit::Nanoseconds),
+        Ok(unit) => {
+            let (name, seconds) = if unit == TimeUnit::Seconds { ("seconds", step) } else { ("microseconds", step * 1e-6) };
+            warnings.push(Warning::new(
+                path,
+                Some(line),
+                format!(
+                    "timestamps are in {name}, not the nanoseconds EuRoC files declare (first `{first}`, median step {step_text} = {:.0} Hz): converted to nanoseconds",
+                    1.0 / seconds
+                ),
+            ));
+            Ok(unit)
+        }
+        Err(reason) => {
+            Err(Error::parse(path, line, format!("cannot tell the timestamps' unit (first `{first}`, median step {step_text}): {reason}")))
+        }
+    }
+}
+
+/// The unit of timestamps declared as nanoseconds, from the first stamp's value and the median
+/// step between stamps (both as written in the file).
+///
+/// Nanoseconds stand while their step is a plausible sample interval (100 µs to 10 s). Otherwise
+/// microseconds or seconds are taken where their step is one of 100 µs to 1 s (1 Hz to 10 kHz;
+/// the two ranges exclude each other), and nanoseconds stay where neither fits. Refused as
+/// ambiguous: a step plausible in nanoseconds and in microseconds where only microseconds date
+/// the first stamp to 2000–2100 (a microsecond epoch clock at 1–10 Hz, or a nanosecond clock
+/// at 1–10 kHz running for weeks).
+pub fn infer_unit(first: f64, median_step: f64) -> std::result::Result<TimeUnit, String> {
+    let interval = |step_s: f64, lo: f64, hi: f64| (lo..=hi).contains(&step_s);
+    let epoch = |t_s: f64| (9.46e8..=4.1e9).contains(&t_s);
+    if median_step <= 0.0 {
+        return Ok(TimeUnit::Nanoseconds);
+    }
+    let as_us = interval(median_step * 1e-6, 1e-4, 1.0);
+    if interval(median_step * 1e-9, 1e-4, 10.0) {
+        if as_us && epoch(first * 1e-6) && !epoch(first * 1e-9) {
+            return Err(format!(
+                "nanoseconds at {:.0} Hz or microseconds since 1970 at {:.1} Hz; rewrite them in nanoseconds",
+                1e9 / median_step,
+                1e6 / median_step
+            ));
+        }
+        return Ok(TimeUnit::Nanoseconds);
+    }
+    if as_us {
+        Ok(TimeUnit::Microseconds)
+    } else if interval(median_step, 1e-4, 1.0) {
+        Ok(TimeUnit::Seconds)
+    } else {
+        Ok(TimeUnit::Nanoseconds)
+    }
+}
+
 /// Counts skipped rows, to report each kind once with its first line.
 #[derive(Default)]
 struct Skipped {
@@ -150,6 +264,19 @@ struct Skipped {
     junk_example: String,
     non_finite: Vec<usize>,
     duplicate: Vec<usize>,
+}
+
+/// At most this many line numbers are listed in one warning.
+const LISTED_LINES: usize = 10;
+
+/// `2, 5, 9` (or `2, 5, 9, … (40 in all)` past [`LISTED_LINES`]).
+pub fn list_lines(lines: impl IntoIterator<Item = usize>) -> String {
+    let lines: Vec<usize> = lines.into_iter().collect();
+    let mut text = lines.iter().take(LISTED_LINES).map(usize::to_string).collect::<Vec<_>>().join(", ");
+    if lines.len() > LISTED_LINES {
+        text.push_str(&format!(", … ({} in all)", lines.len()));
+    }
+    text
 }
 
 impl Skipped {
@@ -177,7 +304,16 @@ impl Skipped {
         }
         if let Some(&first) = self.non_finite.first() {
             let n = self.non_finite.len();
-            warnings.push(Warning::new(path, Some(first), format!("skipped {n} row{} with NaN or infinite values", plural(n))));
+            warnings.push(Warning::new(
+                path,
+                Some(first),
+                format!(
+                    "skipped {n} row{} with NaN or infinite values (line{} {})",
+                    plural(n),
+                    plural(n),
+                    list_lines(self.non_finite.iter().copied())
+                ),
+            ));
         }
         if let Some(&first) = self.duplicate.first() {
             let n = self.duplicate.len();
@@ -220,16 +356,16 @@ fn parse_f64(field: &str) -> Option<f64> {
 /// kept to the nanosecond, not rounded through f64), or scientific notation.
 pub fn parse_time(field: &str, unit: TimeUnit) -> Option<i64> {
     let field = field.trim();
-    let scale: i64 = match unit {
-        TimeUnit::Nanoseconds => 1,
-        TimeUnit::Seconds => 1_000_000_000,
+    let (scale, digits): (i64, usize) = match unit {
+        TimeUnit::Nanoseconds | TimeUnit::NanosecondsOrInferred => (1, 0),
+        TimeUnit::Microseconds => (1_000, 3),
+        TimeUnit::Seconds => (1_000_000_000, 9),
     };
     let plain = field.bytes().all(|b| b.is_ascii_digit() || b == b'.') && field.bytes().filter(|&b| b == b'.').count() <= 1;
     if plain && !field.is_empty() {
         let (int, frac) = field.split_once('.').unwrap_or((field, ""));
         let int: i64 = if int.is_empty() { 0 } else { int.parse().ok()? };
         let mut ns = int.checked_mul(scale)?;
-        let digits = if unit == TimeUnit::Seconds { 9 } else { 0 };
         let kept = &frac[..frac.len().min(digits)];
         if !kept.is_empty() {
             let frac_ns: i64 = kept.parse().ok()?;
@@ -255,6 +391,45 @@ mod tests {
         assert_eq!(parse_time("12", TimeUnit::Seconds), Some(12_000_000_000));
         assert_eq!(parse_time("x", TimeUnit::Seconds), None);
         assert_eq!(parse_time("-5", TimeUnit::Seconds), None);
+    }
+
+    #[test]
+    fn units_follow_magnitude_and_spacing() {
+        assert_eq!(parse_time("1403715524402140", TimeUnit::Microseconds), Some(1403715524402140000));
+        assert_eq!(parse_time("1403715524402140.5", TimeUnit::Microseconds), Some(1403715524402140500));
+        // EuRoC nanoseconds at 200 Hz, and a clock started at 0.
+        assert_eq!(infer_unit(1.40371552440214e18, 5e6), Ok(TimeUnit::Nanoseconds));
+        assert_eq!(infer_unit(0.0, 5e6), Ok(TimeUnit::Nanoseconds));
+        // Seconds and microseconds at 200 Hz and at 20 Hz.
+        assert_eq!(infer_unit(1403715524.40214, 0.005), Ok(TimeUnit::Seconds));
+        assert_eq!(infer_unit(12.5, 0.05), Ok(TimeUnit::Seconds));
+        assert_eq!(infer_unit(1.40371552440214e15, 5000.0), Ok(TimeUnit::Microseconds));
+        assert_eq!(infer_unit(1.40371552440214e15, 50_000.0), Ok(TimeUnit::Microseconds));
+        // A 10 Hz microsecond epoch clock is also a 10 kHz nanosecond one: refused.
+        let err = infer_unit(1.40371552440214e15, 100_000.0).expect_err("ambiguous");
+        assert!(err.contains("microseconds since 1970 at 10.0 Hz"), "{err}");
+        // No unit gives a sample interval: the declared one.
+        assert_eq!(infer_unit(1.0, 7.0), Ok(TimeUnit::Nanoseconds));
+
+        let mut w = Vec::new();
+        let rows =
+            parse("f.csv", b"#t [ns],a\r\n1403715524.402140,1\r\n1403715524.407140,2\r\n", 1, TimeUnit::NanosecondsOrInferred, &mut w)
+                .expect("parses");
+        assert_eq!(rows.timestamp_ns, [1403715524402140000, 1403715524407140000]);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert_eq!(w[0].line, Some(2));
+        assert!(w[0].message.starts_with("timestamps are in seconds"), "{}", w[0]);
+    }
+
+    #[test]
+    fn retain_drops_rows_and_returns_their_lines() {
+        let mut rows = parse("f.csv", b"1,1\n2,50\n3,2\n4,60\n", 1, TimeUnit::Nanoseconds, &mut Vec::new()).expect("parses");
+        assert_eq!(rows.retain(|r| r[0] < 10.0), [2, 4]);
+        assert_eq!(
+            (rows.timestamp_ns.as_slice(), rows.values.as_slice(), rows.lines.as_slice()),
+            ([1, 3].as_slice(), [1.0, 2.0].as_slice(), [1, 3].as_slice())
+        );
+        assert_eq!(list_lines(1..=12), "1, 2, 3, 4, 5, 6, 7, 8, 9, 10, … (12 in all)");
     }
 
     #[test]

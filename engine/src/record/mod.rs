@@ -16,7 +16,13 @@
 //! - `<seq>/world`: the 3D space (z up); `<seq>/world/gt` and `<seq>/world/<acc>_<gyro>` (e.g.
 //!   `pb_nn`: PB acceleration with NN angular rate) are the trajectories as line strips, and
 //!   their `body` children the moving body: a transform (translation and rotation
-//!   world_from_imu) at the display rate, drawn as axes.
+//!   world_from_imu) at the display rate, drawn as three labelled arrows (x, y, z).
+//!
+//! Colours are the app's ([`crate::style`]): each variant its Okabe–Ito colour, the ground truth
+//! grey, a combination the hue of its acceleration variant shaded for its angular-rate variant
+//! ([`Palette::combo`], so the 16 never share a colour), and the body's arrows the time cursor's
+//! reddish purple rather than the viewer's red, green and blue axes, which would pass for RAW,
+//! PB and NN.
 
 mod blueprint;
 
@@ -212,7 +218,7 @@ impl Recorder {
         for (&(acc, gyro), position) in &curves.position {
             let Some(gyro_signal) = prepared.signal(Sensor::Gyro, gyro) else { continue };
             let key = format!("{}_{}", acc.key(), gyro.key());
-            let color = combo_color(&palette, acc, gyro);
+            let color = palette.combo(acc, gyro);
             let label = format!("acc {} · gyro {}", acc.label(), gyro.label());
             let mut orientation = OrientationIntegrator::new(curves.orientation_truth[0], gyro_signal, &prepared.aligned.dt_s);
             writer.trajectory(&[name, "world", &key], &label, color, &display, position, axis_length, &mut |k| orientation.at(k))?;
@@ -315,17 +321,6 @@ pub fn display_step(median_dt_s: f64, display_rate_hz: f64) -> usize {
     } else {
         1
     }
-}
-
-/// Colour of the `(acc, gyro)` combination: the variant's own where both are one variant, else
-/// one of the rest of the Okabe–Ito palette (as the app draws it).
-fn combo_color(palette: &Palette, acc: Variant, gyro: Variant) -> Rgb {
-    if acc == gyro {
-        return palette.variant(acc);
-    }
-    let index = |v: Variant| Variant::ALL.iter().position(|&w| w == v).unwrap_or(0);
-    let [r, g, b] = crate::style::EXTRA[(index(acc) * 4 + index(gyro)) % crate::style::EXTRA.len()];
-    Rgb { r, g, b }
 }
 
 /// Which samples an entity gets a row for.
@@ -492,7 +487,14 @@ impl SequenceWriter<'_> {
         self.static_log(&path, &strips)?;
 
         let body = path.join(&EntityPath::new(vec![EntityPathPart::new("body")]));
-        self.static_log(&body, &rerun::TransformAxes3D::new(axis_length))?;
+        // The IMU frame's axes as arrows in the body's own frame (its transform moves them), in
+        // the cursor's colour and labelled, as the app draws them.
+        let cursor = rerun::Color::from_rgb(crate::style::CURSOR.r, crate::style::CURSOR.g, crate::style::CURSOR.b);
+        let axes = rerun::Arrows3D::from_vectors([[axis_length, 0.0, 0.0], [0.0, axis_length, 0.0], [0.0, 0.0, axis_length]])
+            .with_colors([cursor; 3])
+            .with_labels(AXES)
+            .with_radii([rerun::Radius::new_ui_points(1.5)]);
+        self.static_log(&body, &axes)?;
         let len = rows.len();
         for start in (0..len).step_by(self.chunk_rows) {
             self.check_cancel()?;

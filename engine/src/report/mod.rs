@@ -4,7 +4,7 @@
 mod tables;
 mod write;
 
-pub use tables::{format_number, tables, Cell, Table};
+pub use tables::{format_number, in_sample_note, tables, Cell, Table, IN_SAMPLE_MARK};
 pub use write::{write_atomic, write_csv_dir};
 
 use std::collections::BTreeMap;
@@ -15,8 +15,10 @@ use serde::{Deserialize, Serialize};
 use crate::dataset::{GroundTruthKind, Sequence, Vec3};
 use crate::error::{Error, Result};
 use crate::kinematics;
-use crate::metrics::{self, Density, SignalStats, ATE_SPAN_S, OUTLIER_Z, WINDOWS_S};
+use crate::metrics::{self, Density, SignalStats, ATE_SPAN_S, WINDOWS_S};
+use crate::outliers::{BiasSource, OutlierRule, MIN_SEQUENCES};
 use crate::progress::Observer;
+use crate::provenance::{Network, NnInSample};
 use crate::signals::{Prepared, Sensor, Variant};
 
 /// A value for each of RAW, NN and PB, `null` where the variant is absent, with the reason.
@@ -135,18 +137,27 @@ pub struct PositionReport {
     pub rte: PerCombo<PerWindow>,
 }
 
-/// Mean provided biases of a sequence and whether they sit far from the other sequences'.
+/// Mean provided biases of a sequence and whether the examined bias sits far from the other
+/// sequences' ([`crate::outliers`]).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct BiasReport {
     /// Mean `b_w_RS_S`, rad/s.
     pub gyro_mean: Option<[f64; 3]>,
     /// Mean `b_a_RS_S`, m/s².
     pub acc_mean: Option<[f64; 3]>,
-    /// Whether any axis is an outlier among the loaded sequences.
+    /// Whether any axis is flagged as an outlier among the loaded sequences.
     pub outlier: bool,
-    /// Which, as `gyro.x`, `acc.y`, …, with their robust z-scores.
+    /// The flagged axes only (`gyro.x`, `acc.y`, …), with their Holm-adjusted p-values.
     #[serde(default)]
     pub outlier_axes: BTreeMap<String, f64>,
+    /// Holm-adjusted p-value of each of the six axes, `null` where the axis was not tested
+    /// (no value, or too few sequences).
+    #[serde(default)]
+    pub p_adjusted: BTreeMap<String, Option<f64>>,
+    /// The test of each tested axis: the value examined, the others' mean, the interval they
+    /// predict, t and p.
+    #[serde(default)]
+    pub tests: BTreeMap<String, crate::outliers::CellResult>,
 }
 
 /// Time series behind the drift figures (not part of the JSON report).
@@ -188,6 +199,13 @@ pub struct Evaluation {
     pub orientation: OrientationReport,
     pub position: PositionReport,
     pub biases: BiasReport,
+    /// Whether NN of each sensor was computed on data its network was trained (`train`) or
+    /// validated (`validation`) on: in-sample, not a result.
+    #[serde(default)]
+    pub nn_in_sample: NnInSample,
+    /// The networks that produced NN, with the sha256 of their weights.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub nn_networks: BTreeMap<Sensor, Network>,
     /// What loading skipped or repaired.
     #[serde(default)]
     pub warnings: Vec<String>,
@@ -199,6 +217,15 @@ pub struct Evaluation {
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Report {
     pub sequences: Vec<Evaluation>,
+    /// How bias outliers were flagged, in words.
+    #[serde(default)]
+    pub bias_outlier_rule: String,
+    /// The same, as parameters.
+    #[serde(default)]
+    pub outlier_rule: OutlierRule,
+    /// Why nothing could be tested for outliers, when so (too few sequences with a value).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias_outliers_untested: Option<String>,
 }
 
 /// What to compute.
@@ -242,33 +269,69 @@ impl Report {
             };
             report.sequences.push(evaluation);
         }
-        report.flag_bias_outliers();
+        report.flag_bias_outliers(&OutlierRule::default());
         observer.progress(total, total, "evaluated");
         Ok(report)
     }
 
-    /// Marks sequences whose mean bias on an axis is a robust outlier among all sequences.
-    pub fn flag_bias_outliers(&mut self) {
-        for s in &mut self.sequences {
-            s.biases.outlier_axes.clear();
+    /// Tests every (sequence, axis) cell of the bias `rule` examines against the other
+    /// sequences, and flags those whose Holm-adjusted p-value is below `rule.alpha`.
+    pub fn flag_bias_outliers(&mut self, rule: &OutlierRule) {
+        let keys: Vec<(Sensor, usize, String)> =
+            Sensor::ALL.iter().flat_map(|&s| (0..3).map(move |a| (s, a, format!("{}.{}", s.key(), ["x", "y", "z"][a])))).collect();
+        let mut members: Vec<Vec<usize>> = Vec::new();
+        let mut axes: Vec<Vec<f64>> = Vec::new();
+        for (sensor, axis, _) in &keys {
+            let (idx, values): (Vec<usize>, Vec<f64>) =
+                self.sequences.iter().enumerate().filter_map(|(i, e)| examined(e, rule.source, *sensor).map(|m| (i, m[*axis]))).unzip();
+            members.push(idx);
+            axes.push(values);
         }
-        for (sensor, pick) in
-            [(Sensor::Gyro, (|b: &BiasReport| b.gyro_mean) as fn(&BiasReport) -> Option<[f64; 3]>), (Sensor::Acc, |b| b.acc_mean)]
-        {
-            for (axis, axis_name) in ["x", "y", "z"].iter().enumerate() {
-                let (idx, values): (Vec<usize>, Vec<f64>) =
-                    self.sequences.iter().enumerate().filter_map(|(i, s)| pick(&s.biases).map(|m| (i, m[axis]))).unzip();
-                let Some(z) = metrics::leave_one_out_z(&values) else { continue };
-                for (&i, &z) in idx.iter().zip(&z) {
-                    if z > OUTLIER_Z {
-                        self.sequences[i].biases.outlier_axes.insert(format!("{}.{axis_name}", sensor.key()), z);
-                    }
+        let results = crate::outliers::test_family(&axes, rule.alpha);
+        for e in &mut self.sequences {
+            let b = &mut e.biases;
+            b.outlier_axes.clear();
+            b.tests.clear();
+            b.p_adjusted = keys.iter().map(|(_, _, k)| (k.clone(), None)).collect();
+        }
+        for (((_, _, key), idx), result) in keys.iter().zip(&members).zip(results.iter()) {
+            let Some(cells) = result else { continue };
+            for (&i, cell) in idx.iter().zip(cells) {
+                let b = &mut self.sequences[i].biases;
+                b.p_adjusted.insert(key.clone(), Some(cell.p_adjusted));
+                b.tests.insert(key.clone(), *cell);
+                if cell.flagged {
+                    b.outlier_axes.insert(key.clone(), cell.p_adjusted);
                 }
             }
         }
-        for s in &mut self.sequences {
-            s.biases.outlier = !s.biases.outlier_axes.is_empty();
+        for e in &mut self.sequences {
+            e.biases.outlier = !e.biases.outlier_axes.is_empty();
         }
+        let most = axes.iter().map(Vec::len).max().unwrap_or(0);
+        self.bias_outliers_untested = (most < MIN_SEQUENCES).then(|| {
+            format!(
+                "nothing tested: {most} sequence{} with a {}; the test needs at least {MIN_SEQUENCES} (the others' spread needs two)",
+                if most == 1 { "" } else { "s" },
+                rule.source.label()
+            )
+        });
+        self.outlier_rule = *rule;
+        self.bias_outlier_rule = rule.describe();
+    }
+}
+
+/// The per-axis bias of `sensor` that `source` examines, where the sequence has it.
+pub fn examined(e: &Evaluation, source: BiasSource, sensor: Sensor) -> Option<[f64; 3]> {
+    let signals = match sensor {
+        Sensor::Gyro => &e.signals.gyro,
+        Sensor::Acc => &e.signals.acc,
+    };
+    match (source, sensor) {
+        (BiasSource::Provided, Sensor::Gyro) => e.biases.gyro_mean,
+        (BiasSource::Provided, Sensor::Acc) => e.biases.acc_mean,
+        (BiasSource::RawError, _) => signals.raw.map(|s| s.mean),
+        (BiasSource::NnError, _) => signals.nn.map(|s| s.mean),
     }
 }
 
@@ -329,6 +392,8 @@ fn empty_evaluation(seq: &Sequence) -> Evaluation {
         orientation: OrientationReport::default(),
         position: PositionReport::default(),
         biases: bias_report(seq),
+        nn_in_sample: NnInSample::default(),
+        nn_networks: BTreeMap::new(),
         warnings: seq.warnings.iter().map(ToString::to_string).collect(),
         curves: None,
     }
@@ -342,6 +407,8 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
     let mut e = empty_evaluation(seq);
     e.duration_s = a.duration_s();
     e.imu_samples = n;
+    e.nn_in_sample = NnInSample::of(&p.nn_networks, &seq.name, a);
+    e.nn_networks = p.nn_networks.clone();
     let median_dt = a.median_dt_s();
     let lag = |window_s: u32| (f64::from(window_s) / median_dt).round() as usize;
     let per_window = |f: &dyn Fn(usize) -> Option<f64>| -> PerWindow { WINDOWS_S.iter().map(|&w| (w.to_string(), f(lag(w)))).collect() };

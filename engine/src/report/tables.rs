@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use super::{combo_key, PerVariant, PerWindow, Report};
+use super::{combo_key, Evaluation, PerVariant, PerWindow, Report};
 use crate::metrics::WINDOWS_S;
 use crate::signals::{Sensor, Variant};
 
@@ -144,7 +144,7 @@ pub fn tables(report: &Report) -> Vec<Table> {
             };
             for v in Variant::MEASURED {
                 let s = stats.get(v);
-                let mut row = vec![text(&e.name), text(v.label())];
+                let mut row = vec![text(seq_name(e)), text(variant_label(e, sensor, v))];
                 row.extend((0..3).map(|i| Cell::Number(s.map(|s| s.mean[i]))));
                 row.extend((0..3).map(|i| Cell::Number(s.map(|s| s.var[i]))));
                 rows.push(row);
@@ -169,19 +169,19 @@ pub fn tables(report: &Report) -> Vec<Table> {
         title: "Absolute velocity error (AVE)".into(),
         caption: "sqrt(mean ‖v − v̂‖²) over the whole sequence, velocity from each acceleration variant integrated with ground-truth orientation, m/s. — : variant unavailable".into(),
         header: variant_header("m/s"),
-        rows: seqs.iter().map(|e| per_variant_row(&e.name, &e.velocity.ave, |x| *x)).collect(),
+        rows: seqs.iter().map(|e| per_variant_row(&seq_name(e), &e.velocity.ave, |x| *x)).collect(),
     });
     out.push(Table {
         name: "aoe".into(),
         title: "Absolute orientation error (AOE)".into(),
         caption: "sqrt(mean ‖Log(Rᵀ R̂)‖²) over the whole sequence, orientation integrated from each angular-rate variant, degrees. — : variant unavailable".into(),
         header: variant_header("°"),
-        rows: seqs.iter().map(|e| per_variant_row(&e.name, &e.orientation.aoe_deg, |x| *x)).collect(),
+        rows: seqs.iter().map(|e| per_variant_row(&seq_name(e), &e.orientation.aoe_deg, |x| *x)).collect(),
     });
     for e in seqs {
         out.push(Table {
             name: format!("ate_60s_{}", e.name),
-            title: format!("Absolute trajectory error (ATE), first 60 s, {}", e.name),
+            title: format!("Absolute trajectory error (ATE), first 60 s, {}", seq_name(e)),
             caption: "sqrt(mean ‖p̂ − p‖²) over the first 60 s, m; rows: acceleration variant, columns: angular-rate variant, integrated with the full motion model from the ground-truth state. — : variant unavailable".into(),
             header: std::iter::once("acc \\ gyro".to_string()).chain(Variant::ALL.iter().map(|v| format!("{} [m]", v.label()))).collect(),
             rows: Variant::ALL.iter().map(|&acc| std::iter::once(text(acc.label())).chain(Variant::ALL.iter().map(|&gyro| Cell::Number(e.position.ate_60s.get(acc, gyro).copied()))).collect()).collect(),
@@ -191,8 +191,18 @@ pub fn tables(report: &Report) -> Vec<Table> {
     let mut roe = Vec::new();
     for e in seqs {
         for v in Variant::MEASURED {
-            rve.push([text(&e.name), text(v.label())].into_iter().chain(window_cells(e.velocity.rve.get(v))).collect());
-            roe.push([text(&e.name), text(v.label())].into_iter().chain(window_cells(e.orientation.roe_deg.get(v))).collect());
+            rve.push(
+                [text(seq_name(e)), text(variant_label(e, Sensor::Acc, v))]
+                    .into_iter()
+                    .chain(window_cells(e.velocity.rve.get(v)))
+                    .collect(),
+            );
+            roe.push(
+                [text(seq_name(e)), text(variant_label(e, Sensor::Gyro, v))]
+                    .into_iter()
+                    .chain(window_cells(e.orientation.roe_deg.get(v)))
+                    .collect(),
+            );
         }
     }
     out.push(Table {
@@ -217,7 +227,9 @@ pub fn tables(report: &Report) -> Vec<Table> {
         for acc in Variant::ALL {
             for gyro in Variant::ALL {
                 let w = e.position.rte.values.get(&combo_key(acc, gyro)).and_then(Option::as_ref);
-                rte.push([text(&e.name), text(format!("{}/{}", acc.label(), gyro.label()))].into_iter().chain(window_cells(w)).collect());
+                rte.push(
+                    [text(seq_name(e)), text(format!("{}/{}", acc.label(), gyro.label()))].into_iter().chain(window_cells(w)).collect(),
+                );
             }
         }
     }
@@ -232,20 +244,63 @@ pub fn tables(report: &Report) -> Vec<Table> {
         name: "biases".into(),
         title: "Mean provided biases per sequence".into(),
         caption: format!(
-            "Mean of the ground truth's b_w [rad/s] and b_a [m/s²] per axis; outlier axes: more than {} standard deviations of the other loaded sequences from their mean. — : pose-only ground truth",
-            crate::metrics::OUTLIER_Z
+            "Mean of the ground truth's b_w [rad/s] and b_a [m/s²] per axis. Outlier axes, with their Holm-adjusted p: {} {}— : pose-only ground truth",
+            report.bias_outlier_rule,
+            report.bias_outliers_untested.as_deref().map(|w| format!("({w}) ")).unwrap_or_default()
         ),
         header: ["sequence", "b_w x", "b_w y", "b_w z", "b_a x", "b_a y", "b_a z", "outlier axes"].map(String::from).to_vec(),
         rows: seqs
             .iter()
             .map(|e| {
-                let mut row = vec![text(&e.name)];
+                let mut row = vec![text(seq_name(e))];
                 row.extend((0..3).map(|i| Cell::Number(e.biases.gyro_mean.map(|m| m[i]))));
                 row.extend((0..3).map(|i| Cell::Number(e.biases.acc_mean.map(|m| m[i]))));
-                row.push(text(e.biases.outlier_axes.keys().cloned().collect::<Vec<_>>().join(" ")));
+                row.push(text(e.biases.outlier_axes.iter().map(|(k, p)| format!("{k} (p {p:.2e})")).collect::<Vec<_>>().join(" ")));
                 row
             })
             .collect(),
     });
+    if let Some(note) = in_sample_note(report) {
+        for t in &mut out {
+            t.caption = format!("{} {note}", t.caption);
+        }
+    }
     out
+}
+
+/// The mark of a sequence whose NN is in-sample, footnoted in every table.
+pub const IN_SAMPLE_MARK: &str = "†";
+
+/// A sequence's name, marked where its NN is in-sample.
+fn seq_name(e: &Evaluation) -> String {
+    if e.nn_in_sample.any() {
+        format!("{} {IN_SAMPLE_MARK}", e.name)
+    } else {
+        e.name.clone()
+    }
+}
+
+/// A variant's label, NN marked where it is in-sample for `sensor`.
+fn variant_label(e: &Evaluation, sensor: Sensor, v: Variant) -> String {
+    let in_sample = match sensor {
+        Sensor::Gyro => e.nn_in_sample.gyro,
+        Sensor::Acc => e.nn_in_sample.acc,
+    };
+    if v == Variant::Nn && in_sample.is_some() {
+        format!("{}{IN_SAMPLE_MARK}", v.label())
+    } else {
+        v.label().to_string()
+    }
+}
+
+/// The footnote naming every in-sample sequence and which network saw it, if any.
+pub fn in_sample_note(report: &Report) -> Option<String> {
+    let marked: Vec<String> =
+        report.sequences.iter().filter(|e| e.nn_in_sample.any()).map(|e| format!("{} ({})", e.name, e.nn_in_sample.describe())).collect();
+    (!marked.is_empty()).then(|| {
+        format!(
+            "{IN_SAMPLE_MARK} NN is in-sample, computed on data the network was trained or validated on, so not a held-out result: {}.",
+            marked.join("; ")
+        )
+    })
 }

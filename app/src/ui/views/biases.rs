@@ -1,11 +1,13 @@
-//! Sequences and biases: every loaded sequence with its mean provided gyroscope and
-//! accelerometer biases per axis, outliers among the loaded sequences highlighted; a click selects.
+//! Sequences and biases: each loaded sequence's mean bias per axis (the provided bias, RAW − PGT
+//! or NN − PGT) against the interval the other sequences predict, outliers flagged by the
+//! engine's test at a stated family-wise false-flag rate α ([`driftlab_engine::outliers`]);
+//! sorted by deviation; a click selects.
 
-use driftlab_engine::metrics::OUTLIER_Z;
-use driftlab_engine::report::BiasReport;
-use driftlab_engine::{style, Sensor};
-use egui::{Color32, RichText, Ui};
-use egui_plot::{Legend, MarkerShape, Plot, PlotPoint, Points};
+use driftlab_engine::outliers::{BiasSource, CellResult};
+use driftlab_engine::report::{self, IN_SAMPLE_MARK};
+use driftlab_engine::{Evaluation, Sensor};
+use egui::{Color32, RichText, Stroke, Ui, Vec2};
+use egui_plot::{GridMark, Line, MarkerShape, Plot, PlotPoint, PlotPoints, Points};
 
 use super::{figure_title_ui, number, ViewCtx, AXES, OUTLIER};
 use crate::ui::workspace::Workspace;
@@ -14,110 +16,250 @@ use crate::ui::workspace::Workspace;
 #[derive(Default)]
 pub struct BiasesView;
 
-/// Colours of the three axes in the bias chart (Okabe–Ito sky blue, reddish purple, orange).
-fn axis_color(axis: usize) -> Color32 {
-    let [r, g, b] = style::EXTRA[[1, 3, 0][axis]];
-    Color32::from_rgb(r, g, b)
+/// Colour of the predicted interval: a grey well apart from the values, which are drawn in the
+/// text colour (no variant's colour: the values are of sequences, not of a signal variant).
+fn interval_color(ui: &Ui) -> Color32 {
+    Color32::from_gray(if ui.visuals().dark_mode { 90 } else { 185 })
 }
 
-fn means(b: &BiasReport, sensor: Sensor) -> Option<[f64; 3]> {
-    match sensor {
-        Sensor::Gyro => b.gyro_mean,
-        Sensor::Acc => b.acc_mean,
+/// `gyro.x` … `acc.z`.
+fn key(sensor: Sensor, axis: usize) -> String {
+    format!("{}.{}", sensor.key(), AXES[axis])
+}
+
+/// What `source` examines, named per sensor, with its unit.
+fn quantity(source: BiasSource, sensor: Sensor) -> String {
+    let symbol = match (source, sensor) {
+        (BiasSource::Provided, Sensor::Gyro) => "mean b_w".to_string(),
+        (BiasSource::Provided, Sensor::Acc) => "mean b_a".to_string(),
+        (s, _) => format!("mean {}", s.label()),
+    };
+    format!("{symbol} [{}]", sensor.unit())
+}
+
+/// Sequence indices, most deviant first (smallest p on any axis; adjusted p-values tie at 1
+/// too often to order by), untested last.
+fn order(ws: &Workspace) -> Vec<usize> {
+    let best = |e: &Evaluation| e.biases.tests.values().map(|c| c.test.p).fold(f64::INFINITY, f64::min);
+    let mut idx: Vec<usize> = (0..ws.report.sequences.len()).collect();
+    idx.sort_by(|&a, &b| best(&ws.report.sequences[a]).total_cmp(&best(&ws.report.sequences[b])));
+    idx
+}
+
+/// A sequence's name, marked where its NN − PGT is in-sample.
+fn label(e: &Evaluation, source: BiasSource) -> String {
+    if source == BiasSource::NnError && e.nn_in_sample.any() {
+        format!("{} {IN_SAMPLE_MARK}", e.name)
+    } else {
+        e.name.clone()
     }
 }
 
 impl BiasesView {
-    /// Draws the table and the per-axis charts; clicking a sequence selects it.
+    /// Draws the controls, the rule, the table and the six panels; clicking a sequence selects it.
     pub fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
-        figure_title_ui(ui, "Sequences and their provided biases", &format!("{} loaded", ctx.workspace.entries.len()));
-        ui.label(
-            RichText::new(format!(
-                "Mean of the ground truth's b_w [rad/s] and b_a [m/s²] per axis. Highlighted: more than {OUTLIER_Z} robust standard deviations from the other loaded sequences (a calibrator trained on the others may fail there). Click a sequence to select it."
-            ))
-            .italics(),
-        );
-        ui.add_space(4.0);
         let ws = ctx.workspace;
-        egui::ScrollArea::vertical().id_salt("bias-table").max_height(ui.available_height() * 0.45).show(ui, |ui| {
-            egui::Grid::new("bias-table-grid").striped(true).num_columns(10).min_col_width(60.0).show(ui, |ui| {
-                for h in ["sequence", "IMU", "b_w x", "b_w y", "b_w z", "b_a x", "b_a y", "b_a z", "outlier axes"] {
-                    ui.label(RichText::new(h).strong());
+        let rule = ws.report.outlier_rule;
+        figure_title_ui(ui, &format!("Per-sequence bias ({})", rule.source.label()), &format!("{} sequences", ws.entries.len()));
+        if !ctx.export {
+            ui.horizontal(|ui| {
+                ui.label("Examine:");
+                for source in BiasSource::ALL {
+                    ui.selectable_value(&mut ctx.settings.outlier_rule.source, source, source.label());
                 }
-                ui.end_row();
-                ui.label("");
-                ui.label("");
-                for _ in 0..3 {
-                    ui.label(RichText::new("[rad/s]").small().weak());
-                }
-                for _ in 0..3 {
-                    ui.label(RichText::new("[m/s²]").small().weak());
-                }
-                ui.end_row();
-                for (i, entry) in ws.entries.iter().enumerate() {
-                    let Some(b) = ws.biases(i) else { continue };
-                    if ui.selectable_label(*ctx.selected == i, RichText::new(entry.name()).strong()).clicked() {
-                        *ctx.selected = i;
-                    }
-                    ui.label(if entry.prepared.is_some() { "yes" } else { "—" });
-                    for sensor in Sensor::ALL {
-                        for (axis, a) in AXES.iter().enumerate() {
-                            let key = format!("{}.{a}", sensor.key());
-                            let value = number(means(b, sensor).map(|m| m[axis]));
-                            match b.outlier_axes.get(&key) {
-                                Some(z) => {
-                                    let text = RichText::new(value).monospace().strong().color(Color32::BLACK).background_color(OUTLIER);
-                                    ui.label(text).on_hover_text(format!("outlier: robust z = {z:.1}"));
-                                }
-                                None => {
-                                    ui.monospace(value);
-                                }
-                            }
+                ui.separator();
+                ui.add(
+                    egui::Slider::new(&mut ctx.settings.outlier_rule.alpha, 0.001..=0.2)
+                        .logarithmic(true)
+                        .fixed_decimals(3)
+                        .text("α, the family-wise false-flag rate"),
+                );
+            });
+        }
+        let cells: usize = ws.report.sequences.iter().map(|e| e.biases.tests.len()).sum();
+        let mut caption = format!(
+            "Dot: the sequence's {}. Bar: the interval the other sequences predict for it (leave-one-out, Student-t, level 1 − α/{cells}). \
+             Orange ringed: flagged, Holm-adjusted p < α = {} over all {cells} sequence × axis cells, so that with no outlier the chance of \
+             any flag is at most {:.0} %. Sorted by deviation, most deviant at the top.",
+            rule.source.label(),
+            rule.alpha,
+            rule.alpha * 100.0
+        );
+        if let Some(why) = &ws.report.bias_outliers_untested {
+            caption = format!("Nothing is flagged: {why}. {caption}");
+        }
+        if rule.source == BiasSource::NnError {
+            if let Some(note) = report::in_sample_note(&ws.report) {
+                caption = format!("{caption} {note}");
+            }
+        }
+        ui.label(RichText::new(caption).italics());
+        ui.add_space(4.0);
+        if !ctx.export {
+            if let Some(clicked) = table_ui(ui, ws, *ctx.selected) {
+                *ctx.selected = clicked;
+            }
+            ui.separator();
+        }
+        key_ui(ui);
+        let order = order(ws);
+        let spacing = ui.spacing().item_spacing;
+        let w = ((ui.available_width() - 2.0 * spacing.x) / 3.0).max(160.0);
+        let h = ((ui.available_height() - 2.0 * spacing.y - 40.0) / 2.0).max(150.0);
+        let selected = *ctx.selected;
+        for sensor in Sensor::ALL {
+            ui.horizontal_top(|ui| {
+                for axis in 0..3 {
+                    ui.vertical(|ui| {
+                        if let Some(clicked) = axis_chart_ui(ui, ws, &order, sensor, axis, selected, Vec2::new(w, h), ctx.export) {
+                            *ctx.selected = clicked;
                         }
-                    }
-                    let axes: Vec<String> = b.outlier_axes.iter().map(|(k, z)| format!("{k} (z {z:.1})")).collect();
-                    ui.label(if axes.is_empty() { "—".to_string() } else { axes.join(", ") });
-                    ui.end_row();
+                    });
                 }
             });
-        });
-        ui.separator();
-        let h = ui.available_height() - 24.0;
-        let w = (ui.available_width() - 12.0) / 2.0;
-        let selected = *ctx.selected;
-        ui.horizontal_top(|ui| {
-            for sensor in Sensor::ALL {
-                ui.vertical(|ui| {
-                    let label = match sensor {
-                        Sensor::Gyro => "mean gyroscope bias b_w [rad/s]",
-                        Sensor::Acc => "mean accelerometer bias b_a [m/s²]",
-                    };
-                    ui.label(RichText::new(label).strong());
-                    if let Some(clicked) = bias_chart_ui(ui, ws, sensor, selected, w, h) {
-                        *ctx.selected = clicked;
-                    }
-                });
-            }
-        });
+        }
     }
 }
 
-/// Dots of each sequence's mean bias per axis; outliers ringed; returns a clicked sequence.
-fn bias_chart_ui(ui: &mut Ui, ws: &Workspace, sensor: Sensor, selected: usize, w: f32, h: f32) -> Option<usize> {
-    let names: Vec<String> = ws.entries.iter().map(|e| e.name().to_string()).collect();
-    let ticks = names.clone();
-    let unit = sensor.unit();
+/// The symbols of the panels, drawn as a line of text above them (never over the data).
+fn key_ui(ui: &mut Ui) {
+    ui.horizontal(|ui| {
+        let swatch = |ui: &mut Ui, draw: &dyn Fn(&egui::Painter, egui::Rect)| {
+            let (rect, _) = ui.allocate_exact_size(Vec2::new(24.0, 14.0), egui::Sense::hover());
+            draw(ui.painter(), rect);
+        };
+        let interval = interval_color(ui);
+        swatch(ui, &move |p, r| {
+            p.line_segment([r.left_center(), r.right_center()], Stroke::new(3.0, interval));
+        });
+        ui.label("interval the others predict");
+        ui.add_space(12.0);
+        let ink = ui.visuals().text_color();
+        swatch(ui, &move |p, r| {
+            p.circle_filled(r.center(), 4.5, ink);
+        });
+        ui.label("the sequence's value");
+        ui.add_space(12.0);
+        let ring = ui.visuals().text_color();
+        swatch(ui, &move |p, r| {
+            p.circle_filled(r.center(), 4.5, OUTLIER);
+            p.circle_stroke(r.center(), 7.5, Stroke::new(1.5, ring));
+        });
+        ui.label("flagged (Holm-adjusted p < α)");
+    });
+}
+
+/// The examined values and adjusted p-values per axis; returns a clicked sequence.
+fn table_ui(ui: &mut Ui, ws: &Workspace, selected: usize) -> Option<usize> {
+    let source = ws.report.outlier_rule.source;
+    let mut clicked = None;
+    egui::ScrollArea::vertical().id_salt("bias-table").max_height(ui.available_height() * 0.3).show(ui, |ui| {
+        egui::Grid::new("bias-table-grid").striped(true).num_columns(9).min_col_width(64.0).show(ui, |ui| {
+            ui.label(RichText::new("sequence").strong());
+            for sensor in Sensor::ALL {
+                for a in AXES {
+                    ui.label(RichText::new(format!("{} {a} [{}]", sensor.key(), sensor.unit())).strong());
+                }
+            }
+            ui.label(RichText::new("flagged (adjusted p)").strong());
+            ui.end_row();
+            for (i, e) in ws.report.sequences.iter().enumerate() {
+                if ui.selectable_label(selected == i, RichText::new(label(e, source)).strong()).clicked() {
+                    clicked = Some(i);
+                }
+                for sensor in Sensor::ALL {
+                    let values = report::examined(e, source, sensor);
+                    for axis in 0..3 {
+                        let k = key(sensor, axis);
+                        let text = number(values.map(|m| m[axis]));
+                        match e.biases.tests.get(&k) {
+                            Some(c) if c.flagged => {
+                                let t = RichText::new(text).monospace().strong().color(Color32::BLACK).background_color(OUTLIER);
+                                ui.label(t).on_hover_text(cell_hover(c));
+                            }
+                            Some(c) => {
+                                ui.label(RichText::new(text).monospace()).on_hover_text(cell_hover(c));
+                            }
+                            None => {
+                                ui.label(RichText::new(text).monospace()).on_hover_text("not tested: too few sequences with a value");
+                            }
+                        }
+                    }
+                }
+                let flagged: Vec<String> = e.biases.outlier_axes.iter().map(|(k, p)| format!("{k} ({p:.1e})")).collect();
+                ui.label(if flagged.is_empty() { "—".to_string() } else { flagged.join(", ") });
+                ui.end_row();
+            }
+        });
+    });
+    clicked
+}
+
+fn cell_hover(c: &CellResult) -> String {
+    format!(
+        "others predict {} to {} (mean {})\nt = {:.2}, p = {:.2e}, Holm-adjusted p = {:.2e}{}",
+        number(Some(c.interval[0])),
+        number(Some(c.interval[1])),
+        number(Some(c.test.others_mean)),
+        c.test.t,
+        c.test.p,
+        c.p_adjusted,
+        if c.flagged { "\nflagged" } else { "" }
+    )
+}
+
+/// One axis: a row per sequence (in `order`, the first at the top) with the others' interval
+/// and the value; returns a clicked sequence.
+#[allow(clippy::too_many_arguments, reason = "one panel of the figure and where it sits")]
+fn axis_chart_ui(
+    ui: &mut Ui,
+    ws: &Workspace,
+    order: &[usize],
+    sensor: Sensor,
+    axis: usize,
+    selected: usize,
+    size: Vec2,
+    export: bool,
+) -> Option<usize> {
+    let source = ws.report.outlier_rule.source;
+    let n = order.len();
+    let names: Vec<String> = order
+        .iter()
+        .map(|&i| {
+            let e = &ws.report.sequences[i];
+            let name = label(e, source);
+            if report::examined(e, source, sensor).is_some() {
+                name
+            } else {
+                format!("{name} (none)")
+            }
+        })
+        .collect();
+    let row_y = |rank: usize| (n - 1 - rank) as f64;
+    let k = key(sensor, axis);
     let ring = ui.visuals().text_color();
-    let response = Plot::new(format!("bias-chart-{}", sensor.key()))
-        .width(w)
-        .height(h.max(150.0))
-        .legend(Legend::default().follow_insertion_order(true))
-        .y_axis_label(format!("mean bias [{unit}]"))
-        .x_axis_label("sequence")
-        .x_axis_formatter(move |mark, _| {
-            let i = mark.value.round();
-            if (mark.value - i).abs() < 1e-6 && i >= 0.0 {
-                ticks.get(i as usize).cloned().unwrap_or_default()
+    let ink = ui.visuals().text_color();
+    let interval = interval_color(ui);
+    // A faint band marks the selected sequence in the window, not in an exported figure.
+    let select = (!export).then(|| ui.visuals().selection.bg_fill.gamma_multiply(0.35));
+    ui.label(RichText::new(format!("{} {}", if sensor == Sensor::Gyro { "gyroscope" } else { "accelerometer" }, AXES[axis])).strong());
+    let response = Plot::new(format!("bias-chart-{k}"))
+        .width(size.x)
+        .height(size.y)
+        .x_axis_label(quantity(source, sensor))
+        .x_grid_spacer(crate::ui::plot::nice_grid_spacer)
+        .x_axis_formatter(|mark, _| {
+            // As many decimals as the 1–2–5 step needs: 0.005 steps print 0.015, not 0.01.
+            let decimals = (-mark.step_size.log10().floor()).max(0.0) as usize;
+            format!("{:.decimals$}", mark.value)
+        })
+        .y_axis_min_width(if axis == 0 { 110.0 } else { 8.0 })
+        .y_grid_spacer(move |_| (0..n).map(|i| GridMark { value: i as f64, step_size: 1.0 }).collect())
+        .y_axis_formatter(move |mark, _| {
+            // Names on the left panel of each row; the others share its order.
+            let rank = n as f64 - 1.0 - mark.value;
+            if axis == 0 && rank >= 0.0 && (rank - rank.round()).abs() < 1e-6 {
+                names.get(rank.round() as usize).cloned().unwrap_or_default()
             } else {
                 String::new()
             }
@@ -125,45 +267,51 @@ fn bias_chart_ui(ui: &mut Ui, ws: &Workspace, sensor: Sensor, selected: usize, w
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
-        .include_x(-0.5)
-        .include_x(names.len() as f64 - 0.5)
+        .allow_double_click_reset(false)
+        .include_y(-0.6)
+        .include_y(n as f64 - 0.4)
         .show(ui, |plot_ui| {
-            for (axis, a) in AXES.iter().enumerate() {
-                let mut pts = Vec::new();
-                let mut outliers = Vec::new();
-                for i in 0..ws.entries.len() {
-                    let Some(b) = ws.biases(i) else { continue };
-                    let Some(m) = means(b, sensor) else { continue };
-                    let p = PlotPoint::new(i as f64 + (axis as f64 - 1.0) * 0.12, m[axis]);
-                    pts.push(p);
-                    if b.outlier_axes.contains_key(&format!("{}.{a}", sensor.key())) {
-                        outliers.push(p);
-                    }
+            let mut values = Vec::new();
+            let mut flagged = Vec::new();
+            for (rank, &i) in order.iter().enumerate() {
+                let e = &ws.report.sequences[i];
+                let y = row_y(rank);
+                if let (true, Some(band)) = (i == selected, select) {
+                    plot_ui.hline(egui_plot::HLine::new("", y).color(band).width(12.0).allow_hover(false));
                 }
-                let color = axis_color(axis);
-                plot_ui.points(
-                    Points::new(format!("axis {a}"), egui_plot::PlotPoints::Owned(pts)).color(color).radius(4.5).shape(MarkerShape::Circle),
-                );
-                if !outliers.is_empty() {
-                    plot_ui.points(
-                        Points::new(format!("outlier (z > {OUTLIER_Z})"), egui_plot::PlotPoints::Owned(outliers))
-                            .color(ring)
-                            .radius(9.0)
-                            .filled(false)
-                            .shape(MarkerShape::Circle),
+                if let Some(c) = e.biases.tests.get(&k) {
+                    plot_ui.line(
+                        Line::new("", PlotPoints::Owned(vec![PlotPoint::new(c.interval[0], y), PlotPoint::new(c.interval[1], y)]))
+                            .color(interval)
+                            .width(3.0)
+                            .allow_hover(false),
                     );
+                    let p = PlotPoint::new(c.test.value, y);
+                    if c.flagged {
+                        flagged.push(p);
+                    } else {
+                        values.push(p);
+                    }
+                } else if let Some(m) = report::examined(e, source, sensor) {
+                    values.push(PlotPoint::new(m[axis], y));
                 }
             }
-            if selected < ws.entries.len() {
-                plot_ui.vline(egui_plot::VLine::new("", selected as f64).color(Color32::from_gray(150)).width(1.0).allow_hover(false));
+            plot_ui.points(Points::new("value", PlotPoints::Owned(values)).color(ink).radius(4.0).shape(MarkerShape::Circle));
+            if !flagged.is_empty() {
+                plot_ui.points(
+                    Points::new("flagged", PlotPoints::Owned(flagged.clone())).color(OUTLIER).radius(4.5).shape(MarkerShape::Circle),
+                );
+                plot_ui.points(
+                    Points::new("flagged", PlotPoints::Owned(flagged)).color(ring).radius(8.0).filled(false).shape(MarkerShape::Circle),
+                );
             }
             plot_ui.pointer_coordinate()
         });
     if response.response.clicked() {
         if let Some(p) = response.inner {
-            let i = p.x.round();
-            if i >= 0.0 && (i as usize) < ws.entries.len() {
-                return Some(i as usize);
+            let rank = (n as f64 - 1.0 - p.y).round();
+            if rank >= 0.0 && (rank as usize) < n {
+                return Some(order[rank as usize]);
             }
         }
     }

@@ -7,7 +7,7 @@ use driftlab_engine::metrics::{Density, SignalStats};
 use driftlab_engine::report::PerVariant;
 use driftlab_engine::{Sensor, Variant};
 use egui::{RichText, Ui};
-use egui_plot::{Legend, Plot, PlotPoint, VLine};
+use egui_plot::{PlotPoint, VLine};
 
 use super::{figure_title_ui, grid_cells_ui, number, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
 use crate::ui::plot;
@@ -58,20 +58,23 @@ impl DensityView {
                     let dens: &PerVariant<[Density; 3]> = per_sensor(sensor, &e.densities.gyro, &e.densities.acc);
                     let unit = sensor.unit();
                     ui.label(RichText::new(format!("{} {}", sensor.quantity(), AXES[c])).strong());
-                    Plot::new(format!("density-{}-{}", sensor.key(), AXES[c]))
+                    plot::static_plot(&format!("density-{}-{}", sensor.key(), AXES[c]))
                         .width(size.x)
                         .height(size.y - 22.0)
                         .x_axis_label(format!("error X − PGT [{unit}]"))
                         .y_axis_label(format!("density [1/({unit})]"))
-                        .legend(Legend::default().follow_insertion_order(true).background_alpha(0.85))
-                        .y_axis_min_width(48.0)
+                        .x_grid_spacer(plot::nice_grid_spacer)
+                        .y_grid_spacer(plot::nice_grid_spacer)
+                        .x_axis_formatter(plot::step_ticks)
+                        .y_axis_formatter(plot::step_ticks)
                         .show(ui, |plot_ui| {
                             plot_ui.vline(VLine::new("", 0.0).color(ui_zero_color(dark)).width(0.8).allow_hover(false));
                             for &v in &shown {
                                 let Some(d) = dens.get(v) else { continue };
                                 let d = &d[c];
                                 let points: Vec<PlotPoint> = d.x.iter().zip(&d.pdf).map(|(&x, &y)| PlotPoint::new(x, y)).collect();
-                                plot_ui.line(plot::line(v.label(), points, plot::variant_color(v, dark), 1.6).fill(0.0).fill_alpha(0.12));
+                                // RAW, NN, PB, each narrower, PB dashed: NN shows around and through PB.
+                                plot_ui.line(plot::variant_line(v, points, dark).fill(0.0).fill_alpha(0.10));
                             }
                         });
                 });

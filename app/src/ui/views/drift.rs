@@ -30,13 +30,16 @@ impl DriftView {
         };
         let dark = ctx.dark();
         let shown: Vec<Variant> = Variant::ALL.into_iter().filter(|&v| ctx.settings.variants.shows(v)).collect();
-        variant_key_ui(ui, &shown, dark, &|v| why_missing(data, Sensor::Acc, v));
+        ui.horizontal(|ui| {
+            variant_key_ui(ui, &shown, dark, &|v| why_missing(data, Sensor::Acc, v));
+            plot::key_swatch_ui(ui, "GT (ground truth, velocity plots)", plot::truth_color(dark), plot::TRUTH_WIDTH, false);
+        });
         ui.label(
-            RichText::new("Velocity: each acceleration variant integrated with ground-truth orientation. Orientation: each angular-rate variant integrated alone. GT: ground truth.")
+            RichText::new("Velocity: each acceleration variant integrated with ground-truth orientation. Orientation: each angular-rate variant integrated alone.")
                 .italics(),
         );
         let time = &curves.time_s;
-        let full = [0.0, data.duration_s()];
+        let x_range = ctx.cursor.shown_range(data.duration_s());
         let side_w = 380.0_f32.min(ui.available_width() * 0.38);
         ui.horizontal_top(|ui| {
             let left_w = ui.available_width() - side_w - 12.0;
@@ -46,46 +49,53 @@ impl DriftView {
                 let plot_h = ((h - 4.0 * 24.0) / 4.0).max(90.0);
                 for axis in 0..3 {
                     ui.label(RichText::new(format!("velocity {}", AXES[axis])).strong());
+                    let cursor = &*ctx.cursor;
                     let resp = plot::time_plot(&format!("drift-v{axis}"), &format!("v_{} [m/s]", AXES[axis]))
                         .width(left_w)
                         .height(plot_h)
-                        .legend(egui_plot::Legend::default().follow_insertion_order(true).background_alpha(0.85))
                         .show(ui, |plot_ui| {
-                            let x_range = plot::visible_x(plot_ui, full);
                             let cols = plot::columns(plot_ui);
+                            let mut fit = plot::YFit::default();
+                            // The truth first, as a wide band the estimates are drawn over.
+                            let gt = &curves.velocity_truth;
+                            let pts = self.cache.get(data.id, &format!("v{axis}gt"), x_range, cols, |r, c| {
+                                plot::decimate_min_max(&time[..gt.len()], |i| gt[i][axis], r, c)
+                            });
+                            fit.add(&pts, x_range);
+                            plot_ui.line(plot::truth_line(pts, dark));
                             for &v in &shown {
                                 let Some(vel) = curves.velocity.get(&v) else { continue };
                                 let pts = self.cache.get(data.id, &format!("v{axis}{}", v.key()), x_range, cols, |r, c| {
                                     plot::decimate_min_max(&time[..vel.len()], |i| vel[i][axis], r, c)
                                 });
-                                plot_ui.line(plot::line(v.label(), pts, plot::variant_color(v, dark), 1.2));
+                                fit.add(&pts, x_range);
+                                plot_ui.line(plot::variant_line(v, pts, dark));
                             }
-                            let gt = &curves.velocity_truth;
-                            let pts = self.cache.get(data.id, &format!("v{axis}gt"), x_range, cols, |r, c| {
-                                plot::decimate_min_max(&time[..gt.len()], |i| gt[i][axis], r, c)
-                            });
-                            plot_ui.line(plot::line("GT", pts, plot::truth_color(dark), 2.0).style(egui_plot::LineStyle::dashed_loose()));
-                            plot::time_plot_overlay(plot_ui, ctx.cursor, dark);
+                            plot::time_plot_overlay(plot_ui, cursor, x_range, fit);
                         });
                     plot::time_plot_interaction(&resp, ctx.cursor);
                 }
                 ui.label(RichText::new("orientation error: angle between estimated and true orientation").strong());
+                let cursor = &*ctx.cursor;
                 let resp = plot::time_plot("drift-orientation", "orientation error [°]").width(left_w).height(plot_h).show(ui, |plot_ui| {
-                    let x_range = plot::visible_x(plot_ui, full);
                     let cols = plot::columns(plot_ui);
+                    let mut fit = plot::YFit::default();
                     for &v in &shown {
                         let Some(err) = curves.orientation_error_deg.get(&v) else { continue };
                         let pts = self.cache.get(data.id, &format!("o{}", v.key()), x_range, cols, |r, c| {
                             plot::decimate_min_max(&time[..err.len()], |i| err[i], r, c)
                         });
-                        plot_ui.line(plot::line(v.label(), pts, plot::variant_color(v, dark), 1.4));
+                        fit.add(&pts, x_range);
+                        plot_ui.line(plot::variant_line(v, pts, dark));
                     }
-                    plot::time_plot_overlay(plot_ui, ctx.cursor, dark);
+                    plot::time_plot_overlay(plot_ui, cursor, x_range, fit);
                 });
                 plot::time_plot_interaction(&resp, ctx.cursor);
             });
             ui.separator();
             ui.vertical(|ui| {
+                // What is left of the row, not the planned width: nothing cut at the window's edge.
+                let side_w = ui.available_width().min(side_w) - 4.0;
                 ui.set_width(side_w);
                 let e = &data.evaluation;
                 absolute_table_ui(ui, "AVE [m/s]", "ave", &e.velocity.ave, dark);
@@ -141,7 +151,7 @@ fn window_plot_ui(ui: &mut Ui, id: &str, y_label: &str, values: &PerVariant<PerW
     plot::window_plot(&format!("window-{id}"), y_label).width(w).height(h).show(ui, |plot_ui| {
         for (v, pts) in &series {
             let color = plot::variant_color(*v, dark);
-            plot_ui.line(plot::line(v.label(), pts.clone(), color, 1.5));
+            plot_ui.line(plot::variant_line(*v, pts.clone(), dark));
             plot_ui.points(
                 Points::new(v.label(), egui_plot::PlotPoints::Owned(pts.clone())).color(color).radius(3.0).shape(MarkerShape::Circle),
             );

@@ -32,6 +32,8 @@ pub struct ViewCtx<'a> {
     pub settings: &'a mut Settings,
     /// The shared time cursor.
     pub cursor: &'a mut TimeCursor,
+    /// Drawn for an exported figure: the figure alone, without the window's controls and hints.
+    pub export: bool,
 }
 
 impl ViewCtx<'_> {
@@ -55,9 +57,16 @@ pub fn variant_key_ui(ui: &mut Ui, variants: &[Variant], dark: bool, missing: &d
     ui.horizontal_wrapped(|ui| {
         for &v in variants {
             let why = missing(v);
-            let (rect, _) = ui.allocate_exact_size(Vec2::new(22.0, 12.0), egui::Sense::hover());
+            let (rect, _) = ui.allocate_exact_size(Vec2::new(26.0, 12.0), egui::Sense::hover());
             let color = if why.is_some() { ui.visuals().weak_text_color() } else { variant_color(v, dark) };
-            ui.painter().line_segment([rect.left_center(), rect.right_center()], egui::Stroke::new(3.0, color));
+            // The swatch is drawn as the lines are: width and dash of the variant.
+            let stroke = egui::Stroke::new(crate::ui::plot::variant_width(v).max(1.5), color);
+            let ends = [rect.left_center(), rect.right_center()];
+            if v == Variant::Pb {
+                ui.painter().extend(egui::Shape::dashed_line(&ends, stroke, 6.0, 3.0));
+            } else {
+                ui.painter().line_segment(ends, stroke);
+            }
             match why {
                 Some(why) => ui.label(RichText::new(format!("{}: {why}", v.label())).weak()),
                 None => ui.label(RichText::new(v.label()).strong()),
@@ -136,6 +145,9 @@ pub fn variant_label(v: Variant, dark: bool) -> RichText {
 
 /// Highlight colour of outliers (Okabe–Ito orange).
 pub const OUTLIER: Color32 = Color32::from_rgb(0xE6, 0x9F, 0x00);
+
+/// Badge colour of in-sample NN (Okabe–Ito reddish purple, darkened for white text).
+pub const IN_SAMPLE: Color32 = Color32::from_rgb(0x9E, 0x4F, 0x7F);
 
 /// Axis names.
 pub const AXES: [&str; 3] = ["x", "y", "z"];

@@ -69,6 +69,61 @@ pub fn metres(x: f64) -> String {
     }
 }
 
+/// A heatmap cell's value laid out to fit inside `room`: as [`metres`] writes it at the largest
+/// size from `size` down to 9 points, else to three significant digits, else the number above
+/// its unit (the hover text always has every digit).
+fn fitted_label(
+    painter: &egui::Painter,
+    label: &str,
+    value: Option<f64>,
+    room: Vec2,
+    size: f32,
+    ink: Color32,
+) -> std::sync::Arc<egui::Galley> {
+    let short = value.map(metres_3);
+    let mut candidates = vec![label.to_string()];
+    candidates.extend(short.clone());
+    let mut sizes = Vec::new();
+    let mut s = size.floor();
+    while s >= 9.0 {
+        sizes.push(s);
+        s -= 1.0;
+    }
+    sizes.push(9.0);
+    for text in &candidates {
+        for &s in &sizes {
+            let galley = painter.layout_no_wrap(text.clone(), FontId::proportional(s), ink);
+            if galley.size().x <= room.x && galley.size().y <= room.y {
+                return galley;
+            }
+        }
+    }
+    let stacked = short.unwrap_or_else(|| label.to_string()).replacen(' ', "\n", 1);
+    painter.layout(stacked, FontId::proportional(9.0), ink, room.x.max(1.0))
+}
+
+/// `x` metres to three significant digits, in the unit [`metres`] picks.
+fn metres_3(x: f64) -> String {
+    let a = x.abs();
+    let (v, unit) = if a < 1e-3 {
+        (x * 1e6, "µm")
+    } else if a < 1.0 {
+        (x * 1e3, "mm")
+    } else if a < 1e3 {
+        (x, "m")
+    } else {
+        (x / 1e3, "km")
+    };
+    let decimals = if v.abs() >= 100.0 {
+        0
+    } else if v.abs() >= 10.0 {
+        1
+    } else {
+        2
+    };
+    format!("{v:.decimals$} {unit}")
+}
+
 impl PositionView {
     /// Draws the figure.
     pub fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
@@ -90,22 +145,39 @@ impl PositionView {
             let left_w = (ui.available_width() * 0.46).min(h + 80.0);
             ui.vertical(|ui| {
                 ui.set_width(left_w);
-                ate_heatmap_ui(ui, e, left_w, (h - 150.0).max(200.0), dark);
-                ui.add_space(6.0);
-                combo_picker_ui(ui, ctx.settings, e, dark);
+                let heat_h = if ctx.export { h - 8.0 } else { (h - 150.0).max(200.0) };
+                if let Some((acc, gyro)) = ate_heatmap_ui(ui, e, left_w, heat_h, dark, &ctx.settings.combos) {
+                    ctx.settings.toggle_combo(acc, gyro);
+                }
+                // The picker is a control: not part of an exported figure.
+                if !ctx.export {
+                    ui.add_space(6.0);
+                    ui.label(RichText::new("Click a cell, or tick it below, to draw that combination in RTE and 3D.").weak());
+                    combo_picker_ui(ui, ctx.settings, e, dark);
+                }
             });
             ui.separator();
             ui.vertical(|ui| {
-                let w = ui.available_width();
+                let w = ui.available_width() - 4.0;
                 ui.label(RichText::new("RTE by window (estimate reset to ground truth every t seconds)").strong());
+                combo_key_ui(ui, e, &ctx.settings.combos, dark);
                 rte_plot_ui(ui, e, &ctx.settings.combos, dark, w, ui.available_height() - 8.0);
             });
         });
     }
 }
 
-/// The 4 × 4 ATE matrix: a cell per combination, coloured by log ATE, with the value printed.
-pub fn ate_heatmap_ui(ui: &mut Ui, e: &Evaluation, width: f32, height: f32, dark: bool) {
+/// The 4 × 4 ATE matrix: a cell per combination, coloured by log ATE, with the value printed;
+/// the combinations in `drawn` are framed. Returns the combination whose cell was clicked.
+pub fn ate_heatmap_ui(
+    ui: &mut Ui,
+    e: &Evaluation,
+    width: f32,
+    height: f32,
+    dark: bool,
+    drawn: &[(Variant, Variant)],
+) -> Option<(Variant, Variant)> {
+    let mut clicked = None;
     let values: Vec<Option<f64>> =
         Variant::ALL.iter().flat_map(|&acc| Variant::ALL.iter().map(move |&gyro| e.position.ate_60s.get(acc, gyro).copied())).collect();
     let (lo, hi) = log_range(values.iter().flatten().copied());
@@ -113,7 +185,8 @@ pub fn ate_heatmap_ui(ui: &mut Ui, e: &Evaluation, width: f32, height: f32, dark
     let rect = response.rect;
     let text_color = ui.visuals().text_color();
     let label_w = 70.0;
-    let bar_w = 64.0;
+    // Room for the colour bar and its longest label ("100 mm").
+    let bar_w = 100.0;
     let top = 36.0;
     let grid =
         Rect::from_min_max(Pos2::new(rect.left() + label_w, rect.top() + top), Pos2::new(rect.right() - bar_w - 8.0, rect.bottom() - 4.0));
@@ -165,15 +238,29 @@ pub fn ate_heatmap_ui(ui: &mut Ui, e: &Evaluation, width: f32, height: f32, dark
             } else {
                 Color32::WHITE
             };
-            painter.text(cell.center(), Align2::CENTER_CENTER, label, font.clone(), ink);
-            let hover = ui.interact(cell, ui.scope_id().with(("ate", i, j)), Sense::hover());
+            let galley = fitted_label(&painter, &label, value, cell.shrink(6.0).size(), font.size, ink);
+            painter.galley(cell.center() - galley.size() / 2.0, galley, ink);
+            if drawn.contains(&(acc, gyro)) {
+                // Framed in the combination's own colour, over a ring of the text colour so it
+                // stands out on any cell.
+                painter.rect_stroke(cell.shrink(2.0), 2.0, Stroke::new(4.0, text_color), StrokeKind::Inside);
+                painter.rect_stroke(cell.shrink(3.0), 2.0, Stroke::new(2.0, plot::combo_color(acc, gyro, dark)), StrokeKind::Inside);
+            }
+            let sense = if value.is_some() { Sense::click() } else { Sense::hover() };
+            let hover = ui.interact(cell, ui.scope_id().with(("ate", i, j)), sense);
             let key = combo_key(acc, gyro);
             let why = e.position.ate_60s.missing.get(&key).cloned();
-            hover.on_hover_text(match (value, why) {
-                (Some(v), _) => format!("{}: ATE {} m", plot::combo_label(acc, gyro), number(Some(v))),
+            let text = match (value, why) {
+                (Some(v), _) => format!("{}: ATE {} m (click: draw it in RTE and 3D)", plot::combo_label(acc, gyro), number(Some(v))),
                 (None, Some(why)) => format!("{}: {why}", plot::combo_label(acc, gyro)),
                 (None, None) => plot::combo_label(acc, gyro),
-            });
+            };
+            // Named for screen readers (and tests) as its hover text says.
+            hover.widget_info(|| egui::WidgetInfo::labeled(egui::Role::Cell, true, text.clone()));
+            let hover = hover.on_hover_text(text);
+            if hover.clicked() {
+                clicked = Some((acc, gyro));
+            }
         }
     }
     // Colour bar with a tick per decade.
@@ -201,6 +288,24 @@ pub fn ate_heatmap_ui(ui: &mut Ui, e: &Evaluation, width: f32, height: f32, dark
         );
     }
     painter.text(Pos2::new(bar.center().x, bar.top() - 4.0), Align2::CENTER_BOTTOM, "ATE", FontId::proportional(12.0), text_color);
+    clicked
+}
+
+/// The key of the RTE plot, outside it: each drawn combination as its line is drawn.
+pub fn combo_key_ui(ui: &mut Ui, e: &Evaluation, combos: &[(Variant, Variant)], dark: bool) {
+    ui.horizontal_wrapped(|ui| {
+        for &(acc, gyro) in combos {
+            if e.position.rte.values.get(&combo_key(acc, gyro)).is_some_and(Option::is_some) {
+                plot::key_swatch_ui(
+                    ui,
+                    &plot::combo_label(acc, gyro),
+                    plot::combo_color(acc, gyro, dark),
+                    2.0,
+                    plot::combo_dashed(acc, gyro),
+                );
+            }
+        }
+    });
 }
 
 /// `10^e` metres as a short colour-bar label: `1 µm`, `10 mm`, `100 m`, `1 km`.
@@ -232,9 +337,15 @@ pub fn combo_picker_ui(ui: &mut Ui, settings: &mut Settings, e: &Evaluation, dar
                 let r = ui
                     .horizontal(|ui| {
                         let r = ui.add_enabled(available, egui::Checkbox::without_text(&mut on));
-                        let (rect, _) = ui.allocate_exact_size(Vec2::new(14.0, 10.0), Sense::hover());
+                        let (rect, _) = ui.allocate_exact_size(Vec2::new(20.0, 10.0), Sense::hover());
                         let color = if available { plot::combo_color(acc, gyro, dark) } else { ui.visuals().weak_text_color() };
-                        ui.painter().rect_filled(rect, 1.0, color);
+                        let stroke = Stroke::new(2.5, color);
+                        let ends = [rect.left_center(), rect.right_center()];
+                        if plot::combo_dashed(acc, gyro) {
+                            ui.painter().extend(egui::Shape::dashed_line(&ends, stroke, 4.0, 2.0));
+                        } else {
+                            ui.painter().line_segment(ends, stroke);
+                        }
                         r
                     })
                     .inner;
@@ -250,7 +361,7 @@ pub fn combo_picker_ui(ui: &mut Ui, settings: &mut Settings, e: &Evaluation, dar
 
 fn rte_plot_ui(ui: &mut Ui, e: &Evaluation, combos: &[(Variant, Variant)], dark: bool, w: f32, h: f32) {
     let mut logs = Vec::new();
-    let series: Vec<(String, Color32, Vec<PlotPoint>)> = combos
+    let series: Vec<(Variant, Variant, Vec<PlotPoint>)> = combos
         .iter()
         .filter_map(|&(acc, gyro)| {
             let windows = e.position.rte.values.get(&combo_key(acc, gyro))?.as_ref()?;
@@ -259,15 +370,15 @@ fn rte_plot_ui(ui: &mut Ui, e: &Evaluation, combos: &[(Variant, Variant)], dark:
                 .filter_map(|&t| windows.get(&t.to_string()).copied().flatten().filter(|x| *x > 0.0).map(|x| PlotPoint::new(t, x.log10())))
                 .collect();
             logs.extend(pts.iter().map(|p| p.y));
-            Some((plot::combo_label(acc, gyro), plot::combo_color(acc, gyro, dark), pts))
+            Some((acc, gyro, pts))
         })
         .collect();
     plot::window_plot("rte", "RTE [m]").width(w).height(h.max(150.0)).show(ui, |plot_ui| {
-        for (name, color, pts) in &series {
-            plot_ui.line(plot::line(name, pts.clone(), *color, 1.6));
-            plot_ui.points(
-                Points::new(name.clone(), egui_plot::PlotPoints::Owned(pts.clone())).color(*color).radius(3.0).shape(MarkerShape::Circle),
-            );
+        for &(acc, gyro, ref pts) in &series {
+            let (name, color) = (plot::combo_label(acc, gyro), plot::combo_color(acc, gyro, dark));
+            plot_ui.line(plot::combo_line(acc, gyro, pts.clone(), dark));
+            plot_ui
+                .points(Points::new(name, egui_plot::PlotPoints::Owned(pts.clone())).color(color).radius(3.0).shape(MarkerShape::Circle));
         }
         plot::fit_log_bounds(plot_ui, &logs, f64::from(WINDOWS_S[WINDOWS_S.len() - 1]));
     });

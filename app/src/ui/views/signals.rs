@@ -36,7 +36,7 @@ impl SignalsView {
             why.first().cloned()
         });
         let time = &prepared.aligned.time_s;
-        let full = [0.0, data.duration_s()];
+        let x_range = ctx.cursor.shown_range(data.duration_s());
         let rows = [Sensor::Acc, Sensor::Gyro];
         grid_cells_ui(ui, 2, 3, 8.0, |ui, r, c, size| {
             let sensor = rows[r];
@@ -44,20 +44,21 @@ impl SignalsView {
             let y_label = format!("{sym}_{} [{}]", AXES[c], sensor.unit());
             let id = format!("signals-{}-{}", sensor.key(), AXES[c]);
             ui.label(egui::RichText::new(format!("{} {}", sensor.quantity(), AXES[c])).strong());
+            let cursor = &*ctx.cursor;
             let response = plot::time_plot(&id, &y_label).width(size.x).height(size.y - 22.0).show(ui, |plot_ui| {
-                let x_range = plot::visible_x(plot_ui, full);
                 let cols = plot::columns(plot_ui);
-                // PGT last, so the truth is drawn on top of the measurements.
+                let mut fit = plot::YFit::default();
+                // RAW, NN, PB, PGT: each narrower than the last, the truth on top.
                 for &v in &shown {
                     let Some(signal) = prepared.signal(sensor, v) else { continue };
                     let key = format!("{}{}{}", sensor.key(), c, v.key());
                     let points = self.cache.get(data.id, &key, x_range, cols, |range, cols| {
                         plot::decimate_min_max(&time[..signal.len()], |i| signal[i][c], range, cols)
                     });
-                    let width = if v == Variant::Pgt { 1.2 } else { 1.0 };
-                    plot_ui.line(plot::line(v.label(), points, plot::variant_color(v, dark), width));
+                    fit.add(&points, x_range);
+                    plot_ui.line(plot::variant_line(v, points, dark));
                 }
-                plot::time_plot_overlay(plot_ui, ctx.cursor, dark);
+                plot::time_plot_overlay(plot_ui, cursor, x_range, fit);
             });
             plot::time_plot_interaction(&response, ctx.cursor);
         });

@@ -1,19 +1,22 @@
 //! Teaching mode: sliders for the sensor error model of a 60 s synthetic flight; every change is
 //! regenerated and evaluated on a worker (debounced) and every view updates, so a student sees
-//! how 0.01 rad/s of gyroscope bias becomes metres of position error.
+//! how 0.01 rad/s of gyroscope bias becomes metres of position error. "Train NN for this unit"
+//! trains the calibrators on a few short flights of the sliders' unit, on a worker, so that the
+//! lesson "a calibrator learns one unit" can be seen both ways.
 
-use driftlab_engine::dataset::synthetic::{SensorErrors, SyntheticConfig};
-use driftlab_engine::Variant;
+use driftlab_engine::dataset::synthetic::{self, SensorErrors, SyntheticConfig};
+use driftlab_engine::progress::Observer as _;
+use driftlab_engine::{Prepared, Sensor, Variant};
 use egui::{RichText, Ui};
-use egui_plot::{Legend, Plot, PlotPoint};
+use egui_plot::PlotPoint;
 use std::sync::Arc;
 
 use super::position::{ate_heatmap_ui, metres};
 use super::{number, ViewCtx, AXES};
-use crate::ui::calibrators::CalibratorBackend;
-use crate::ui::jobs::Job;
+use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest};
+use crate::ui::jobs::{Job, JobObserver};
 use crate::ui::plot::{self, LineCache};
-use crate::ui::workspace::{Opened, Opening, Source};
+use crate::ui::workspace::{Opened, Opening, SequenceData, Source};
 
 /// Name of the teaching flight in the sequence list.
 pub const TEACHING_NAME: &str = "teaching (synthetic, 60 s)";
@@ -24,6 +27,43 @@ pub const DEBOUNCE_S: f64 = 0.25;
 /// The flight of teaching mode: a 60 s ADIS16448-like flight.
 pub fn teaching_config() -> SyntheticConfig {
     SyntheticConfig { name: TEACHING_NAME.to_string(), duration_s: 60.0, ..SyntheticConfig::adis16448(7) }
+}
+
+/// Flights of the sliders' unit that "Train NN for this unit" trains on.
+pub const RETRAIN_FLIGHTS: u64 = 3;
+/// Length of each of those flights, s: short, so that an epoch takes a fraction of a second.
+pub const RETRAIN_FLIGHT_S: f64 = 20.0;
+/// Epochs of the gyroscope network, then of the accelerometer network: enough to learn a
+/// constant bias, scale and misalignment, few enough for seconds to tens of seconds on two cores.
+pub const RETRAIN_EPOCHS: [u32; 2] = [60, 90];
+/// Adam's learning rate of the retraining (the papers' 0.01).
+pub const RETRAIN_LEARNING_RATE: f64 = 0.01;
+
+/// What a retraining for the sliders' unit did.
+#[derive(Debug, Clone)]
+pub struct Retrained {
+    /// The error model it trained for (the sliders when it started).
+    pub unit: SyntheticConfig,
+    /// The new gyroscope network.
+    pub gyro: CalibratorInfo,
+    /// The new accelerometer network; `None` when cancelled before it.
+    pub acc: Option<CalibratorInfo>,
+    /// Whether the user stopped it (the networks trained so far serve NN).
+    pub cancelled: bool,
+    /// Wall time, s.
+    pub seconds: f64,
+}
+
+/// Where "Train NN for this unit" stands.
+pub enum Retrain {
+    /// Not started.
+    Idle,
+    /// Training on a worker, with progress and Cancel.
+    Running(Job<anyhow::Result<Retrained>>),
+    /// Done: NN uses the networks it trained.
+    Done(Box<Retrained>),
+    /// Failed or stopped before any network changed: why.
+    Failed(String),
 }
 
 /// Teaching mode's sliders, debounce and worker.
@@ -39,6 +79,13 @@ pub struct TeachingView {
     pub dirty_since: Option<f64>,
     job: Option<Job<Opened>>,
     cache: LineCache,
+    /// "Train NN for this unit".
+    pub retrain: Retrain,
+    /// The app's calibrators, as last handed to [`TeachingView::poll`] (the view's `ui` has none).
+    backend: Option<Arc<dyn CalibratorBackend>>,
+    /// Set when trained networks replaced the calibrators: the app re-evaluates every loaded
+    /// sequence, so that no view shows NN of the networks before.
+    pub nn_changed: bool,
 }
 
 fn pattern(m: &[[f64; 3]; 3]) -> ([[f64; 3]; 3], f64) {
@@ -51,14 +98,25 @@ impl Default for TeachingView {
         let config = teaching_config();
         let (gyro_pattern, g) = pattern(&config.gyro.misalignment);
         let (acc_pattern, a) = pattern(&config.acc.misalignment);
-        TeachingView { config, gyro_pattern, acc_pattern, misalignment: [g, a], dirty_since: None, job: None, cache: LineCache::default() }
+        TeachingView {
+            config,
+            gyro_pattern,
+            acc_pattern,
+            misalignment: [g, a],
+            dirty_since: None,
+            job: None,
+            cache: LineCache::default(),
+            retrain: Retrain::Idle,
+            backend: None,
+            nn_changed: false,
+        }
     }
 }
 
 impl TeachingView {
-    /// Whether a regeneration is running.
+    /// Whether a regeneration or a retraining is running.
     pub fn busy(&self) -> bool {
-        self.job.is_some()
+        self.job.is_some() || matches!(self.retrain, Retrain::Running(_))
     }
 
     /// Marks the model changed at time `now_s`.
@@ -69,6 +127,14 @@ impl TeachingView {
     /// Starts regenerating when the sliders have been still for [`DEBOUNCE_S`]; returns the new
     /// flight when a run has ended. Call every frame.
     pub fn poll(&mut self, now_s: f64, backend: &Arc<dyn CalibratorBackend>, repaint: Option<egui::Context>) -> Option<Opened> {
+        self.backend = Some(backend.clone());
+        if let Retrain::Running(job) = &mut self.retrain {
+            if let Some(result) = job.poll() {
+                self.retrain_ended(result, now_s);
+            } else if job.is_finished() {
+                self.retrain = Retrain::Failed("the training worker stopped without a result".into());
+            }
+        }
         let mut out = None;
         if let Some(job) = self.job.as_mut() {
             if let Some(opened) = job.poll() {
@@ -91,12 +157,49 @@ impl TeachingView {
         out
     }
 
-    /// Regenerates and evaluates the flight on a worker now.
-    pub fn start(&mut self, backend: &Arc<dyn CalibratorBackend>, repaint: Option<egui::Context>) {
+    /// The flight the sliders describe.
+    pub fn flight_config(&self) -> SyntheticConfig {
         let mut config = self.config.clone();
         config.gyro.misalignment = self.gyro_pattern.map(|r| r.map(|x| x * self.misalignment[0]));
         config.acc.misalignment = self.acc_pattern.map(|r| r.map(|x| x * self.misalignment[1]));
-        self.job = Some(Opening::start("teaching", repaint, vec![Source::Synthetic(Box::new(config))], backend.clone()));
+        config
+    }
+
+    /// Regenerates and evaluates the flight on a worker now.
+    pub fn start(&mut self, backend: &Arc<dyn CalibratorBackend>, repaint: Option<egui::Context>) {
+        self.backend = Some(backend.clone());
+        let sources = vec![Source::Synthetic(Box::new(self.flight_config()))];
+        self.job = Some(Opening::start("teaching", repaint, sources, backend.clone()));
+    }
+
+    /// Starts "Train NN for this unit" on a worker: see [`retrain_for_unit`].
+    pub fn start_retrain(&mut self, backend: &Arc<dyn CalibratorBackend>, repaint: Option<egui::Context>) {
+        let (backend, unit) = (backend.clone(), self.flight_config());
+        self.retrain =
+            Retrain::Running(Job::start("training NN for this unit", repaint, move |obs| retrain_for_unit(&*backend, &unit, obs)));
+    }
+
+    /// Waits for a running retraining and takes its result (tests and headless use); the
+    /// flight is then regenerated by the next [`TeachingView::poll`] or the app's `wait_idle`.
+    pub fn wait_retrain(&mut self, timeout: std::time::Duration) {
+        if let Retrain::Running(job) = &mut self.retrain {
+            match job.wait(timeout) {
+                Some(result) => self.retrain_ended(result, f64::NEG_INFINITY),
+                None => self.retrain = Retrain::Failed(format!("training took longer than {} s", timeout.as_secs())),
+            }
+        }
+    }
+
+    /// Takes a retraining's result; when NN changed, the flight is evaluated again at once.
+    fn retrain_ended(&mut self, result: anyhow::Result<Retrained>, now_s: f64) {
+        self.retrain = match result {
+            Ok(done) => {
+                self.dirty_since = Some(now_s - DEBOUNCE_S);
+                self.nn_changed = true;
+                Retrain::Done(Box::new(done))
+            }
+            Err(e) => Retrain::Failed(format!("{e:#}")),
+        };
     }
 
     /// Waits for a running regeneration (tests and headless use).
@@ -166,6 +269,8 @@ impl TeachingView {
                         ui.label(RichText::new("up to date").weak());
                     }
                 });
+                ui.separator();
+                self.retrain_ui(ui);
             });
             ui.separator();
             ui.vertical(|ui| match ctx {
@@ -204,36 +309,189 @@ impl TeachingView {
             }
             ui.end_row();
         });
+        if let Some(why) = nn_worse_note(e) {
+            // Trained here for these very sliders, "another unit" is no longer the reason.
+            let trained_for_these = matches!(&self.retrain, Retrain::Done(d) if same_unit(&d.unit, &self.flight_config()));
+            let why = if trained_for_these {
+                "NN is still worse than RAW somewhere here, although trained for this unit: a few seconds of training on a minute \
+                 of flight is not always enough for both networks (a calibrator is only as good as its training)."
+                    .to_string()
+            } else {
+                why
+            };
+            ui.label(RichText::new(why).color(ui.visuals().warn_fg_color));
+        }
         let w = ui.available_width();
         let h = ((ui.available_height() - 40.0) / 2.0).max(140.0);
         ui.horizontal_top(|ui| {
             ui.vertical(|ui| {
                 ui.set_width(w * 0.5);
                 ui.label(RichText::new("orientation error over time").strong());
-                let full = [0.0, data.duration_s()];
+                let x_range = ctx.cursor.shown_range(data.duration_s());
+                let cursor = &*ctx.cursor;
                 let resp =
                     plot::time_plot("teaching-orientation", "orientation error [°]").width(w * 0.5 - 8.0).height(h).show(ui, |plot_ui| {
-                        let x_range = plot::visible_x(plot_ui, full);
                         let cols = plot::columns(plot_ui);
+                        let mut fit = plot::YFit::default();
                         for v in Variant::MEASURED {
                             let Some(err) = curves.orientation_error_deg.get(&v) else { continue };
                             let pts = self.cache.get(data.id, v.key(), x_range, cols, |r, c| {
                                 plot::decimate_min_max(&curves.time_s[..err.len()], |i| err[i], r, c)
                             });
-                            plot_ui.line(plot::line(v.label(), pts, plot::variant_color(v, dark), 1.5));
+                            fit.add(&pts, x_range);
+                            plot_ui.line(plot::variant_line(v, pts, dark));
                         }
-                        plot::time_plot_overlay(plot_ui, ctx.cursor, dark);
+                        plot::time_plot_overlay(plot_ui, cursor, x_range, fit);
                     });
                 plot::time_plot_interaction(&resp, ctx.cursor);
                 ui.label(RichText::new("trajectory from above").strong());
-                top_view_ui(ui, data, &ctx.settings.combos, dark, w * 0.5 - 8.0, h);
+                ui.horizontal_wrapped(|ui| {
+                    plot::key_swatch_ui(ui, "GT", plot::truth_color(dark), plot::TRUTH_WIDTH, false);
+                    for &(acc, gyro) in &ctx.settings.combos {
+                        if curves.position.contains_key(&(acc, gyro)) {
+                            let (color, dashed) = (plot::combo_color(acc, gyro, dark), plot::combo_dashed(acc, gyro));
+                            plot::key_swatch_ui(ui, &plot::combo_label(acc, gyro), color, 2.0, dashed);
+                        }
+                    }
+                });
+                top_view_ui(ui, data, &ctx.settings.combos, dark, w * 0.5 - 8.0, (ui.available_height() - 8.0).min(h).max(120.0));
             });
             ui.vertical(|ui| {
-                ui.label(RichText::new("ATE over 60 s, m").strong());
-                ate_heatmap_ui(ui, e, w * 0.48, (h * 2.0).min(w * 0.45), dark);
+                ui.label(RichText::new("ATE over 60 s, m (click a cell to draw it)").strong());
+                if let Some((acc, gyro)) = ate_heatmap_ui(ui, e, w * 0.48, (h * 2.0).min(w * 0.45), dark, &ctx.settings.combos) {
+                    ctx.settings.toggle_combo(acc, gyro);
+                }
             });
         });
     }
+}
+
+impl TeachingView {
+    /// "Train NN for this unit": the button (disabled, with the reason, without calibrators),
+    /// what it does, its progress and Cancel, and what it did.
+    fn retrain_ui(&mut self, ui: &mut Ui) {
+        ui.label(RichText::new("Calibration for this unit").strong());
+        let status = self.backend.as_ref().map_or_else(|| Err("the calibrators are not ready yet".to_string()), |b| b.status());
+        let running = matches!(self.retrain, Retrain::Running(_));
+        ui.horizontal(|ui| {
+            let button = ui.add_enabled(status.is_ok() && !running, egui::Button::new("Train NN for this unit"));
+            let button = match &status {
+                Err(why) => button.on_disabled_hover_text(why.as_str()),
+                Ok(()) => button,
+            };
+            if button.clicked() {
+                if let Some(backend) = self.backend.clone() {
+                    self.start_retrain(&backend, Some(ui.ctx().clone()));
+                }
+            }
+            if let Retrain::Running(job) = &self.retrain {
+                if ui.add_enabled(!job.is_cancelling(), egui::Button::new("Cancel training")).clicked() {
+                    job.cancel();
+                }
+            }
+        });
+        let [gyro_epochs, acc_epochs] = RETRAIN_EPOCHS;
+        ui.label(
+            RichText::new(format!(
+                "Generates {RETRAIN_FLIGHTS} flights of {RETRAIN_FLIGHT_S:.0} s with the sliders' error model (other seeds than this \
+                 flight's), trains the gyroscope network ({gyro_epochs} epochs) and then the accelerometer network on it \
+                 ({acc_epochs} epochs), and evaluates this flight again. Like Calibrators → Train, the new networks then serve NN for \
+                 every sequence, replacing the bundled ones; other loaded sequences use them when next evaluated."
+            ))
+            .weak(),
+        );
+        if let Err(why) = &status {
+            ui.label(RichText::new(why).color(ui.visuals().warn_fg_color));
+        }
+        match &self.retrain {
+            Retrain::Idle => {}
+            Retrain::Running(job) => {
+                let p = job.progress();
+                let stage = if p.done < RETRAIN_FLIGHTS {
+                    "generating flights"
+                } else if p.done < RETRAIN_FLIGHTS + u64::from(gyro_epochs) {
+                    "gyroscope network"
+                } else {
+                    "accelerometer network"
+                };
+                ui.add(egui::ProgressBar::new(p.fraction()).show_percentage().text(format!("{stage}: {}", p.what)));
+            }
+            Retrain::Done(done) => {
+                let networks = if done.acc.is_some() { "gyroscope and accelerometer networks" } else { "gyroscope network" };
+                let mut text = format!("NN: {networks} trained here for this unit in {:.0} s", done.seconds);
+                if done.cancelled {
+                    text += if done.acc.is_some() {
+                        " (stopped early: the accelerometer network as far as it got)"
+                    } else {
+                        " (stopped early: the gyroscope network as far as it got; no accelerometer network, so NN has no acceleration)"
+                    };
+                }
+                ui.label(text);
+                if !same_unit(&done.unit, &self.flight_config()) {
+                    ui.label(RichText::new("The sliders have changed since: NN still calibrates the unit it was trained for.").weak());
+                }
+            }
+            Retrain::Failed(why) => {
+                ui.label(RichText::new(why).color(ui.visuals().error_fg_color));
+            }
+        }
+    }
+}
+
+/// Whether two flights' configurations describe the same unit and motion (seeds aside).
+fn same_unit(a: &SyntheticConfig, b: &SyntheticConfig) -> bool {
+    (a.gyro, a.acc, a.motion) == (b.gyro, b.acc, b.motion)
+}
+
+/// Trains NN for the unit `unit` describes, through `backend` (what Calibrators → Train does):
+/// [`RETRAIN_FLIGHTS`] flights of [`RETRAIN_FLIGHT_S`] with its error model and other seeds,
+/// the gyroscope network on them, then the accelerometer network on the new gyroscope network.
+/// Progress spans the three stages; a cancel between stages stops before the next.
+pub fn retrain_for_unit(backend: &dyn CalibratorBackend, unit: &SyntheticConfig, observer: &JobObserver) -> anyhow::Result<Retrained> {
+    let started = std::time::Instant::now();
+    let [gyro_epochs, acc_epochs] = RETRAIN_EPOCHS.map(u64::from);
+    let mut flights = Vec::new();
+    for k in 0..RETRAIN_FLIGHTS {
+        anyhow::ensure!(!observer.is_cancelled(), "cancelled before training: NN is unchanged");
+        observer.stage(0, gyro_epochs + acc_epochs).progress(k, RETRAIN_FLIGHTS, &format!("flight {} of {RETRAIN_FLIGHTS}", k + 1));
+        // Seeds far from the sliders' (0–999), so the teaching flight is never trained on.
+        let config = SyntheticConfig {
+            name: format!("teaching unit: training flight {}", k + 1),
+            seed: 10_000 + 10 * unit.seed + k,
+            duration_s: RETRAIN_FLIGHT_S,
+            ..unit.clone()
+        };
+        let sequence = synthetic::generate(&config);
+        let prepared = Prepared::new(&sequence)?;
+        let evaluation = driftlab_engine::report::evaluate_biases_only(&sequence, "a training flight, not evaluated");
+        // Never shown, so outside the workspace's ids.
+        flights.push(Arc::new(SequenceData { id: u64::MAX - k, sequence, prepared: Some(prepared), evaluation }));
+    }
+    anyhow::ensure!(!observer.is_cancelled(), "cancelled before training: NN is unchanged");
+    let names: Vec<String> = flights.iter().map(|f| f.name().to_string()).collect();
+    let request = |sensor, epochs| TrainRequest { sensor, sequences: names.clone(), epochs, learning_rate: RETRAIN_LEARNING_RATE };
+    let gyro = backend.train(&flights, &request(Sensor::Gyro, RETRAIN_EPOCHS[0]), &observer.stage(RETRAIN_FLIGHTS, acc_epochs))?;
+    let acc = if observer.is_cancelled() {
+        None
+    } else {
+        Some(backend.train(&flights, &request(Sensor::Acc, RETRAIN_EPOCHS[1]), &observer.stage(RETRAIN_FLIGHTS + gyro_epochs, 0))?)
+    };
+    Ok(Retrained { unit: unit.clone(), gyro, acc, cancelled: observer.is_cancelled(), seconds: started.elapsed().as_secs_f64() })
+}
+
+/// Why NN can be worse than RAW here, when it is: the bundled networks were trained on flights
+/// of one simulated unit and subtract *that* unit's errors, whatever the sliders say.
+pub fn nn_worse_note(e: &driftlab_engine::Evaluation) -> Option<String> {
+    let worse = |nn: Option<&f64>, raw: Option<&f64>| matches!((nn, raw), (Some(n), Some(r)) if *n > *r * 1.1 + 1e-9);
+    let aoe = worse(e.orientation.aoe_deg.get(Variant::Nn), e.orientation.aoe_deg.get(Variant::Raw));
+    let ate = worse(e.position.ate_60s.get(Variant::Nn, Variant::Nn), e.position.ate_60s.get(Variant::Raw, Variant::Raw));
+    (aoe || ate).then(|| {
+        "NN is worse than RAW here, and that is the lesson: a calibrator learns one unit. The networks behind NN were trained on \
+         flights of another unit (the simulated ADIS16448 of the built-in flights, or the sliders as they were when you last \
+         trained them here) and subtract that unit's bias, scale and misalignment, whatever the sliders say now. \
+         Train them on flights of this unit (\"Train NN for this unit\", left) to see what calibration can do for it."
+            .to_string()
+    })
 }
 
 fn sensor_sliders_ui(ui: &mut Ui, title: &str, unit: &str, e: &mut SensorErrors, misalignment: &mut f64, ranges: [f64; 5]) -> bool {
@@ -284,18 +542,22 @@ pub fn top_view_ui(ui: &mut Ui, data: &crate::ui::workspace::SequenceData, combo
     let Some(c) = data.curves() else { return };
     let stride = (c.position_truth.len() / 2000).max(1);
     let xy = |p: &[driftlab_engine::Vec3]| -> Vec<PlotPoint> { p.iter().step_by(stride).map(|p| PlotPoint::new(p[0], p[1])).collect() };
-    Plot::new("top-view")
+    plot::static_plot("top-view")
         .width(w)
         .height(h)
         .data_aspect(1.0)
         .x_axis_label("x [m]")
         .y_axis_label("y [m]")
-        .legend(Legend::default().follow_insertion_order(true).background_alpha(0.85))
+        .x_grid_spacer(plot::nice_grid_spacer)
+        .y_grid_spacer(plot::nice_grid_spacer)
+        .x_axis_formatter(plot::step_ticks)
+        .y_axis_formatter(plot::step_ticks)
         .show(ui, |plot_ui| {
-            plot_ui.line(plot::line("GT", xy(&c.position_truth), plot::truth_color(dark), 2.0));
+            // The truth first, as a wide band the combinations are drawn over (its key is above).
+            plot_ui.line(plot::truth_line(xy(&c.position_truth), dark));
             for &(acc, gyro) in combos {
                 if let Some(p) = c.position.get(&(acc, gyro)) {
-                    plot_ui.line(plot::line(&plot::combo_label(acc, gyro), xy(p), plot::combo_color(acc, gyro, dark), 1.4));
+                    plot_ui.line(plot::combo_line(acc, gyro, xy(p), dark));
                 }
             }
             // Frame on the ground truth: drifting estimates leave the picture, as they do in reality.

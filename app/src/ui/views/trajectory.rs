@@ -96,20 +96,31 @@ impl Projector {
     }
     /// A polyline through `points`, broken where a point cannot be projected.
     fn polyline(&self, painter: &egui::Painter, points: impl Iterator<Item = DVec3>, stroke: Stroke) {
+        self.polyline_styled(painter, points, stroke, false);
+    }
+    /// The same, dashed or not.
+    fn polyline_styled(&self, painter: &egui::Painter, points: impl Iterator<Item = DVec3>, stroke: Stroke, dashed: bool) {
+        let draw = |run: Vec<Pos2>| {
+            if dashed {
+                painter.extend(egui::Shape::dashed_line(&run, stroke, 9.0, 4.0));
+            } else {
+                painter.add(egui::Shape::line(run, stroke));
+            }
+        };
         let mut run: Vec<Pos2> = Vec::new();
         for p in points {
             match self.project(p) {
                 Some(s) => run.push(s),
                 None => {
                     if run.len() > 1 {
-                        painter.add(egui::Shape::line(std::mem::take(&mut run), stroke));
+                        draw(std::mem::take(&mut run));
                     }
                     run.clear();
                 }
             }
         }
         if run.len() > 1 {
-            painter.add(egui::Shape::line(run, stroke));
+            draw(run);
         }
     }
 }
@@ -149,27 +160,39 @@ impl TrajectoryView {
             self.camera = Some(OrbitCamera::framing(lo, hi));
             self.framed_for = data.id;
         }
-        ui.horizontal(|ui| {
-            if ui.button("Reset camera").clicked() {
-                self.camera = Some(OrbitCamera::framing(lo, hi));
-            }
-            if ui.button("Top view").clicked() {
-                if let Some(c) = self.camera.as_mut() {
-                    c.pitch = 1.55;
-                    c.yaw = -std::f64::consts::FRAC_PI_2;
+        // The camera's controls belong to the window, not to an exported figure.
+        if !ctx.export {
+            ui.horizontal(|ui| {
+                if ui.button("Reset camera").clicked() {
+                    self.camera = Some(OrbitCamera::framing(lo, hi));
                 }
-            }
-            ui.checkbox(&mut self.follow, "Follow the body");
-            ui.label(RichText::new("drag: orbit · right-drag or shift-drag: pan · scroll: zoom").weak());
-        });
-        // Legend.
+                if ui.button("Top view").clicked() {
+                    if let Some(c) = self.camera.as_mut() {
+                        c.pitch = 1.55;
+                        c.yaw = -std::f64::consts::FRAC_PI_2;
+                        // From above the grid's labels sit at its edges: leave room for them.
+                        c.distance *= 1.2;
+                    }
+                }
+                ui.checkbox(&mut self.follow, "Follow the body");
+                ui.label(RichText::new("drag: orbit · right-drag or shift-drag: pan · scroll: zoom").weak());
+            });
+        }
+        // The key, outside the drawing.
         ui.horizontal_wrapped(|ui| {
-            key_ui(ui, "GT (ground truth)", plot::truth_color(dark), 3.0);
+            plot::key_swatch_ui(ui, "GT (ground truth)", plot::truth_color(dark), plot::TRUTH_WIDTH, false);
             for &(acc, gyro) in &ctx.settings.combos {
                 if curves.position.contains_key(&(acc, gyro)) {
-                    key_ui(ui, &plot::combo_label(acc, gyro), plot::combo_color(acc, gyro, dark), 2.0);
+                    plot::key_swatch_ui(
+                        ui,
+                        &plot::combo_label(acc, gyro),
+                        plot::combo_color(acc, gyro, dark),
+                        2.0,
+                        plot::combo_dashed(acc, gyro),
+                    );
                 }
             }
+            plot::key_swatch_ui(ui, "body axes at the cursor", plot::cursor_color(), 2.5, false);
         });
         let size = ui.available_size();
         let (response, painter) = ui.allocate_painter(size, Sense::click_and_drag());
@@ -196,7 +219,8 @@ impl TrajectoryView {
         let proj = Projector { clip_from_world: camera.clip_from_world(f64::from(rect.width() / rect.height().max(1.0))), rect };
         let painter = painter.with_clip_rect(rect);
         let text = ui.visuals().text_color();
-        let grid_color = if dark { Color32::from_gray(70) } else { Color32::from_gray(205) };
+        // Fainter than the ground truth's grey band.
+        let grid_color = if dark { Color32::from_gray(38) } else { Color32::from_gray(228) };
         // Ground grid at the lowest point of the ground truth, 1 m spacing, labelled edges.
         let step = nice_step((hi - lo).max_element());
         let (x0, x1) = ((lo.x / step).floor() * step - step, (hi.x / step).ceil() * step + step);
@@ -218,8 +242,10 @@ impl TrajectoryView {
             }
             y += step;
         }
-        if let Some(p) = proj.project(DVec3::new((x0 + x1) * 0.5, y0 - step * 0.6, z)) {
-            painter.text(p, Align2::CENTER_TOP, "x [m]", FontId::proportional(13.0), text);
+        // The axis name beyond the first tick of the x edge, in line with its numbers (below the
+        // edge's middle it falls off the view from most angles).
+        if let Some(p) = proj.project(DVec3::new(x0 - step * 0.7, y0, z)) {
+            painter.text(p, Align2::CENTER_CENTER, "x [m]", FontId::proportional(13.0), text);
         }
         if let Some(p) = proj.project(DVec3::new(x1 + step * 0.6, (y0 + y1) * 0.5, z)) {
             painter.text(p, Align2::LEFT_CENTER, "y [m]", FontId::proportional(13.0), text);
@@ -238,31 +264,32 @@ impl TrajectoryView {
             }
             v
         };
+        // The truth first, as a wide band; the combinations over it, mixed ones dashed.
+        proj.polyline(&painter, sampled(gt).into_iter(), Stroke::new(plot::TRUTH_WIDTH, plot::truth_color(dark)));
         for &(acc, gyro) in &ctx.settings.combos {
             let Some(curve) = curves.position.get(&(acc, gyro)) else { continue };
             let color = plot::combo_color(acc, gyro, dark);
-            proj.polyline(&painter, sampled(curve).into_iter(), Stroke::new(1.6, color));
+            proj.polyline_styled(&painter, sampled(curve).into_iter(), Stroke::new(1.8, color), plot::combo_dashed(acc, gyro));
             if let Some(p) = curve.get(k).and_then(|p| proj.project(dvec(p))) {
                 painter.circle_filled(p, 4.0, color);
             }
         }
-        proj.polyline(&painter, sampled(gt).into_iter(), Stroke::new(2.2, plot::truth_color(dark)));
-        // Body pose at the cursor: the IMU frame's axes.
+        // Body pose at the cursor: the IMU frame's axes, in the cursor's colour (no series uses
+        // it), each labelled.
         if let (Some(p), Some(r)) = (gt.get(k), curves.orientation_truth.get(k)) {
             let origin = dvec(p);
             let len = step * 0.6;
-            let axis_colors =
-                [Color32::from_rgb(0xE6, 0x9F, 0x00), Color32::from_rgb(0x56, 0xB4, 0xE9), Color32::from_rgb(0xCC, 0x79, 0xA7)];
+            let axis_color = plot::cursor_color();
             if let Some(o) = proj.project(origin) {
                 for (i, name) in ["x", "y", "z"].iter().enumerate() {
                     let col = r.matrix().column(i);
                     let tip = origin + DVec3::new(col[0], col[1], col[2]) * len;
                     if let Some(t) = proj.project(tip) {
-                        painter.arrow(o, t - o, Stroke::new(2.5, axis_colors[i]));
-                        painter.text(t, Align2::LEFT_BOTTOM, *name, FontId::proportional(13.0), axis_colors[i]);
+                        painter.arrow(o, t - o, Stroke::new(2.5, axis_color));
+                        painter.text(t, Align2::LEFT_BOTTOM, *name, FontId::proportional(14.0), axis_color);
                     }
                 }
-                painter.circle_filled(o, 4.5, plot::truth_color(dark));
+                painter.circle_filled(o, 4.5, axis_color);
             }
         }
         painter.text(
@@ -284,13 +311,6 @@ fn grid_label(x: f64, step: f64) -> String {
     } else {
         s
     }
-}
-
-fn key_ui(ui: &mut Ui, label: &str, color: Color32, width: f32) {
-    let (rect, _) = ui.allocate_exact_size(Vec2::new(22.0, 12.0), Sense::hover());
-    ui.painter().line_segment([rect.left_center(), rect.right_center()], Stroke::new(width + 1.0, color));
-    ui.label(label);
-    ui.add_space(8.0);
 }
 
 /// A grid spacing of 1, 2 or 5 × 10ᵏ metres giving about 5 to 10 lines across `extent`.
