@@ -8,6 +8,8 @@ TORCH_VERSION := 2.13.0
 RERUN_VERSION := 0.36.3
 LIBTORCH := .libtorch/torch/lib/libtorch_cpu.so
 RERUN := .tools/rerun/bin/rerun
+ALLANTOOLS_VERSION := 2024.6
+ALLANTOOLS := .tools/allantools/bin/python
 APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libvulkan1 libxkbcommon-x11-0 libgl1 xvfb xauth xdotool imagemagick chromium
 
 .PHONY: run test setup apt bench lint web serve-web clean-tools
@@ -38,7 +40,7 @@ serve-web: web
 	@echo "driftlab in the browser: http://127.0.0.1:$(WEB_PORT)/"
 	$(PYTHON) -m http.server $(WEB_PORT) --bind 127.0.0.1 --directory web/dist
 
-setup: apt $(LIBTORCH) $(RERUN)
+setup: apt $(LIBTORCH) $(RERUN) $(ALLANTOOLS)
 
 ## System packages (software Vulkan for headless rendering, Xvfb for the window test, Chromium for the web test).
 apt:
@@ -59,6 +61,12 @@ $(LIBTORCH):
 $(RERUN):
 	@{ $(PYTHON) -m venv .tools/rerun && .tools/rerun/bin/pip install -q --retries 1 --timeout 20 rerun-sdk==$(RERUN_VERSION); } || \
 	  { echo "could not install the Rerun viewer (offline?): recordings are saved, open them later with 'rerun FILE.rrd'"; rm -rf .tools/rerun; }
+
+## allantools, the reference the Allan deviation is tested against (engine/tests/allan.rs), in
+## its own virtual environment; offline, the comparison is skipped with the reason.
+$(ALLANTOOLS):
+	@{ $(PYTHON) -m venv .tools/allantools && .tools/allantools/bin/pip install -q --retries 1 --timeout 20 allantools==$(ALLANTOOLS_VERSION); } || \
+	  { echo "could not install allantools (offline?): the Allan deviation's comparison with it is skipped"; rm -rf .tools/allantools; }
 
 clean-tools:
 	rm -rf .libtorch .tools

@@ -70,6 +70,59 @@ pub fn run(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize
         println!("{:>10.1} {:>10} {:>12.0} {:>12.0} {:>14.2} {:>12.1}", length, n, ms(tg), ms(te), te.as_secs_f64() * 1e6 / n as f64, peak);
         length *= 2.0;
     }
+    allan(heap, repeat)
+}
+
+/// The Allan deviation of a 1-hour flight (issue 11's benchmark): every τ of 3 variants × 6
+/// axes against the goal of 1 s, and the prefix sums against the direct O(n·m) definition on
+/// the same axes and short τ, both on one thread.
+fn allan(heap: &PeakAlloc, repeat: usize) -> Result<()> {
+    use driftlab_engine::allan::{self, AllanSignal};
+    use driftlab_engine::{Sensor, Variant};
+    let seq = synthetic::generate(&synthetic::SyntheticConfig { duration_s: 3600.0, ..synthetic::SyntheticConfig::adis16448(1) });
+    let mut prepared = Prepared::new(&seq)?;
+    // NN's place filled with PB's values: the work of three variants, no calibrator timed.
+    for sensor in Sensor::ALL {
+        let pb = prepared.signal(sensor, Variant::Pb).context("PB")?.to_vec();
+        prepared.set_nn(sensor, pb)?;
+    }
+    let (t, peak, report) = measure(heap, repeat, || Ok(allan::of_prepared(&prepared, AllanSignal::Error)))?;
+    let curve = report.gyro.raw.as_ref().context("RAW curve")?;
+    let n = prepared.gyro.raw.len();
+    println!(
+        "allan: 1-hour flight, {n} samples × 3 variants × 6 axes × {} τ (fits and intervals included): {:.0} ms (goal < 1000 ms), peak heap {:.1} MiB",
+        curve.tau_s.len(),
+        ms(t),
+        peak
+    );
+    let axes: Vec<Vec<f64>> = Sensor::ALL
+        .iter()
+        .flat_map(|&s| Variant::MEASURED.map(move |v| (s, v)))
+        .filter_map(|(s, v)| Some((prepared.signal(s, v)?, prepared.signal(s, Variant::Pgt)?)))
+        .flat_map(|(x, pgt)| (0..3).map(move |axis| x.iter().zip(pgt).map(|(x, t)| x[axis] - t[axis]).collect::<Vec<f64>>()))
+        .collect();
+    let short: Vec<usize> = allan::cluster_sizes(n).into_iter().filter(|&m| m <= 32).collect();
+    let (naive, _, slow) = measure(heap, 1, || {
+        Ok(axes.iter().map(|y| short.iter().map(|&m| allan::direct_adev(y, m)).collect::<Vec<_>>()).collect::<Vec<_>>())
+    })?;
+    let (fast, _, quick) = measure(heap, repeat, || Ok(axes.iter().map(|y| allan::overlapping_adev(y, &short)).collect::<Vec<_>>()))?;
+    let worst = slow.iter().flatten().zip(quick.iter().flatten()).map(|(a, b)| ((a - b) / a).abs()).fold(0.0, f64::max);
+    println!(
+        "allan baseline, one thread, {} axes × {} τ (m ≤ 32): direct O(n·m) {:.0} ms, prefix sums {:.1} ms = {:.0}× faster (largest relative difference {worst:.1e})",
+        axes.len(),
+        short.len(),
+        ms(naive),
+        ms(fast),
+        naive.as_secs_f64() / fast.as_secs_f64()
+    );
+    // The direct method's cost grows with m: its measured rate per unit of m, over every τ.
+    let every: usize = allan::cluster_sizes(n).iter().sum();
+    let per_m = naive.as_secs_f64() / short.iter().sum::<usize>() as f64;
+    println!(
+        "allan baseline over every τ (Σm = {every}): direct O(n·m) ≈ {:.0} s extrapolated from its rate per unit of m, {:.0}× the prefix sums' whole job",
+        per_m * every as f64,
+        per_m * every as f64 / t.as_secs_f64()
+    );
     Ok(())
 }
 

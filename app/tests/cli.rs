@@ -118,3 +118,85 @@ fn bad_input_is_a_clear_error_not_a_panic() {
     assert!(err.contains("mav0/imu0/data.csv:3: field 4 (`oops`) is not a number"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn allan_writes_curves_fits_kalibr_yaml_and_csv() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (json, yaml, csv) = (tmp.path().join("allan.json"), tmp.path().join("imu.yaml"), tmp.path().join("allan"));
+    let path = |p: &std::path::Path| p.to_str().expect("utf-8").to_string();
+    let args = [
+        "allan",
+        "--synthetic",
+        "--sequence",
+        "synthetic_01",
+        "--no-calib",
+        "--json",
+        &path(&json),
+        "--yaml",
+        &path(&yaml),
+        "--csv",
+        &path(&csv),
+    ];
+    let out = driftlab(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).expect("written")).expect("valid JSON");
+    assert_eq!(report["signal"], "error");
+    assert_eq!(report["units"]["gyro"]["noise_density"], "rad/s/√Hz");
+    assert_eq!(report["units"]["acc"]["random_walk"], "m/s³/√Hz");
+    let seq = &report["sequences"][0];
+    assert_eq!(seq["name"], "synthetic_01");
+    let allan = &seq["allan"];
+    for sensor in ["gyro", "acc"] {
+        for variant in ["raw", "pb"] {
+            let curve = &allan[sensor][variant];
+            let taus = curve["tau_s"].as_array().expect("tau_s");
+            assert!(taus.len() > 30, "{sensor} {variant}: {} τ", taus.len());
+            for key in ["adev", "adev_lo", "adev_hi"] {
+                assert_eq!(curve[key].as_array().expect(key).len(), taus.len());
+                assert_eq!(curve[key][0].as_array().expect("[x, y, z]").len(), 3);
+            }
+            for key in ["noise_density", "random_walk", "bias_instability"] {
+                assert!(
+                    curve["fit"][key].as_array().expect(key).iter().all(|v| v.as_f64().is_some_and(|v| v > 0.0)),
+                    "{sensor} {variant} {key}"
+                );
+            }
+        }
+        assert!(allan[sensor]["nn"].is_null());
+        assert_eq!(allan[sensor]["missing"]["nn"], "--no-calib");
+    }
+    assert_eq!(allan["sensor_yaml"]["gyroscope_noise_density"], 1.6968e-4);
+    // PB's error is white noise of the simulated unit's density.
+    let n = allan["gyro"]["pb"]["fit"]["noise_density"][0].as_f64().expect("N");
+    assert!((n / 1.6968e-4 - 1.0).abs() < 0.1, "PB N {n}");
+
+    let yaml = std::fs::read_to_string(&yaml).expect("imu.yaml");
+    let value = |key: &str| -> f64 {
+        let line = yaml.lines().find(|l| l.starts_with(&format!("{key}:"))).unwrap_or_else(|| panic!("{key} in {yaml}"));
+        line.split_whitespace().nth(1).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{line}"))
+    };
+    for key in
+        ["gyroscope_noise_density", "gyroscope_random_walk", "accelerometer_noise_density", "accelerometer_random_walk", "update_rate"]
+    {
+        assert!(value(key) > 0.0, "{key}");
+    }
+    assert!(yaml.contains("[ rad/s/sqrt(Hz) ] white noise N, continuous-time, worst axis"), "{yaml}");
+    assert!(yaml.contains("gyroscope_noise_density_xyz: [") && yaml.contains("continuous-time"), "{yaml}");
+    let gyro_raw = std::fs::read_to_string(csv.join("synthetic_01_gyro_raw.csv")).expect("csv");
+    assert!(gyro_raw.starts_with("tau_s [s],adev_x [rad/s],adev_y [rad/s],adev_z [rad/s],adev_lo_x [rad/s]"), "{gyro_raw}");
+    assert!(std::fs::read_to_string(csv.join("fits_acc.csv")).expect("fits").starts_with("sequence,variant,axis,noise_density [m/s²/√Hz]"));
+
+    // The raw signal: RAW only, said; a YAML of several recordings is refused.
+    let out = driftlab(&["allan", "--synthetic", "--sequence", "synthetic_02", "--signal", "raw", "--json", "-"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+    assert_eq!(report["signal"], "raw");
+    assert!(report["sequences"][0]["allan"]["gyro"]["pb"].is_null());
+    let out = driftlab(&["allan", "--synthetic", "--no-calib", "--yaml", &path(&tmp.path().join("x.yaml"))]);
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--yaml describes one IMU recording, not 5"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

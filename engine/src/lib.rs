@@ -5,6 +5,7 @@
 //! [`report`] (with [`outliers`] across sequences and [`provenance`] of NN).
 
 pub mod align;
+pub mod allan;
 #[cfg(feature = "torch")]
 pub mod calib;
 pub mod dataset;

@@ -51,6 +51,7 @@ fn written_folder_loads_back_identically() {
     assert_eq!(a.gyro_rad_s, b.gyro_rad_s, "shortest round-trip numbers are exact");
     assert_eq!(seq.ground_truth.kind, GroundTruthKind::Full);
     assert_eq!(seq.ground_truth.gyro_bias, original.ground_truth.gyro_bias);
+    assert_eq!(seq.imu_noise, original.imu_noise, "sensor.yaml keeps the noise model");
 }
 
 /// Zips the sequence folder `dir` once under each of `prefixes` (`""`: at the root, as EuRoC does).
@@ -446,6 +447,7 @@ fn crlf_files_load_identically() {
     );
     assert_eq!((&ga.world_from_imu, &ga.gyro_bias, &ga.acc_bias), (&gb.world_from_imu, &gb.gyro_bias, &gb.acc_bias));
     assert_eq!(a.imu_model, b.imu_model);
+    assert_eq!(a.imu_noise, b.imu_noise);
     let messages = |s: &driftlab_engine::Sequence| s.warnings.iter().map(|w| (w.line, w.message.clone())).collect::<Vec<_>>();
     assert_eq!(messages(&a), messages(&b));
 

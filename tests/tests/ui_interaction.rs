@@ -240,7 +240,7 @@ fn every_enabled_variant_shows_in_signals_and_densities() {
 #[test]
 fn an_exported_figure_has_no_buttons_checkboxes_or_hints() {
     let app = small_app(ViewKind::Signals);
-    for figure in [ViewKind::Position, ViewKind::Trajectory, ViewKind::Signals, ViewKind::Density, ViewKind::Drift] {
+    for figure in [ViewKind::Position, ViewKind::Trajectory, ViewKind::Signals, ViewKind::Density, ViewKind::Drift, ViewKind::Allan] {
         let h = driftlab::ui::export::figure_harness(figure, &app.workspace, 0, &app.settings, 10.0, [1200, 700]).expect("offscreen");
         for role in [Role::Button, Role::CheckBox, Role::ComboBox, Role::Slider] {
             let found: Vec<String> = h.query_all_by_role(role).map(|n| format!("{:?}", n.accesskit_node().label())).collect();
@@ -252,6 +252,97 @@ fn an_exported_figure_has_no_buttons_checkboxes_or_hints() {
         // The figure itself is there.
         assert!(h.query_all_by_label_contains(app.workspace.entries[0].name()).next().is_some(), "{figure:?}: its title");
     }
+}
+
+#[test]
+fn the_allan_view_draws_raw_nn_and_pb_and_exports_without_controls() {
+    use driftlab_engine::allan::AllanSignal;
+    use driftlab_engine::Variant;
+    let mut h = harness(small_app(ViewKind::Allan), true);
+    h.run_steps(1);
+    h.state_mut().wait_idle(Duration::from_secs(600));
+    h.run_steps(4);
+    let id = h.state().workspace.entries[0].id;
+    let report = h.state().views.allan.cache.cached(id, AllanSignal::Error).expect("computed on the worker, kept by sequence");
+    for v in Variant::MEASURED {
+        for curves in [&report.gyro, &report.acc] {
+            let c = curves.get(v).unwrap_or_else(|| panic!("{v:?} has an Allan deviation"));
+            assert!(c.tau_s.len() >= 10 && c.adev.iter().all(|a| a.iter().all(|x| *x > 0.0)), "{v:?}: {} τ", c.tau_s.len());
+        }
+    }
+    assert!(h.query_by_label_contains("N white-noise density [rad/s/√Hz]").is_some(), "the fitted table, with units");
+    assert!(h.query_by_label_contains("Continuous-time units").is_some(), "the units are stated");
+    // Each variant's curve is drawn: switching it off takes pixels of its colour away.
+    let all_on = figure_region(&h.render().expect("render"));
+    for v in Variant::MEASURED {
+        *h.state_mut().settings.variants.get_mut(v) = false;
+        h.run_steps(3);
+        let off = figure_region(&h.render().expect("render"));
+        *h.state_mut().settings.variants.get_mut(v) = true;
+        h.run_steps(3);
+        let rgb = driftlab_engine::style::variant_rgb_on(v, false);
+        let (on_n, off_n) = (count_near(&all_on, rgb, 24), count_near(&off, rgb, 24));
+        assert!(on_n > off_n + 300, "{} shows in {} pixels of its colour", v.label(), on_n.saturating_sub(off_n));
+    }
+    // Exported: the figure and its key, no buttons, and the numbers behind it.
+    let app = h.state();
+    let x = driftlab::ui::export::figure_harness(ViewKind::Allan, &app.workspace, 0, &app.settings, 0.0, [1400, 900]).expect("offscreen");
+    for role in [Role::Button, Role::CheckBox, Role::ComboBox, Role::Slider] {
+        assert!(x.query_all_by_role(role).next().is_none(), "exported with a {role:?}");
+    }
+    assert!(x.query_by_label_contains("the signal X (static recordings)").is_none(), "no signal switch in the export");
+    for v in Variant::MEASURED {
+        assert!(x.query_all_by_label(v.label()).next().is_some(), "{} in the exported key", v.label());
+    }
+    let csv = driftlab::ui::export::figure_csv(ViewKind::Allan, &app.workspace, 0).expect("csv");
+    assert!(
+        csv.starts_with(
+            "signal,sensor,variant,axis,quantity,tau_s,value,unit
+"
+        ),
+        "{}",
+        &csv[..80.min(csv.len())]
+    );
+    assert!(csv.contains(",gyro,pb,x,noise_density_N_continuous,,"), "the fits are in the CSV");
+    assert!(csv.contains(",acc,raw,z,adev,"), "the curves are in the CSV");
+}
+
+#[test]
+fn a_still_flight_shows_the_noise_slider_in_the_fitted_n() {
+    use driftlab::ui::views::teaching::TEACHING_NAME;
+    use driftlab_engine::allan::AllanSignal;
+    // Every worker of the window: the flight, then the Allan deviation its dashboard asks for.
+    fn settle(h: &mut Harness<'static, DriftlabApp>) {
+        for _ in 0..2 {
+            h.run_steps(2);
+            h.state_mut().wait_idle(Duration::from_secs(600));
+        }
+        h.run_steps(2);
+    }
+    // (fitted N of PB, σ of RAW at the shortest τ), gyroscope x, of the teaching flight.
+    fn noise(app: &DriftlabApp) -> (f64, f64) {
+        let e = &app.workspace.entries[app.workspace.find(TEACHING_NAME).expect("teaching flight")];
+        assert_eq!(e.sequence.synthetic.as_ref().map(|c| c.motion), Some(0.0), "a still flight");
+        let r = app.teaching.allan.cached(e.id, AllanSignal::Error).expect("the dashboard's Allan deviation");
+        let (pb, raw) = (r.gyro.pb.as_ref().expect("PB"), r.gyro.raw.as_ref().expect("RAW"));
+        (pb.fit.noise_density[0], raw.adev[0][0])
+    }
+    let mut h = harness(small_app(ViewKind::Teaching), false);
+    settle(&mut h);
+    h.get_by_role_and_label(Role::CheckBox, "still flight (no motion)").click();
+    settle(&mut h);
+    assert!(h.query_by_label_contains("Noise of the still flight").is_some(), "the dashboard shows the noise");
+    let (n0, s0) = noise(h.state());
+    let slider_n = h.state().teaching.config.gyro.noise_density;
+    assert!((n0 / slider_n - 1.0).abs() < 0.15, "PB's fitted N {n0} against the slider's {slider_n}");
+    let target = 1.2e-3;
+    h.get_by_role_and_label(Role::Slider, "noise density [rad/s/√Hz]").set_value_accesskit(target);
+    settle(&mut h);
+    assert!((h.state().teaching.config.gyro.noise_density - target).abs() < 1e-9, "the slider moved");
+    let (n1, s1) = noise(h.state());
+    assert!((n1 / target - 1.0).abs() < 0.15, "PB's fitted N {n1} follows the slider to {target}");
+    let (ratio, want) = (s1 / s0, target / slider_n);
+    assert!((ratio / want - 1.0).abs() < 0.25, "RAW's curve moved up {ratio}×, the noise {want}×");
 }
 
 #[test]

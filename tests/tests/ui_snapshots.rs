@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use driftlab::ui::state::{Settings, ViewKind};
 use driftlab::ui::DriftlabApp;
+use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
 
 /// Where the committed snapshots are.
@@ -54,6 +55,11 @@ fn snapshot_view(view: ViewKind, dark: bool) {
     }
     app.cursor.t_s = 30.0;
     let mut h = harness(app);
+    if view == ViewKind::Allan {
+        // The Allan deviation is computed on a worker when the view is first drawn.
+        h.run_steps(2);
+        h.state_mut().wait_idle(Duration::from_secs(600));
+    }
     h.run_steps(6);
     let name = if dark { format!("ui_{}_dark", view.key()) } else { format!("ui_{}", view.key()) };
     h.snapshot_options(&name, &SnapshotOptions::new().output_path(snapshot_dir()));
@@ -72,6 +78,11 @@ fn signals_view_dark() {
 #[test]
 fn density_view() {
     snapshot_view(ViewKind::Density, false);
+}
+
+#[test]
+fn allan_view() {
+    snapshot_view(ViewKind::Allan, false);
 }
 
 #[test]
@@ -107,6 +118,23 @@ fn calibrators_view() {
 #[test]
 fn teaching_view() {
     snapshot_view(ViewKind::Teaching, false);
+}
+
+/// Teaching's still flight: its dashboard shows the Allan deviation and the fitted N and K.
+#[test]
+fn teaching_still_view() {
+    let mut app = default_app(Settings { view: ViewKind::Teaching, ..Settings::default() });
+    app.teaching.still = true;
+    let mut h = harness(app);
+    // The flight, then the Allan deviation its dashboard asks for, each on a worker.
+    for _ in 0..2 {
+        h.run_steps(2);
+        h.state_mut().wait_idle(Duration::from_secs(600));
+    }
+    h.run_steps(6);
+    assert_eq!(h.state().selected_name(), Some(driftlab::ui::views::teaching::TEACHING_NAME));
+    assert!(h.query_by_label_contains("Noise of the still flight").is_some());
+    h.snapshot_options("ui_teaching_still", &SnapshotOptions::new().output_path(snapshot_dir()));
 }
 
 /// An exported figure is the same drawing as the window's, at the size asked for.

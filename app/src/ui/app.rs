@@ -12,6 +12,7 @@ use super::cursor::{TimeCursor, SPEEDS};
 use super::jobs::Job;
 use super::plot::variant_color;
 use super::state::{Settings, ViewKind};
+use super::views::allan::AllanView;
 use super::views::biases::BiasesView;
 use super::views::calibrators::CalibratorsView;
 use super::views::density::DensityView;
@@ -49,6 +50,8 @@ pub struct Views {
     pub signals: SignalsView,
     /// Error density.
     pub density: DensityView,
+    /// Noise (Allan), with the Allan reports computed so far.
+    pub allan: AllanView,
     /// Velocity and orientation drift.
     pub drift: DriftView,
     /// Position.
@@ -87,6 +90,7 @@ impl Views {
         match kind {
             ViewKind::Signals => self.signals.ui(ui, &mut ctx),
             ViewKind::Density => self.density.ui(ui, &mut ctx),
+            ViewKind::Allan => self.allan.ui(ui, &mut ctx),
             ViewKind::Drift => self.drift.ui(ui, &mut ctx),
             ViewKind::Position => self.position.ui(ui, &mut ctx),
             ViewKind::Trajectory => self.trajectory.ui(ui, &mut ctx),
@@ -286,7 +290,12 @@ impl DriftlabApp {
 
     /// Whether a job is running.
     pub fn busy(&self) -> bool {
-        self.job.is_some() || self.teaching.busy() || self.calibrators.busy() || self.rerun_job.is_some()
+        self.job.is_some()
+            || self.teaching.busy()
+            || self.calibrators.busy()
+            || self.rerun_job.is_some()
+            || self.views.allan.cache.busy()
+            || self.teaching.allan.busy()
     }
 
     /// Takes the results of finished jobs into the workspace. Call every frame.
@@ -336,6 +345,8 @@ impl DriftlabApp {
         if let Some(opened) = self.teaching.wait(timeout) {
             self.absorb(opened, true);
         }
+        self.views.allan.cache.wait(timeout);
+        self.teaching.allan.wait(timeout);
     }
 
     fn absorb(&mut self, opened: Opened, select_first: bool) {
@@ -567,7 +578,7 @@ impl DriftlabApp {
         }
         if ui.button("Numbers behind it as CSV…").clicked() {
             ui.close();
-            if let Some(csv) = export::figure_csv(figure, &self.workspace, self.selected) {
+            if let Some(csv) = export::figure_csv_with(figure, &self.workspace, self.selected, &self.settings) {
                 #[cfg(target_arch = "wasm32")]
                 {
                     let file = format!("{name}_{}.csv", figure.key());
@@ -617,7 +628,7 @@ impl DriftlabApp {
             export::render_figure(figure, &self.workspace, self.selected, &self.settings, self.cursor.t_s, self.settings.export_size)
                 .and_then(|img| export::save_png(&img, path))
         } else {
-            match export::figure_csv(figure, &self.workspace, self.selected) {
+            match export::figure_csv_with(figure, &self.workspace, self.selected, &self.settings) {
                 Some(csv) => driftlab_engine::report::write_atomic(path, csv.as_bytes()).map_err(anyhow::Error::from),
                 None => Err(anyhow::anyhow!("{} has no numbers to export", figure.title())),
             }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use driftlab_engine::report::{write_atomic, Table};
 
-use super::state::ViewKind;
+use super::state::{Settings, ViewKind};
 use super::views;
 use super::workspace::Workspace;
 
@@ -97,12 +97,18 @@ pub fn save_tables_dialog(tables: &[Table], format: TableFormat) -> String {
     }
 }
 
-/// The numbers behind `figure` for the selected sequence, as CSV.
+/// The numbers behind `figure` for the selected sequence, as CSV (with the default settings).
 pub fn figure_csv(figure: ViewKind, ws: &Workspace, selected: usize) -> Option<String> {
+    figure_csv_with(figure, ws, selected, &Settings::default())
+}
+
+/// The numbers behind `figure` for the selected sequence as drawn with `settings`, as CSV.
+pub fn figure_csv_with(figure: ViewKind, ws: &Workspace, selected: usize, settings: &Settings) -> Option<String> {
     let data = ws.entries.get(selected)?;
     Some(match figure {
         ViewKind::Signals => views::signals::csv(data),
         ViewKind::Density => views::density::csv(data),
+        ViewKind::Allan => views::allan::figure_csv(data, settings.allan_signal),
         ViewKind::Drift | ViewKind::Teaching => views::drift::csv(data),
         ViewKind::Position => views::position::csv(data),
         ViewKind::Trajectory => views::trajectory::csv(data),

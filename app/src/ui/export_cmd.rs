@@ -21,7 +21,7 @@ pub struct ExportArgs {
     /// The sequence to draw (default: the first with IMU data).
     #[arg(long)]
     pub sequence: Option<String>,
-    /// The figure: signals, density, drift, position, trajectory or biases.
+    /// The figure: signals, density, allan, drift, position, trajectory or biases.
     #[arg(long)]
     pub figure: String,
     /// Where to write: a .png draws the figure, a .csv writes the numbers behind it.

@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use driftlab_engine::allan::AllanSignal;
 use driftlab_engine::outliers::OutlierRule;
 use driftlab_engine::Variant;
 use serde::{Deserialize, Serialize};
@@ -17,6 +18,8 @@ pub enum ViewKind {
     Signals,
     /// Error densities of X − PGT per axis, with mean and variance.
     Density,
+    /// Allan deviation of X − PGT per sensor and axis, with the fitted noise parameters.
+    Allan,
     /// Velocity and orientation drift: over time, AVE/AOE, RVE/ROE by window.
     Drift,
     /// The 16-combination ATE matrix and RTE by window.
@@ -35,9 +38,10 @@ pub enum ViewKind {
 
 impl ViewKind {
     /// All views, in the order of the view bar.
-    pub const ALL: [ViewKind; 9] = [
+    pub const ALL: [ViewKind; 10] = [
         ViewKind::Signals,
         ViewKind::Density,
+        ViewKind::Allan,
         ViewKind::Drift,
         ViewKind::Position,
         ViewKind::Trajectory,
@@ -47,14 +51,22 @@ impl ViewKind {
         ViewKind::Teaching,
     ];
     /// The figures that can be exported to PNG (headless and from the window).
-    pub const FIGURES: [ViewKind; 6] =
-        [ViewKind::Signals, ViewKind::Density, ViewKind::Drift, ViewKind::Position, ViewKind::Trajectory, ViewKind::Biases];
+    pub const FIGURES: [ViewKind; 7] = [
+        ViewKind::Signals,
+        ViewKind::Density,
+        ViewKind::Allan,
+        ViewKind::Drift,
+        ViewKind::Position,
+        ViewKind::Trajectory,
+        ViewKind::Biases,
+    ];
 
     /// Title in the view bar.
     pub fn title(self) -> &'static str {
         match self {
             ViewKind::Signals => "Signals",
             ViewKind::Density => "Error density",
+            ViewKind::Allan => "Noise (Allan)",
             ViewKind::Drift => "Velocity & orientation",
             ViewKind::Position => "Position",
             ViewKind::Trajectory => "3D trajectory",
@@ -69,6 +81,7 @@ impl ViewKind {
         match self {
             ViewKind::Signals => "signals",
             ViewKind::Density => "density",
+            ViewKind::Allan => "allan",
             ViewKind::Drift => "drift",
             ViewKind::Position => "position",
             ViewKind::Trajectory => "trajectory",
@@ -152,6 +165,8 @@ pub struct Settings {
     pub ui_scale: f32,
     /// How the biases view flags outliers: α and the bias examined.
     pub outlier_rule: OutlierRule,
+    /// What the Noise (Allan) view analyses: the error X − PGT, or the signal (static recordings).
+    pub allan_signal: AllanSignal,
 }
 
 impl Default for Settings {
@@ -172,6 +187,7 @@ impl Default for Settings {
             export_size: [1600, 1000],
             ui_scale: 1.0,
             outlier_rule: OutlierRule::default(),
+            allan_signal: AllanSignal::Error,
         }
     }
 }

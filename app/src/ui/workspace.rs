@@ -71,6 +71,7 @@ impl SequenceData {
             warnings: Vec::new(),
             synthetic: None,
             imu_model: None,
+            imu_noise: None,
         };
         SequenceData { id: NEXT_ID.fetch_add(1, Ordering::Relaxed), sequence, prepared: None, evaluation }
     }

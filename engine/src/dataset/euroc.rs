@@ -301,7 +301,8 @@ fn read_sequence(source: &mut dyn Source, options: &LoadOptions) -> Result<Seque
     let imu_rate_hz = imu.as_ref().map(|imu| 1.0 / super::median_dt_s(&imu.timestamp_ns));
     let ground_truth = read_ground_truth(source, options, imu_rate_hz, &mut warnings)?;
     let imu_model = imu_yaml.as_deref().and_then(|bytes| sensor_yaml::text(bytes, "comment"));
-    Ok(Sequence { name: source.name(), source: source.display(""), imu, ground_truth, warnings, synthetic: None, imu_model })
+    let imu_noise = imu_yaml.as_deref().and_then(|bytes| sensor_yaml::noise(&source.display(IMU_SENSOR), bytes, &mut warnings));
+    Ok(Sequence { name: source.name(), source: source.display(""), imu, ground_truth, warnings, synthetic: None, imu_model, imu_noise })
 }
 
 /// Per-axis limits of IMU readings: the defaults, or wider ones that `imu0/sensor.yaml` declares.
@@ -616,8 +617,25 @@ pub fn write(seq: &Sequence, dir: &Path) -> Result<()> {
             let _ = writeln!(s, "{t},{},{},{},{},{},{}", w.x, w.y, w.z, a.x, a.y, a.z);
         }
         write_file(IMU, s)?;
-        if let Some(model) = &seq.imu_model {
-            write_file(IMU_SENSOR, format!("%YAML:1.0\nsensor_type: imu\ncomment: {model}\n"))?;
+        if seq.imu_model.is_some() || seq.imu_noise.is_some() {
+            let mut yaml = String::from("%YAML:1.0\nsensor_type: imu\n");
+            if let Some(model) = &seq.imu_model {
+                let _ = writeln!(yaml, "comment: {model}");
+            }
+            if let Some(noise) = &seq.imu_noise {
+                let keys = [
+                    ("gyroscope_noise_density", noise.gyroscope_noise_density, "rad / s / sqrt(Hz)"),
+                    ("gyroscope_random_walk", noise.gyroscope_random_walk, "rad / s^2 / sqrt(Hz)"),
+                    ("accelerometer_noise_density", noise.accelerometer_noise_density, "m / s^2 / sqrt(Hz)"),
+                    ("accelerometer_random_walk", noise.accelerometer_random_walk, "m / s^3 / sqrt(Hz)"),
+                ];
+                for (key, value, unit) in keys {
+                    if let Some(v) = value {
+                        let _ = writeln!(yaml, "{key}: {v:e} # [ {unit} ] continuous-time");
+                    }
+                }
+            }
+            write_file(IMU_SENSOR, yaml)?;
         }
     }
     let gt = &seq.ground_truth;

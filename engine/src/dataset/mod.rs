@@ -85,6 +85,9 @@ pub struct Sequence {
     /// What `mav0/imu0/sensor.yaml` says the IMU is (its `comment`), where the recording has one:
     /// decides which bundled networks may calibrate it.
     pub imu_model: Option<String>,
+    /// The noise densities and random walks `mav0/imu0/sensor.yaml` records (continuous-time),
+    /// where it has any.
+    pub imu_noise: Option<crate::allan::SensorYamlNoise>,
 }
 
 /// Median interval of increasing timestamps, seconds (1 for fewer than two).

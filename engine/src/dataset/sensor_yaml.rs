@@ -4,7 +4,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, Warning};
 
 /// `T_BS`, body from sensor: maps coordinates in the sensor's frame to the body's (EuRoC's body
 /// frame is the IMU's). `Ok(None)` where the file has no `T_BS`; an error naming the line where
@@ -106,6 +106,34 @@ pub(crate) fn text(bytes: &[u8], key: &str) -> Option<String> {
     })
 }
 
+/// The noise densities and random walks of an IMU's `sensor.yaml` (continuous-time, as
+/// Kalibr writes them); `None` where it records none. A value that is not a positive number is
+/// warned about with its line and left out: it documents the IMU, loading need not fail on it.
+pub(crate) fn noise(path: &str, bytes: &[u8], warnings: &mut Vec<Warning>) -> Option<crate::allan::SensorYamlNoise> {
+    let mut read = |key: &str| match positive_scalar(path, bytes, key) {
+        Ok(v) => v.map(|(_, v)| v),
+        Err(Error::Parse { line, reason, .. }) => {
+            warnings.push(Warning::new(path, Some(line), format!("{reason}: left out of the noise model")));
+            None
+        }
+        Err(e) => {
+            warnings.push(Warning::new(path, None, e.to_string()));
+            None
+        }
+    };
+    let noise = crate::allan::SensorYamlNoise {
+        gyroscope_noise_density: read("gyroscope_noise_density"),
+        gyroscope_random_walk: read("gyroscope_random_walk"),
+        accelerometer_noise_density: read("accelerometer_noise_density"),
+        accelerometer_random_walk: read("accelerometer_random_walk"),
+    };
+    let any =
+        [noise.gyroscope_noise_density, noise.gyroscope_random_walk, noise.accelerometer_noise_density, noise.accelerometer_random_walk]
+            .iter()
+            .any(Option::is_some);
+    any.then_some(noise)
+}
+
 fn indent(line: &str) -> usize {
     line.len() - line.trim_start().len()
 }
@@ -151,6 +179,23 @@ mod tests {
         assert_eq!(text(yaml, "comment").as_deref(), Some("VI-Sensor IMU (ADIS16448)"));
         assert_eq!(text(b"comment: \"\"\n", "comment"), None);
         assert_eq!(text(b"sensor_type: imu\n", "comment"), None);
+    }
+
+    #[test]
+    fn reads_the_noise_model_and_warns_of_a_bad_value() {
+        let yaml = b"gyroscope_noise_density: 1.6968e-04     # [ rad / s / sqrt(Hz) ]\ngyroscope_random_walk: 0\naccelerometer_noise_density: 2.0e-3\n";
+        let mut warnings = Vec::new();
+        let noise = noise("i.yaml", yaml, &mut warnings).expect("has values");
+        assert_eq!(noise.gyroscope_noise_density, Some(1.6968e-4));
+        assert_eq!((noise.gyroscope_random_walk, noise.accelerometer_random_walk), (None, None));
+        assert_eq!(noise.accelerometer_noise_density, Some(2.0e-3));
+        assert_eq!(warnings.len(), 1);
+        assert_eq!(warnings[0].to_string(), "i.yaml:2: gyroscope_random_walk: `0` is not a positive number: left out of the noise model");
+        assert!(noise_of(b"sensor_type: imu\n").is_none());
+    }
+
+    fn noise_of(yaml: &[u8]) -> Option<crate::allan::SensorYamlNoise> {
+        noise("i.yaml", yaml, &mut Vec::new())
     }
 
     #[test]

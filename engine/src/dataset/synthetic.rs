@@ -241,6 +241,13 @@ pub fn generate(config: &SyntheticConfig) -> Sequence {
         warnings: Vec::new(),
         synthetic: Some(config.clone()),
         imu_model: Some(SIMULATED_IMU.to_string()),
+        // The simulated unit's densities are continuous-time already, as sensor.yaml's.
+        imu_noise: Some(crate::allan::SensorYamlNoise {
+            gyroscope_noise_density: Some(config.gyro.noise_density),
+            gyroscope_random_walk: Some(config.gyro.bias_random_walk),
+            accelerometer_noise_density: Some(config.acc.noise_density),
+            accelerometer_random_walk: Some(config.acc.bias_random_walk),
+        }),
     }
 }
 

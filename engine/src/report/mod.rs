@@ -48,7 +48,7 @@ impl<T> PerVariant<T> {
             Variant::Pgt => None,
         }
     }
-    fn set(&mut self, variant: Variant, value: Option<T>, why: Option<&str>) {
+    pub fn set(&mut self, variant: Variant, value: Option<T>, why: Option<&str>) {
         if value.is_none() {
             self.missing.insert(variant, why.unwrap_or("not computed").to_string());
         }

@@ -1,6 +1,7 @@
 //! The figures and panels: small structs with a `ui()` method, each drawing from the engine's
 //! numbers for the selected sequence (or all of them) and the shared time cursor.
 
+pub mod allan;
 pub mod biases;
 pub mod calibrators;
 pub mod density;

@@ -4,6 +4,7 @@
 //! trains the calibrators on a few short flights of the sliders' unit, on a worker, so that the
 //! lesson "a calibrator learns one unit" can be seen both ways.
 
+use driftlab_engine::allan::AllanSignal;
 use driftlab_engine::dataset::synthetic::{self, SensorErrors, SyntheticConfig};
 use driftlab_engine::progress::Observer as _;
 use driftlab_engine::{Prepared, Sensor, Variant};
@@ -11,6 +12,7 @@ use egui::{RichText, Ui};
 use egui_plot::PlotPoint;
 use std::sync::Arc;
 
+use super::allan::{self as noise, AllanCache, Reference};
 use super::position::{ate_heatmap_ui, metres};
 use super::{number, ViewCtx, AXES};
 use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest};
@@ -86,6 +88,11 @@ pub struct TeachingView {
     /// Set when trained networks replaced the calibrators: the app re-evaluates every loaded
     /// sequence, so that no view shows NN of the networks before.
     pub nn_changed: bool,
+    /// "still flight (no motion)": the body hovers in place (motion 0, the motion slider kept),
+    /// and the dashboard shows the Allan deviation instead of the ATE matrix.
+    pub still: bool,
+    /// Allan reports of the teaching flights, by flight.
+    pub allan: AllanCache,
 }
 
 fn pattern(m: &[[f64; 3]; 3]) -> ([[f64; 3]; 3], f64) {
@@ -109,6 +116,8 @@ impl Default for TeachingView {
             retrain: Retrain::Idle,
             backend: None,
             nn_changed: false,
+            still: false,
+            allan: AllanCache::default(),
         }
     }
 }
@@ -162,6 +171,9 @@ impl TeachingView {
         let mut config = self.config.clone();
         config.gyro.misalignment = self.gyro_pattern.map(|r| r.map(|x| x * self.misalignment[0]));
         config.acc.misalignment = self.acc_pattern.map(|r| r.map(|x| x * self.misalignment[1]));
+        if self.still {
+            config.motion = 0.0;
+        }
         config
     }
 
@@ -220,7 +232,13 @@ impl TeachingView {
                 let mut changed = false;
                 ui.horizontal(|ui| {
                     if ui.button("ADIS16448 (EuRoC)").clicked() {
-                        *self = TeachingView { job: self.job.take(), ..TeachingView::default() };
+                        // The unit's defaults; a still flight stays still.
+                        *self = TeachingView {
+                            job: self.job.take(),
+                            still: self.still,
+                            allan: std::mem::take(&mut self.allan),
+                            ..TeachingView::default()
+                        };
                         changed = true;
                     }
                     if ui.button("Ideal sensors").clicked() {
@@ -253,8 +271,15 @@ impl TeachingView {
                     [0.5, 0.02, 0.01, 0.02, 0.02],
                 );
                 ui.horizontal(|ui| {
+                    changed |= ui
+                        .checkbox(&mut self.still, "still flight (no motion)")
+                        .on_hover_text("the body hovers in place: the error's Allan deviation shows noise and random walk alone")
+                        .changed();
+                });
+                ui.horizontal(|ui| {
                     let l = ui.label("motion");
-                    changed |= ui.add(egui::Slider::new(&mut self.config.motion, 0.0..=2.0)).labelled_by(l.id).changed();
+                    changed |=
+                        ui.add_enabled(!self.still, egui::Slider::new(&mut self.config.motion, 0.0..=2.0)).labelled_by(l.id).changed();
                     let l = ui.label("seed");
                     changed |= ui.add(egui::DragValue::new(&mut self.config.seed).range(0..=999)).labelled_by(l.id).changed();
                 });
@@ -357,13 +382,97 @@ impl TeachingView {
                 top_view_ui(ui, data, &ctx.settings.combos, dark, w * 0.5 - 8.0, (ui.available_height() - 8.0).min(h).max(120.0));
             });
             ui.vertical(|ui| {
+                if self.still {
+                    self.still_noise_ui(ui, ctx);
+                    return;
+                }
                 ui.label(RichText::new("ATE over 60 s, m (click a cell to draw it)").strong());
                 if let Some((acc, gyro)) = ate_heatmap_ui(ui, e, w * 0.48, (h * 2.0).min(w * 0.45), dark, &ctx.settings.combos) {
                     ctx.settings.toggle_combo(acc, gyro);
                 }
+                ui.label(
+                    RichText::new(
+                        "\"still flight (no motion)\", left, shows the noise and random-walk sliders in the Allan deviation here; \
+                         every sequence's, all axes: the Noise (Allan) view.",
+                    )
+                    .weak(),
+                );
             });
         });
     }
+}
+
+impl TeachingView {
+    /// The still flight's noise: the Allan deviation of X − PGT on axis x of both sensors (the
+    /// sliders set all three axes alike), with the sliders' N and K as reference lines, and the
+    /// fitted N and K beside the sliders' values. Computed on a worker, once per flight.
+    fn still_noise_ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        let (data, dark) = (ctx.data, ctx.dark());
+        // What is left of the row, so that nothing is cut at the window's edge.
+        let w = ui.available_width() - 4.0;
+        ui.label(RichText::new("Noise of the still flight: Allan deviation of X − PGT, axis x").strong());
+        self.allan.retain_loaded(ctx.workspace);
+        let entry = ctx.workspace.entries.iter().find(|e| e.id == data.id).cloned();
+        let report = entry.and_then(|e| self.allan.report(&e, AllanSignal::Error, Some(ui.ctx()), false));
+        let Some(report) = report else {
+            ui.horizontal(|ui| {
+                ui.spinner();
+                ui.label("computing the Allan deviation…");
+            });
+            return;
+        };
+        let reference = Reference::of(data, &report).map(|r| Reference { source: "sliders", ..r });
+        ui.horizontal_wrapped(|ui| {
+            ui.set_max_width(w);
+            super::variant_key_ui(ui, &Variant::MEASURED, dark, &|v| super::why_missing(data, Sensor::Gyro, v));
+            noise::guide_key_ui(ui, dark, reference.as_ref(), true);
+        });
+        // Each sensor: its name, the plot, the two-row table under it; the caption at the end.
+        let plot_h = ((ui.available_height() - 2.0 * 84.0 - 24.0) / 2.0).clamp(110.0, 320.0);
+        for sensor in [Sensor::Gyro, Sensor::Acc] {
+            ui.label(RichText::new(format!("{} x", sensor.quantity())).strong());
+            let id = format!("teaching-allan-{}", sensor.key());
+            noise::adev_plot_ui(ui, &id, &report, sensor, 0, &Variant::MEASURED, reference.as_ref(), dark, egui::vec2(w, plot_h));
+            still_fit_ui(ui, &report, sensor, reference.as_ref(), dark);
+        }
+        ui.add(
+            egui::Label::new(
+                RichText::new(
+                    "Continuous-time (Kalibr) units. 60 s of flight reach τ = 6 s: a large random walk shows, a small one not yet.",
+                )
+                .small(),
+            )
+            .wrap(),
+        );
+    }
+}
+
+/// Fitted N and K on axis x of `sensor`, per variant, beside the sliders' values.
+fn still_fit_ui(ui: &mut Ui, report: &driftlab_engine::allan::AllanReport, sensor: Sensor, reference: Option<&Reference>, dark: bool) {
+    let [_, n_unit, k_unit, _] = noise::units(sensor);
+    let per = noise::curves(report, sensor);
+    let finite = |x: f64| x.is_finite().then_some(x);
+    egui::Grid::new(("teaching-allan-fit", sensor.key())).striped(true).num_columns(5).show(ui, |ui| {
+        ui.label("");
+        for v in Variant::MEASURED {
+            ui.label(super::variant_label(v, dark));
+        }
+        ui.label(RichText::new(reference.map_or("", |r| r.source)).italics());
+        ui.end_row();
+        type Pick = fn(&driftlab_engine::allan::NoiseFit) -> f64;
+        let rows: [(String, Pick, Option<f64>); 2] = [
+            (format!("N [{n_unit}]"), |f| f.noise_density[0], reference.and_then(|r| r.n(sensor))),
+            (format!("K [{k_unit}]"), |f| f.random_walk[0], reference.and_then(|r| r.k(sensor))),
+        ];
+        for (label, pick, slider) in rows {
+            ui.label(RichText::new(label).small());
+            for v in Variant::MEASURED {
+                ui.label(RichText::new(number(per.get(v).and_then(|c| finite(pick(&c.fit))))).monospace().size(12.0));
+            }
+            ui.label(RichText::new(number(slider)).monospace().size(12.0).italics());
+            ui.end_row();
+        }
+    });
 }
 
 impl TeachingView {
