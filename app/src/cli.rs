@@ -84,17 +84,16 @@ fn crop(seq: &mut Sequence, from_s: f64, to_s: f64) {
         let s = (t - start) as f64 * 1e-9;
         s >= from_s && s <= to_s
     };
-    if let Some(imu) = &mut seq.imu {
-        let mask: Vec<bool> = imu.timestamp_ns.iter().map(|&t| keep(t)).collect();
-        let pick = |v: &mut Vec<driftlab_engine::Vec3>| *v = v.iter().zip(&mask).filter(|(_, &k)| k).map(|(x, _)| *x).collect();
-        pick(&mut imu.gyro_rad_s);
-        pick(&mut imu.acc_m_s2);
-        imu.timestamp_ns.retain(|&t| keep(t));
-    }
-    let mask: Vec<bool> = gt.timestamp_ns.iter().map(|&t| keep(t)).collect();
     fn pick<T: Clone>(v: &mut Vec<T>, mask: &[bool]) {
         *v = v.iter().zip(mask).filter(|(_, &k)| k).map(|(x, _)| x.clone()).collect();
     }
+    if let Some(imu) = &mut seq.imu {
+        let mask: Vec<bool> = imu.timestamp_ns.iter().map(|&t| keep(t)).collect();
+        pick(&mut imu.gyro_rad_s, &mask);
+        pick(&mut imu.acc_m_s2, &mask);
+        imu.timestamp_ns.retain(|&t| keep(t));
+    }
+    let mask: Vec<bool> = gt.timestamp_ns.iter().map(|&t| keep(t)).collect();
     pick(&mut gt.position_in_world, &mask);
     pick(&mut gt.world_from_imu, &mask);
     pick(&mut gt.velocity_in_world, &mask);
@@ -343,18 +342,17 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
 /// there is none.
 pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut driftlab_engine::Prepared) -> driftlab_engine::Result<()>> {
     #[cfg(feature = "torch")]
-    let (given, bundled) = {
-        use driftlab_engine::calib::Calibrators;
+    let (given, bundled_on) = {
         let given = match (&nn.calib, nn.no_calib) {
             (Some(dir), _) => Some(crate::train::load_calibrators(dir)?),
             _ => None,
         };
-        let bundled = (given.is_none() && !nn.no_calib).then(|| {
-            crate::train::set_threads(None);
-            (Calibrators::pretrained().map_err(|e| e.to_string()), Calibrators::pretrained_synthetic().map_err(|e| e.to_string()))
-        });
-        (given, bundled)
+        let bundled_on = given.is_none() && !nn.no_calib;
+        (given, bundled_on)
     };
+    // Each bundled set is read on first need, so that a run whose sequences need none pays nothing.
+    #[cfg(feature = "torch")]
+    let (euroc, synthetic) = (std::cell::OnceCell::new(), std::cell::OnceCell::new());
     let no_calib = nn.no_calib;
     Ok(move |seq: &Sequence, prepared: &mut driftlab_engine::Prepared| {
         if no_calib {
@@ -363,14 +361,23 @@ pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut 
         }
         #[cfg(feature = "torch")]
         {
+            use driftlab_engine::calib::Calibrators;
             use driftlab_engine::provenance::{bundled_set_for, BundledSet};
             if let Some(c) = &given {
                 return c.apply(prepared);
             }
-            if let Some((euroc, synthetic)) = &bundled {
-                let set = bundled_set_for(seq).and_then(|set| match set {
-                    BundledSet::Euroc => euroc.as_ref().map_err(Clone::clone),
-                    BundledSet::Synthetic => synthetic.as_ref().map_err(Clone::clone),
+            if bundled_on {
+                let set = bundled_set_for(seq).and_then(|set| {
+                    type Load = fn() -> driftlab_engine::Result<Calibrators>;
+                    let (cell, load): (&std::cell::OnceCell<Result<Calibrators, String>>, Load) = match set {
+                        BundledSet::Euroc => (&euroc, Calibrators::pretrained),
+                        BundledSet::Synthetic => (&synthetic, Calibrators::pretrained_synthetic),
+                    };
+                    let loaded = cell.get_or_init(|| {
+                        crate::train::set_threads(None);
+                        load().map_err(|e| e.to_string())
+                    });
+                    loaded.as_ref().map_err(Clone::clone)
                 });
                 match set {
                     Ok(c) => return c.apply(prepared),

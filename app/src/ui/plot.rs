@@ -211,7 +211,7 @@ pub fn time_link() -> Id {
 /// the data in it ([`time_plot_overlay`]), so egui_plot's own pan, zoom and memory are off; the
 /// wheel and double-click act on the shared range instead ([`time_plot_interaction`]).
 pub fn time_plot<'a>(id_salt: &str, y_label: &str) -> Plot<'a> {
-    Plot::new(id_salt)
+    static_plot(id_salt)
         .link_cursor(time_link(), [true, false])
         .x_axis_label("time [s]")
         .y_axis_label(y_label.to_string())
@@ -220,13 +220,6 @@ pub fn time_plot<'a>(id_salt: &str, y_label: &str) -> Plot<'a> {
         .x_axis_formatter(step_ticks)
         .y_axis_formatter(step_ticks)
         .cursor_color(hover_color())
-        .allow_drag(false)
-        .allow_zoom(false)
-        .allow_scroll(false)
-        .allow_boxed_zoom(false)
-        .allow_axis_zoom_drag(false)
-        .allow_double_click_reset(false)
-        .y_axis_min_width(48.0)
 }
 
 /// A figure that does not follow time (densities, window lengths, the top view): fixed bounds,
@@ -240,6 +233,11 @@ pub fn static_plot<'a>(id_salt: &str) -> Plot<'a> {
         .allow_axis_zoom_drag(false)
         .allow_double_click_reset(false)
         .y_axis_min_width(48.0)
+}
+
+/// A key entry of the combination `(acc, gyro)`, drawn as its line is drawn.
+pub fn combo_swatch_ui(ui: &mut egui::Ui, acc: Variant, gyro: Variant, dark: bool) {
+    key_swatch_ui(ui, &combo_label(acc, gyro), combo_color(acc, gyro, dark), 2.0, combo_dashed(acc, gyro));
 }
 
 /// The hover line: thin, dashed-looking grey, unlike the solid purple time cursor.

@@ -4,7 +4,7 @@
 mod tables;
 mod write;
 
-pub use tables::{format_number, in_sample_note, tables, Cell, Table, IN_SAMPLE_MARK};
+pub use tables::{format_number, in_sample_note, seq_name, tables, Cell, Table, IN_SAMPLE_MARK};
 pub use write::{write_atomic, write_csv_dir};
 
 use std::collections::BTreeMap;

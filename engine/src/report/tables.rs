@@ -272,7 +272,7 @@ pub fn tables(report: &Report) -> Vec<Table> {
 pub const IN_SAMPLE_MARK: &str = "†";
 
 /// A sequence's name, marked where its NN is in-sample.
-fn seq_name(e: &Evaluation) -> String {
+pub fn seq_name(e: &Evaluation) -> String {
     if e.nn_in_sample.any() {
         format!("{} {IN_SAMPLE_MARK}", e.name)
     } else {

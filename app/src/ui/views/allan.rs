@@ -20,7 +20,7 @@ use driftlab_engine::{Sensor, Variant};
 use egui::{Color32, RichText, Ui, Vec2};
 use egui_plot::{FilledArea, GridInput, GridMark, LineStyle, PlotBounds, PlotPoint};
 
-use super::{figure_title_ui, grid_cells_ui, number, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
+use super::{figure_title_ui, number, panels_beside_table_ui, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
 use crate::ui::jobs::Job;
 use crate::ui::plot;
 use crate::ui::workspace::{SequenceData, Workspace};
@@ -263,24 +263,16 @@ impl AllanView {
         for gap in &report.gaps {
             ui.label(RichText::new(format!("sampling: {gap}")).small().weak());
         }
-        let table_w = 400.0_f32.min(ui.available_width() * 0.36);
-        ui.horizontal_top(|ui| {
-            let plots_w = ui.available_width() - table_w - 12.0;
-            let h = ui.available_height();
-            ui.vertical(|ui| {
-                ui.set_width(plots_w);
-                ui.set_height(h);
-                let rows = [Sensor::Gyro, Sensor::Acc];
-                grid_cells_ui(ui, 2, 3, 4.0, |ui, r, c, size| {
-                    let sensor = rows[r];
-                    ui.label(RichText::new(format!("{} {}", sensor.quantity(), AXES[c])).strong());
-                    let id = format!("allan-{}-{}", sensor.key(), AXES[c]);
-                    adev_plot_ui(ui, &id, &report, sensor, c, &shown, reference.as_ref(), dark, Vec2::new(size.x, size.y - 22.0));
-                });
-            });
-            ui.separator();
-            ui.vertical(|ui| {
-                ui.set_width(table_w);
+        panels_beside_table_ui(
+            ui,
+            [Sensor::Gyro, Sensor::Acc],
+            400.0,
+            0.36,
+            |ui, sensor, c, size| {
+                let id = format!("allan-{}-{}", sensor.key(), AXES[c]);
+                adev_plot_ui(ui, &id, &report, sensor, c, &shown, reference.as_ref(), dark, size);
+            },
+            |ui| {
                 let table = |ui: &mut Ui| {
                     ui.label(RichText::new(UNITS_CAPTION).small());
                     if let Some(rate) = sample_rate_hz(data) {
@@ -298,8 +290,8 @@ impl AllanView {
                 } else {
                     egui::ScrollArea::vertical().id_salt("allan-table").show(ui, table);
                 }
-            });
-        });
+            },
+        );
     }
 }
 

@@ -4,7 +4,7 @@
 //! sorted by deviation; a click selects.
 
 use driftlab_engine::outliers::{BiasSource, CellResult};
-use driftlab_engine::report::{self, IN_SAMPLE_MARK};
+use driftlab_engine::report;
 use driftlab_engine::{Evaluation, Sensor};
 use egui::{Color32, RichText, Stroke, Ui, Vec2};
 use egui_plot::{GridMark, Line, MarkerShape, Plot, PlotPoint, PlotPoints, Points};
@@ -46,10 +46,10 @@ fn order(ws: &Workspace) -> Vec<usize> {
     idx
 }
 
-/// A sequence's name, marked where its NN − PGT is in-sample.
+/// A sequence's name, marked (as the tables mark it) where NN − PGT is examined and in-sample.
 fn label(e: &Evaluation, source: BiasSource) -> String {
-    if source == BiasSource::NnError && e.nn_in_sample.any() {
-        format!("{} {IN_SAMPLE_MARK}", e.name)
+    if source == BiasSource::NnError {
+        report::seq_name(e)
     } else {
         e.name.clone()
     }

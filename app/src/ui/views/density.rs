@@ -9,7 +9,7 @@ use driftlab_engine::{Sensor, Variant};
 use egui::{RichText, Ui};
 use egui_plot::{PlotPoint, VLine};
 
-use super::{figure_title_ui, grid_cells_ui, number, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
+use super::{figure_title_ui, number, panels_beside_table_ui, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
 use crate::ui::plot;
 use crate::ui::workspace::SequenceData;
 
@@ -45,50 +45,42 @@ impl DensityView {
             variant_key_ui(ui, &shown, dark, &|v| why_missing(data, Sensor::Gyro, v));
             ui.label(RichText::new(SIGN_CAPTION).italics());
         });
-        let table_w = 360.0_f32.min(ui.available_width() * 0.35);
-        ui.horizontal_top(|ui| {
-            let plots_w = ui.available_width() - table_w - 12.0;
-            let h = ui.available_height();
-            ui.vertical(|ui| {
-                ui.set_width(plots_w);
-                ui.set_height(h);
-                let rows = [Sensor::Acc, Sensor::Gyro];
-                grid_cells_ui(ui, 2, 3, 4.0, |ui, r, c, size| {
-                    let sensor = rows[r];
-                    let dens: &PerVariant<[Density; 3]> = per_sensor(sensor, &e.densities.gyro, &e.densities.acc);
-                    let unit = sensor.unit();
-                    ui.label(RichText::new(format!("{} {}", sensor.quantity(), AXES[c])).strong());
-                    plot::static_plot(&format!("density-{}-{}", sensor.key(), AXES[c]))
-                        .width(size.x)
-                        .height(size.y - 22.0)
-                        .x_axis_label(format!("error X − PGT [{unit}]"))
-                        .y_axis_label(format!("density [1/({unit})]"))
-                        .x_grid_spacer(plot::nice_grid_spacer)
-                        .y_grid_spacer(plot::nice_grid_spacer)
-                        .x_axis_formatter(plot::step_ticks)
-                        .y_axis_formatter(plot::step_ticks)
-                        .show(ui, |plot_ui| {
-                            plot_ui.vline(VLine::new("", 0.0).color(ui_zero_color(dark)).width(0.8).allow_hover(false));
-                            for &v in &shown {
-                                let Some(d) = dens.get(v) else { continue };
-                                let d = &d[c];
-                                let points: Vec<PlotPoint> = d.x.iter().zip(&d.pdf).map(|(&x, &y)| PlotPoint::new(x, y)).collect();
-                                // RAW, NN, PB, each narrower, PB dashed: NN shows around and through PB.
-                                plot_ui.line(plot::variant_line(v, points, dark).fill(0.0).fill_alpha(0.10));
-                            }
-                        });
-                });
-            });
-            ui.separator();
-            ui.vertical(|ui| {
-                ui.set_width(table_w);
+        panels_beside_table_ui(
+            ui,
+            [Sensor::Acc, Sensor::Gyro],
+            360.0,
+            0.35,
+            |ui, sensor, c, size| {
+                let dens: &PerVariant<[Density; 3]> = per_sensor(sensor, &e.densities.gyro, &e.densities.acc);
+                let unit = sensor.unit();
+                plot::static_plot(&format!("density-{}-{}", sensor.key(), AXES[c]))
+                    .width(size.x)
+                    .height(size.y)
+                    .x_axis_label(format!("error X − PGT [{unit}]"))
+                    .y_axis_label(format!("density [1/({unit})]"))
+                    .x_grid_spacer(plot::nice_grid_spacer)
+                    .y_grid_spacer(plot::nice_grid_spacer)
+                    .x_axis_formatter(plot::step_ticks)
+                    .y_axis_formatter(plot::step_ticks)
+                    .show(ui, |plot_ui| {
+                        plot_ui.vline(VLine::new("", 0.0).color(ui_zero_color(dark)).width(0.8).allow_hover(false));
+                        for &v in &shown {
+                            let Some(d) = dens.get(v) else { continue };
+                            let d = &d[c];
+                            let points: Vec<PlotPoint> = d.x.iter().zip(&d.pdf).map(|(&x, &y)| PlotPoint::new(x, y)).collect();
+                            // RAW, NN, PB, each narrower, PB dashed: NN shows around and through PB.
+                            plot_ui.line(plot::variant_line(v, points, dark).fill(0.0).fill_alpha(0.10));
+                        }
+                    });
+            },
+            |ui| {
                 for sensor in [Sensor::Acc, Sensor::Gyro] {
                     let stats = per_sensor(sensor, &e.signals.gyro, &e.signals.acc);
                     stats_table_ui(ui, sensor, stats, dark);
                     ui.add_space(12.0);
                 }
-            });
-        });
+            },
+        );
     }
 }
 

@@ -134,6 +134,38 @@ pub fn grid_cells_ui(ui: &mut Ui, rows: usize, cols: usize, reserve_h: f32, mut 
     }
 }
 
+/// Six panels, one per sensor (`rows`) and axis, each titled "<quantity> <axis>", with a table
+/// column on the right (`table_w` at most, or `table_frac` of the width): `cell(ui, sensor,
+/// axis, plot_size)` draws a panel's plot below its title, `table(ui)` the column.
+pub fn panels_beside_table_ui(
+    ui: &mut Ui,
+    rows: [Sensor; 2],
+    table_w: f32,
+    table_frac: f32,
+    mut cell: impl FnMut(&mut Ui, Sensor, usize, Vec2),
+    table: impl FnOnce(&mut Ui),
+) {
+    let table_w = table_w.min(ui.available_width() * table_frac);
+    ui.horizontal_top(|ui| {
+        let plots_w = ui.available_width() - table_w - 12.0;
+        let h = ui.available_height();
+        ui.vertical(|ui| {
+            ui.set_width(plots_w);
+            ui.set_height(h);
+            grid_cells_ui(ui, 2, 3, 4.0, |ui, r, c, size| {
+                let sensor = rows[r];
+                ui.label(RichText::new(format!("{} {}", sensor.quantity(), AXES[c])).strong());
+                cell(ui, sensor, c, Vec2::new(size.x, size.y - 22.0));
+            });
+        });
+        ui.separator();
+        ui.vertical(|ui| {
+            ui.set_width(table_w);
+            table(ui);
+        });
+    });
+}
+
 /// A number as the tables print it (four significant digits), `—` when absent.
 pub fn number(x: Option<f64>) -> String {
     x.map_or_else(|| "—".to_string(), driftlab_engine::report::format_number)

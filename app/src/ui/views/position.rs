@@ -296,13 +296,7 @@ pub fn combo_key_ui(ui: &mut Ui, e: &Evaluation, combos: &[(Variant, Variant)], 
     ui.horizontal_wrapped(|ui| {
         for &(acc, gyro) in combos {
             if e.position.rte.values.get(&combo_key(acc, gyro)).is_some_and(Option::is_some) {
-                plot::key_swatch_ui(
-                    ui,
-                    &plot::combo_label(acc, gyro),
-                    plot::combo_color(acc, gyro, dark),
-                    2.0,
-                    plot::combo_dashed(acc, gyro),
-                );
+                plot::combo_swatch_ui(ui, acc, gyro, dark);
             }
         }
     });

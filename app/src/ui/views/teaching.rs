@@ -374,8 +374,7 @@ impl TeachingView {
                     plot::key_swatch_ui(ui, "GT", plot::truth_color(dark), plot::TRUTH_WIDTH, false);
                     for &(acc, gyro) in &ctx.settings.combos {
                         if curves.position.contains_key(&(acc, gyro)) {
-                            let (color, dashed) = (plot::combo_color(acc, gyro, dark), plot::combo_dashed(acc, gyro));
-                            plot::key_swatch_ui(ui, &plot::combo_label(acc, gyro), color, 2.0, dashed);
+                            plot::combo_swatch_ui(ui, acc, gyro, dark);
                         }
                     }
                 });

@@ -183,13 +183,7 @@ impl TrajectoryView {
             plot::key_swatch_ui(ui, "GT (ground truth)", plot::truth_color(dark), plot::TRUTH_WIDTH, false);
             for &(acc, gyro) in &ctx.settings.combos {
                 if curves.position.contains_key(&(acc, gyro)) {
-                    plot::key_swatch_ui(
-                        ui,
-                        &plot::combo_label(acc, gyro),
-                        plot::combo_color(acc, gyro, dark),
-                        2.0,
-                        plot::combo_dashed(acc, gyro),
-                    );
+                    plot::combo_swatch_ui(ui, acc, gyro, dark);
                 }
             }
             plot::key_swatch_ui(ui, "body axes at the cursor", plot::cursor_color(), 2.5, false);
