@@ -10,7 +10,11 @@ LIBTORCH := .libtorch/torch/lib/libtorch_cpu.so
 RERUN := .tools/rerun/bin/rerun
 ALLANTOOLS_VERSION := 2024.6
 ALLANTOOLS := .tools/allantools/bin/python
-APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libvulkan1 libxkbcommon-x11-0 libgl1 xvfb xauth xdotool imagemagick chromium
+ROSBAGS_VERSION := 0.11.9
+ROSBAGS := .tools/rosbags/bin/python
+EVO_VERSION := 1.38.1
+EVO := .tools/evo/bin/evo_ape
+APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libvulkan1 libxkbcommon-x11-0 libgl1 xvfb xauth xdotool imagemagick chromium poppler-utils
 
 .PHONY: run test setup apt bench lint web serve-web clean-tools
 WEB_PORT ?= 8080
@@ -40,7 +44,7 @@ serve-web: web
 	@echo "driftlab in the browser: http://127.0.0.1:$(WEB_PORT)/"
 	$(PYTHON) -m http.server $(WEB_PORT) --bind 127.0.0.1 --directory web/dist
 
-setup: apt $(LIBTORCH) $(RERUN) $(ALLANTOOLS)
+setup: apt $(LIBTORCH) $(RERUN) $(ALLANTOOLS) $(ROSBAGS) $(EVO)
 
 ## System packages (software Vulkan for headless rendering, Xvfb for the window test, Chromium for the web test).
 apt:
@@ -67,6 +71,17 @@ $(RERUN):
 $(ALLANTOOLS):
 	@{ $(PYTHON) -m venv .tools/allantools && .tools/allantools/bin/pip install -q --retries 1 --timeout 20 allantools==$(ALLANTOOLS_VERSION); } || \
 	  { echo "could not install allantools (offline?): the Allan deviation's comparison with it is skipped"; rm -rf .tools/allantools; }
+
+## rosbags, the independent writer of the ROS 1 bags and ROS 2 MCAP files the readers are tested
+## on; offline, those tests are skipped with the reason.
+$(ROSBAGS):
+	@{ $(PYTHON) -m venv .tools/rosbags && .tools/rosbags/bin/pip install -q --retries 1 --timeout 20 rosbags==$(ROSBAGS_VERSION); } || \
+	  { echo "could not install rosbags (offline?): the ROS bag and MCAP tests are skipped"; rm -rf .tools/rosbags; }
+
+## evo, the trajectory tool the TUM export is checked against (its reader and evo_ape).
+$(EVO):
+	@{ $(PYTHON) -m venv .tools/evo && .tools/evo/bin/pip install -q --retries 1 --timeout 20 evo==$(EVO_VERSION); } || \
+	  { echo "could not install evo (offline?): the TUM export is checked by a strict parser only"; rm -rf .tools/evo; }
 
 clean-tools:
 	rm -rf .libtorch .tools

@@ -59,6 +59,7 @@ pub fn run(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize
             ms(t),
             peak
         );
+        crate::figures::bench(path)?;
     }
     println!("{:>10} {:>10} {:>12} {:>12} {:>14} {:>12}", "minutes", "samples", "generate ms", "evaluate ms", "µs per sample", "peak MiB");
     let mut length = minutes / 8.0;

@@ -40,6 +40,9 @@ enum Command {
     Open(OpenArgs),
     /// Draw one of the app's figures without a window (PNG), or write the numbers behind it (CSV).
     Export(crate::ui::export_cmd::ExportArgs),
+    /// The seed paper's figure set (its Figs. 3–10) with figures.tex, the tables as LaTeX, and the
+    /// reproduction report: the paper's Tables 3–6 and claims beside this run.
+    Figures(crate::figures::FiguresArgs),
     /// Write a Rerun recording (.rrd) for time scrubbing: signals, errors, drift and 3D trajectories.
     #[cfg(feature = "rerun")]
     Record(crate::record::RecordArgs),
@@ -50,12 +53,18 @@ enum Command {
 
 #[derive(clap::Args)]
 pub(crate) struct Sources {
-    /// A EuRoC sequence folder (holding mav0/), its .zip, or a folder of them.
+    /// A EuRoC sequence folder (holding mav0/), its .zip, a ROS 1 .bag or MCAP .mcap file, or a folder of them.
     #[arg(long)]
     pub(crate) dataset: Option<PathBuf>,
+    /// The IMU topic of a .bag or .mcap (sensor_msgs/Imu); by default the only one.
+    #[arg(long, value_name = "TOPIC")]
+    imu_topic: Option<String>,
+    /// The ground-truth topic of a .bag or .mcap (PoseStamped, TransformStamped or Odometry); by default the only one.
+    #[arg(long, value_name = "TOPIC")]
+    pose_topic: Option<String>,
     /// Keep only these sequences (repeatable).
     #[arg(long = "sequence")]
-    sequences: Vec<String>,
+    pub(crate) sequences: Vec<String>,
     /// Add the built-in synthetic flights (the default when no --dataset is given).
     #[arg(long)]
     pub(crate) synthetic: bool,
@@ -257,6 +266,7 @@ pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
         }
         Command::Open(args) => crate::ui::run_native(args.paths),
         Command::Export(args) => crate::ui::export_cmd::run(&args),
+        Command::Figures(args) => crate::figures::run(args),
         #[cfg(feature = "rerun")]
         Command::Record(args) => crate::record::main(&args),
         #[cfg(feature = "torch")]
@@ -293,7 +303,12 @@ fn bench_calib(_: &BenchArgs) -> Result<()> {
 pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
     let mut sequences = Vec::new();
     if let Some(path) = &sources.dataset {
-        let options = LoadOptions { prefer_poses: sources.prefer_poses, ..LoadOptions::default() };
+        let options = LoadOptions {
+            prefer_poses: sources.prefer_poses,
+            imu_topic: sources.imu_topic.clone(),
+            pose_topic: sources.pose_topic.clone(),
+            ..LoadOptions::default()
+        };
         let loaded = dataset::load(path, &options, &Bar::new("loading")).with_context(|| format!("loading {}", path.display()))?;
         for (what, why) in &loaded.failed {
             eprintln!("skipped {what}: {why}");

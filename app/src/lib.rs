@@ -5,6 +5,8 @@
 pub mod bench;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod cli;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod figures;
 #[cfg(feature = "rerun")]
 pub mod record;
 #[cfg(feature = "rerun")]

@@ -200,3 +200,124 @@ fn allan_writes_curves_fits_kalibr_yaml_and_csv() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `export --format tum`: gt.tum and every combination into a folder, each with driftlab's ATE,
+/// and the `evo_ape` command whose RMSE is that ATE (checked where `make setup` installed evo);
+/// a file that cannot be written is named. On V1_01_easy where present, else a synthetic flight.
+#[test]
+fn export_tum_trajectories_whose_evo_ape_rmse_is_the_ate() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = tmp.path().join("traj");
+    let path = |p: &std::path::Path| p.to_str().expect("utf-8").to_string();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let v1 = std::env::var_os("DRIFTLAB_EUROC").map_or_else(|| root.join("../shared/euroc"), std::path::PathBuf::from).join("V1_01_easy");
+    let mut args =
+        vec!["export".to_string(), "--figure".into(), "trajectory".into(), "--format".into(), "tum".into(), "--out".into(), path(&dir)];
+    if v1.is_dir() {
+        args.extend(["--dataset".into(), path(&v1)]);
+    } else {
+        println!("skipped: V1_01_easy not found at {} (set DRIFTLAB_EUROC); the synthetic flights instead", v1.display());
+        args.extend(["--sequence".into(), "synthetic_01".into()]);
+    }
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = driftlab(&argv);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+
+    // `<file>  ATE <m> m` for every combination.
+    let ates: Vec<(String, f64)> = stdout
+        .lines()
+        .filter_map(|l| {
+            let (file, rest) = l.split_once("  ATE ")?;
+            Some((file.to_string(), rest.strip_suffix(" m")?.parse().ok()?))
+        })
+        .collect();
+    let expected = if cfg!(feature = "torch") { 16 } else { 9 };
+    assert_eq!(ates.len(), expected, "{stdout}");
+    let rows = |file: &std::path::Path| std::fs::read_to_string(file).expect("written").lines().filter(|l| !l.starts_with('#')).count();
+    let n = rows(&dir.join("gt.tum"));
+    assert!(n > 1000, "{n} poses");
+    for (file, ate) in &ates {
+        assert!(ate.is_finite() && *ate > 0.0, "{file}: {ate}");
+        assert_eq!(rows(std::path::Path::new(file)), n, "{file}: one pose per IMU sample, like gt.tum");
+    }
+    let names: Vec<String> =
+        std::fs::read_dir(&dir).expect("folder").map(|e| e.expect("entry").file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names.len(), 1 + expected, "{names:?}");
+    assert!(names.iter().any(|n| n == "acc-RAW_gyro-RAW.tum") && names.iter().any(|n| n == "acc-PGT_gyro-PB.tum"), "{names:?}");
+
+    // The printed command, no alignment; run it where evo is installed.
+    let command = stdout.lines().find_map(|l| l.trim().strip_prefix("evo_ape tum ")).unwrap_or_else(|| panic!("{stdout}"));
+    assert!(command.split(' ').all(|a| a != "-a" && a != "--align" && a != "--align_origin"), "{command}");
+    let evo_ape = root.join(".tools/evo/bin/evo_ape");
+    if evo_ape.is_file() {
+        let words: Vec<&str> = command.split(' ').collect();
+        let raw = ates.iter().find(|(f, _)| f.ends_with("acc-RAW_gyro-RAW.tum")).expect("RAW/RAW");
+        // The printed estimate (NN/NN where NN exists), then RAW/RAW in its place.
+        for est in [words[1].to_string(), raw.0.clone()] {
+            let ate = ates.iter().find(|(f, _)| *f == est).map(|(_, a)| *a).unwrap_or_else(|| panic!("{est} in {stdout}"));
+            let zip_path = tmp.path().join("ape.zip");
+            let _ = std::fs::remove_file(&zip_path);
+            let out = Command::new(&evo_ape)
+                .arg("tum")
+                .arg(words[0])
+                .arg(&est)
+                .args(&words[2..])
+                .args(["--no_warnings", "--save_results", &path(&zip_path)])
+                .output()
+                .expect("evo_ape runs");
+            assert!(out.status.success(), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+            let mut archive = zip::ZipArchive::new(std::fs::File::open(&zip_path).expect("results")).expect("zip");
+            let stats: serde_json::Value = serde_json::from_reader(archive.by_name("stats.json").expect("stats.json")).expect("JSON");
+            let rmse = stats["rmse"].as_f64().expect("rmse");
+            println!("{est}: evo_ape RMSE {rmse} m, driftlab ATE {ate} m");
+            assert!((rmse - ate).abs() <= 1e-9 * ate, "{est}: evo {rmse} vs driftlab {ate}");
+        }
+    } else {
+        println!("skipped: {} is absent (`make setup` installs evo); the files were checked without it", evo_ape.display());
+    }
+
+    // A file that cannot be written (a folder in its place) is named.
+    std::fs::remove_file(dir.join("gt.tum")).expect("rm");
+    std::fs::create_dir_all(dir.join("gt.tum/blocked")).expect("mkdir");
+    let out = driftlab(&argv);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("gt.tum") && !err.contains("panicked"), "{err}");
+}
+
+/// `eval --dataset X.bag`: a bag with two IMU topics is refused with the topics listed (types,
+/// counts) and the flag to choose; `--imu-topic` resolves it. The bag is written by rosbags
+/// (`engine/tests/ros_bags.py cli`) from V1_02_medium; skipped where either is absent.
+#[test]
+fn eval_reads_a_ros_bag_and_asks_for_a_topic_when_ambiguous() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let euroc = std::env::var_os("DRIFTLAB_EUROC").map_or_else(|| root.join("../shared/euroc"), std::path::PathBuf::from);
+    let python = root.join(".tools/rosbags/bin/python");
+    if !python.is_file() || !euroc.join("V1_02_medium").is_dir() {
+        println!("skipped: needs rosbags (`make setup`) and EuRoC V1_02_medium (set DRIFTLAB_EUROC)");
+        return;
+    }
+    let tmp = tempfile::tempdir().expect("tmp");
+    let status =
+        Command::new(&python).arg(root.join("engine/tests/ros_bags.py")).arg(&euroc).arg(tmp.path()).arg("cli").status().expect("runs");
+    assert!(status.success(), "ros_bags.py cli");
+    let bag = tmp.path().join("cli/ambiguous.bag");
+    let bag = bag.to_str().expect("utf-8");
+    let out = driftlab(&["eval", "--dataset", bag]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("2 topics could be the IMU (/imu0, /imu1): choose one with --imu-topic"), "{err}");
+    assert!(err.contains("/imu1 (sensor_msgs/Imu, 200") && err.contains("/pose (geometry_msgs/PoseStamped,"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let json = tmp.path().join("report.json");
+    let out = driftlab(&["eval", "--dataset", bag, "--imu-topic", "/imu0", "--no-calib", "--json", json.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("stamps: header.stamp of /imu0 (not the bag's receive time)"), "{err}");
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).expect("report")).expect("json");
+    let seq = &report["sequences"][0];
+    assert_eq!(seq["name"], "ambiguous");
+    assert!(seq["imu_samples"].as_u64().is_some_and(|n| n > 500), "{}", seq["imu_samples"]);
+    assert!(seq["velocity"]["ave"]["raw"].as_f64().is_some_and(f64::is_finite), "{}", seq["velocity"]);
+}

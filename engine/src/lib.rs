@@ -13,6 +13,7 @@ pub mod error;
 pub mod kinematics;
 pub mod metrics;
 pub mod outliers;
+pub mod paper;
 pub mod progress;
 pub mod provenance;
 #[cfg(feature = "rerun")]

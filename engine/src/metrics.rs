@@ -17,6 +17,12 @@ pub const WINDOWS_S: [u32; 7] = [1, 10, 20, 30, 40, 50, 60];
 /// Span of ATE from the start of the sequence, s.
 pub const ATE_SPAN_S: f64 = 60.0;
 
+/// The samples ATE is computed over: those at most [`ATE_SPAN_S`] from the first (at least one;
+/// the nanosecond's slack keeps a sample at exactly 60 s in despite rounding of `time_s`).
+pub fn ate_samples(time_s: &[f64]) -> usize {
+    time_s.partition_point(|&t| t <= ATE_SPAN_S + 1e-9).max(1)
+}
+
 /// Per-axis mean and variance of `X − PGT` (the mean is the bias: measured − true).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SignalStats {

@@ -181,6 +181,8 @@ impl Prepared {
             missing.insert((sensor, Variant::Nn), NO_CALIBRATOR.to_string());
             if aligned.ground_truth_kind == GroundTruthKind::PoseOnly {
                 missing.insert((sensor, Variant::Pb), "pose-only ground truth has no provided biases".to_string());
+            } else if aligned.gyro_bias.is_none() || aligned.acc_bias.is_none() {
+                missing.insert((sensor, Variant::Pb), "the ground truth has no provided biases (odometry carries none)".to_string());
             }
         }
         Prepared { aligned, gyro, acc, missing, nn_networks: BTreeMap::new() }

@@ -23,8 +23,67 @@ fn euroc_like() -> impl Strategy<Value = String> {
     prop::collection::vec(row, 0..40).prop_map(|rows| rows.join("\n"))
 }
 
+/// A file's name and bytes.
+type Named = (String, Vec<u8>);
+
+/// Small valid recordings in every format and compression (`ros_bags.py tiny`, written by
+/// rosbags), or `None`, said once, where the writer or the EuRoC data is absent.
+fn recordings() -> Option<&'static [Named]> {
+    static SEEDS: std::sync::OnceLock<Option<Vec<Named>>> = std::sync::OnceLock::new();
+    SEEDS
+        .get_or_init(|| {
+            let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+            let euroc = std::env::var_os("DRIFTLAB_EUROC").map_or_else(|| root.join("../shared/euroc"), std::path::PathBuf::from);
+            let python = root.join(".tools/rosbags/bin/python");
+            if !python.is_file() || !euroc.join("V1_02_medium").is_dir() {
+                println!("skipped: the bag and MCAP readers' property test needs rosbags (`make setup`) and EuRoC V1_02_medium");
+                return None;
+            }
+            let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz_recordings");
+            let ok = std::process::Command::new(&python)
+                .arg(root.join("engine/tests/ros_bags.py"))
+                .arg(&euroc)
+                .arg(&out)
+                .arg("tiny")
+                .status()
+                .is_ok_and(|s| s.success());
+            assert!(ok, "ros_bags.py tiny failed");
+            let mut seeds: Vec<Named> = std::fs::read_dir(out.join("tiny"))
+                .expect("written")
+                .map(|e| e.expect("entry").path())
+                .map(|p| (p.file_name().expect("name").to_string_lossy().into_owned(), std::fs::read(&p).expect("read")))
+                .collect();
+            seeds.sort();
+            assert_eq!(seeds.len(), 6, "{:?}", seeds.iter().map(|s| &s.0).collect::<Vec<_>>());
+            Some(seeds)
+        })
+        .as_deref()
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(400))]
+
+    #[test]
+    fn bag_and_mcap_readers_never_panic(which in 0usize..6, cut in 0.0f64..1.1, flips in prop::collection::vec((0.0f64..1.0, any::<u8>()), 0..8)) {
+        let Some(seeds) = recordings() else { return Ok(()) };
+        let (name, valid) = &seeds[which];
+        let mut bytes = valid.clone();
+        for (at, b) in flips {
+            let i = ((at * bytes.len() as f64) as usize).min(bytes.len() - 1);
+            bytes[i] ^= b;
+        }
+        bytes.truncate(((cut * valid.len() as f64) as usize).min(valid.len()));
+        let tmp = tempfile::tempdir().expect("tmp");
+        let path = tmp.path().join(name);
+        std::fs::write(&path, &bytes).expect("write");
+        let _ = dataset::load(&path, &LoadOptions::default(), &driftlab_engine::progress::Silent);
+        let topics = LoadOptions { imu_topic: Some("/imu0".into()), pose_topic: Some("/pose".into()), ..LoadOptions::default() };
+        let _ = dataset::load(&path, &topics, &driftlab_engine::progress::Silent);
+        // MCAP from memory, as the app's file picker hands it over.
+        if name.ends_with(".mcap") {
+            let _ = dataset::load_zip_bytes(name, bytes, &topics);
+        }
+    }
 
     #[test]
     fn table_parser_never_panics_on_bytes(bytes in prop::collection::vec(any::<u8>(), 0..2000)) {

@@ -263,7 +263,7 @@ fn the_allan_view_draws_raw_nn_and_pb_and_exports_without_controls() {
     h.state_mut().wait_idle(Duration::from_secs(600));
     h.run_steps(4);
     let id = h.state().workspace.entries[0].id;
-    let report = h.state().views.allan.cache.cached(id, AllanSignal::Error).expect("computed on the worker, kept by sequence");
+    let report = h.state().views.allan().cache.cached(id, AllanSignal::Error).expect("computed on the worker, kept by sequence");
     for v in Variant::MEASURED {
         for curves in [&report.gyro, &report.acc] {
             let c = curves.get(v).unwrap_or_else(|| panic!("{v:?} has an Allan deviation"));

@@ -12,16 +12,8 @@ use super::cursor::{TimeCursor, SPEEDS};
 use super::jobs::Job;
 use super::plot::variant_color;
 use super::state::{Settings, ViewKind};
-use super::views::allan::AllanView;
-use super::views::biases::BiasesView;
 use super::views::calibrators::CalibratorsView;
-use super::views::density::DensityView;
-use super::views::drift::DriftView;
-use super::views::position::PositionView;
-use super::views::signals::SignalsView;
-use super::views::tables::TablesView;
 use super::views::teaching::{TeachingView, TEACHING_NAME};
-use super::views::trajectory::TrajectoryView;
 use super::views::ViewCtx;
 use super::workspace::{Opened, Opening, Source, Workspace};
 use super::{export, inbox, rerun_hook};
@@ -43,62 +35,8 @@ pub const HELP: &[(&str, &str)] = &[
 /// Key of the settings in eframe's storage.
 pub const SETTINGS_KEY: &str = "driftlab-settings";
 
-/// One instance of every view (each keeps its caches and camera).
-#[derive(Default)]
-pub struct Views {
-    /// Signals.
-    pub signals: SignalsView,
-    /// Error density.
-    pub density: DensityView,
-    /// Noise (Allan), with the Allan reports computed so far.
-    pub allan: AllanView,
-    /// Velocity and orientation drift.
-    pub drift: DriftView,
-    /// Position.
-    pub position: PositionView,
-    /// 3D trajectory.
-    pub trajectory: TrajectoryView,
-    /// Sequences and biases.
-    pub biases: BiasesView,
-    /// Tables.
-    pub tables: TablesView,
-}
-
-impl Views {
-    /// Draws figure `kind` of sequence `selected` (the time-free panels are drawn by the app);
-    /// `export`: the figure alone, for a PNG (no controls, no hints).
-    #[allow(clippy::too_many_arguments)]
-    pub fn figure_ui(
-        &mut self,
-        kind: ViewKind,
-        ui: &mut Ui,
-        ws: &Workspace,
-        selected: &mut usize,
-        settings: &mut Settings,
-        cursor: &mut TimeCursor,
-        export: bool,
-    ) {
-        if kind == ViewKind::Tables {
-            self.tables.ui(ui, ws);
-            return;
-        }
-        let Some(data) = ws.entries.get(*selected).cloned() else {
-            ui.label("No sequence loaded.");
-            return;
-        };
-        let mut ctx = ViewCtx { data: &data, selected, workspace: ws, settings, cursor, export };
-        match kind {
-            ViewKind::Signals => self.signals.ui(ui, &mut ctx),
-            ViewKind::Density => self.density.ui(ui, &mut ctx),
-            ViewKind::Allan => self.allan.ui(ui, &mut ctx),
-            ViewKind::Drift => self.drift.ui(ui, &mut ctx),
-            ViewKind::Position => self.position.ui(ui, &mut ctx),
-            ViewKind::Trajectory => self.trajectory.ui(ui, &mut ctx),
-            ViewKind::Biases => self.biases.ui(ui, &mut ctx),
-            ViewKind::Tables | ViewKind::Calibrators | ViewKind::Teaching => {}
-        }
-    }
-}
+/// One view of every figure (the registry's), and Tables.
+pub use super::views::Views;
 
 /// A message to the user: an error (file, line, reason), a warning or a notice.
 #[derive(Debug, Clone, PartialEq)]
@@ -138,6 +76,8 @@ pub struct DriftlabApp {
     pub teaching: TeachingView,
     /// The calibrators behind NN.
     pub backend: Arc<dyn CalibratorBackend>,
+    /// How paths are read (a bag's topics, pose-only ground truth).
+    pub load_options: driftlab_engine::dataset::LoadOptions,
     /// Messages shown in the message bar, newest last.
     pub messages: Vec<Message>,
     /// Loading or evaluation in progress.
@@ -174,8 +114,8 @@ pub struct DriftlabApp {
 pub struct PendingSave {
     /// The figure.
     pub figure: ViewKind,
-    /// PNG (the figure) or CSV (its numbers).
-    pub png: bool,
+    /// The figure as PNG, SVG or PDF; `None`: the numbers behind it, as CSV.
+    pub format: Option<export::FigureFormat>,
     /// Where it would be written.
     pub path: PathBuf,
 }
@@ -202,6 +142,7 @@ impl DriftlabApp {
             calibrators: CalibratorsView::default(),
             teaching: TeachingView::default(),
             backend: default_backend(),
+            load_options: Default::default(),
             messages: Vec::new(),
             job: None,
             rerun_job: None,
@@ -252,7 +193,7 @@ impl DriftlabApp {
         if let Some(job) = &self.job {
             job.cancel();
         }
-        self.job = Some(Opening::start(&title, self.repaint.clone(), sources, self.backend.clone()));
+        self.job = Some(Opening::start(&title, self.repaint.clone(), sources, self.load_options.clone(), self.backend.clone()));
     }
 
     /// Generates and evaluates the built-in default: five synthetic flights.
@@ -294,7 +235,7 @@ impl DriftlabApp {
             || self.teaching.busy()
             || self.calibrators.busy()
             || self.rerun_job.is_some()
-            || self.views.allan.cache.busy()
+            || self.views.busy()
             || self.teaching.allan.busy()
     }
 
@@ -345,7 +286,7 @@ impl DriftlabApp {
         if let Some(opened) = self.teaching.wait(timeout) {
             self.absorb(opened, true);
         }
-        self.views.allan.cache.wait(timeout);
+        self.views.wait(timeout);
         self.teaching.allan.wait(timeout);
     }
 
@@ -561,20 +502,61 @@ impl DriftlabApp {
 
     fn export_menu_ui(&mut self, ui: &mut Ui) {
         let figure = self.settings.view;
+        let name = self.selected_name().unwrap_or("figure").to_string();
         // The browser captures the figure as drawn; only the offscreen renderer takes a size.
         #[cfg(target_arch = "wasm32")]
-        ui.label(RichText::new("PNG: the figure as on screen (the desktop app renders any size)").weak());
+        {
+            ui.label(RichText::new("PNG: the figure as on screen (the desktop app renders any size, and SVG and PDF)").weak());
+            if ui.button(format!("{} as PNG…", figure.title())).clicked() {
+                ui.close();
+                self.export_png(figure, &name);
+            }
+        }
         #[cfg(not(target_arch = "wasm32"))]
-        ui.horizontal(|ui| {
-            let size_label = ui.label("PNG size");
-            ui.add(egui::DragValue::new(&mut self.settings.export_size[0]).range(320..=8000).suffix(" px")).labelled_by(size_label.id);
-            ui.label("×");
-            ui.add(egui::DragValue::new(&mut self.settings.export_size[1]).range(240..=8000).suffix(" px")).labelled_by(size_label.id);
-        });
-        let name = self.selected_name().unwrap_or("figure").to_string();
-        if ui.button(format!("{} as PNG…", figure.title())).clicked() {
-            ui.close();
-            self.export_png(figure, &name);
+        {
+            use super::state::ExportPreset;
+            let choice = &mut self.settings.export;
+            ui.horizontal(|ui| {
+                let l = ui.label("format");
+                for f in export::FigureFormat::ALL {
+                    ui.selectable_value(&mut choice.format, f, f.name()).labelled_by(l.id);
+                }
+            });
+            ui.horizontal(|ui| {
+                let l = ui.label("size");
+                for p in ExportPreset::ALL {
+                    let text = match p {
+                        ExportPreset::Screen => "screen".to_string(),
+                        _ => {
+                            let s = preset_size(p, self.settings.export_size);
+                            format!("{} {:.0} mm, {:.0} pt", p.key(), s.width_mm, s.font_pt)
+                        }
+                    };
+                    ui.selectable_value(&mut choice.preset, p, text).labelled_by(l.id).on_hover_text(match p {
+                        ExportPreset::Screen => "laid out as on screen at the pixel size below",
+                        ExportPreset::Column => "one IEEE column: 88 × 66 mm, 8 pt text",
+                        ExportPreset::Page => "the page's width: 181 × 100 mm, 8 pt text",
+                        ExportPreset::Slide => "a 16:9 slide: 254 × 142.9 mm, 14 pt text",
+                    });
+                }
+            });
+            if choice.preset == ExportPreset::Screen {
+                ui.horizontal(|ui| {
+                    let size_label = ui.label("PNG size");
+                    ui.add(egui::DragValue::new(&mut self.settings.export_size[0]).range(320..=8000).suffix(" px"))
+                        .labelled_by(size_label.id);
+                    ui.label("×");
+                    ui.add(egui::DragValue::new(&mut self.settings.export_size[1]).range(240..=8000).suffix(" px"))
+                        .labelled_by(size_label.id);
+                });
+            } else if choice.format == export::FigureFormat::Png {
+                ui.label(RichText::new("PNG at 300 dpi").weak());
+            }
+            let format = self.settings.export.format;
+            if ui.button(format!("{} as {}…", figure.title(), format.name())).clicked() {
+                ui.close();
+                self.export_native(figure, &name, Some(format));
+            }
         }
         if ui.button("Numbers behind it as CSV…").clicked() {
             ui.close();
@@ -590,22 +572,22 @@ impl DriftlabApp {
                 #[cfg(not(target_arch = "wasm32"))]
                 {
                     let _ = csv;
-                    self.export_native(figure, &name, false);
+                    self.export_native(figure, &name, None);
                 }
             }
         }
     }
 
-    /// Asks where to save `figure` (PNG or CSV) and writes it. When the dialog gives no file,
-    /// says so, and offers to write it into the fallback folder: a desktop without a
-    /// file-dialog service (no xdg-desktop-portal) gives no file without showing anything.
+    /// Asks where to save `figure` (`format`, or CSV when `None`) and writes it. When the
+    /// dialog gives no file, says so, and offers to write it into the fallback folder: a desktop
+    /// without a file-dialog service (no xdg-desktop-portal) gives no file without showing anything.
     #[cfg(not(target_arch = "wasm32"))]
-    fn export_native(&mut self, figure: ViewKind, name: &str, png: bool) {
-        let ext = if png { "png" } else { "csv" };
+    fn export_native(&mut self, figure: ViewKind, name: &str, format: Option<export::FigureFormat>) {
+        let ext = format.map_or("csv", |f| f.extension());
         let file = format!("{name}_{}.{ext}", figure.key());
-        let title = if png { "Save PNG" } else { "Save CSV" };
-        match (self.save_dialog)(title, &file, ext) {
-            Some(path) => self.write_export(figure, png, &path),
+        let title = format!("Save {}", format.map_or("CSV", |f| f.name()));
+        match (self.save_dialog)(&title, &file, ext) {
+            Some(path) => self.write_export(figure, format, &path),
             None => {
                 let dir = self.fallback_dir.clone().or_else(|| std::env::current_dir().ok()).unwrap_or_default();
                 let path = dir.join(&file);
@@ -616,29 +598,26 @@ impl DriftlabApp {
                         path.display()
                     ),
                 });
-                self.pending_save = Some(PendingSave { figure, png, path });
+                self.pending_save = Some(PendingSave { figure, format, path });
             }
         }
     }
 
-    /// Writes `figure` (PNG or CSV) of the selected sequence to `path` and says so.
+    /// Writes `figure` of the selected sequence to `path` (as `format` at the chosen size, or
+    /// its numbers as CSV when `None`) and says so.
     #[cfg(not(target_arch = "wasm32"))]
-    pub fn write_export(&mut self, figure: ViewKind, png: bool, path: &std::path::Path) {
-        let result = if png {
-            export::render_figure(figure, &self.workspace, self.selected, &self.settings, self.cursor.t_s, self.settings.export_size)
-                .and_then(|img| export::save_png(&img, path))
-        } else {
-            match export::figure_csv_with(figure, &self.workspace, self.selected, &self.settings) {
+    pub fn write_export(&mut self, figure: ViewKind, format: Option<export::FigureFormat>, path: &std::path::Path) {
+        let result = match format {
+            Some(format) => {
+                let size = preset_size(self.settings.export.preset, self.settings.export_size);
+                export::write_figure(figure, &self.workspace, self.selected, &self.settings, self.cursor.t_s, &size, format, path)
+            }
+            None => match export::figure_csv_with(figure, &self.workspace, self.selected, &self.settings) {
                 Some(csv) => driftlab_engine::report::write_atomic(path, csv.as_bytes()).map_err(anyhow::Error::from),
                 None => Err(anyhow::anyhow!("{} has no numbers to export", figure.title())),
-            }
+            },
         };
         self.report_write(path, result);
-    }
-
-    #[cfg(not(target_arch = "wasm32"))]
-    fn export_png(&mut self, figure: ViewKind, name: &str) {
-        self.export_native(figure, name, true);
     }
 
     /// In the browser: shows `figure`, then captures it from the screen (at the screen's size:
@@ -847,7 +826,7 @@ impl DriftlabApp {
             if let Some(p) = self.pending_save.clone() {
                 if ui.button(format!("Save to {}", p.path.display())).clicked() {
                     self.pending_save = None;
-                    self.write_export(p.figure, p.png, &p.path);
+                    self.write_export(p.figure, p.format, &p.path);
                 }
                 if ui.small_button("Dismiss").clicked() {
                     self.pending_save = None;
@@ -888,6 +867,7 @@ impl DriftlabApp {
                             settings: &mut self.settings,
                             cursor: &mut self.cursor,
                             export: false,
+                            print: false,
                         };
                         self.teaching.ui(ui, Some(&mut ctx));
                     }
@@ -913,6 +893,18 @@ impl DriftlabApp {
                 self.views.figure_ui(view, ui, &self.workspace, &mut self.selected, &mut self.settings, &mut self.cursor, false);
             }
         }
+    }
+}
+
+/// The size of the Export menu's `preset` (the screen's: `pixels`).
+#[cfg(not(target_arch = "wasm32"))]
+fn preset_size(preset: super::state::ExportPreset, pixels: [u32; 2]) -> export::FigureSize {
+    use super::state::ExportPreset;
+    match preset {
+        ExportPreset::Screen => export::FigureSize::from_pixels(pixels),
+        ExportPreset::Column => export::FigureSize::COLUMN,
+        ExportPreset::Page => export::FigureSize::PAGE,
+        ExportPreset::Slide => export::FigureSize::SLIDE,
     }
 }
 

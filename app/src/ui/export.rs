@@ -1,6 +1,7 @@
-//! Export: figures to PNG at a chosen size, rendered offscreen by the same code that draws the
-//! window (egui_kittest's wgpu renderer, which also runs on a software Vulkan driver), the numbers
-//! behind each figure to CSV, and every table to CSV, Markdown and LaTeX.
+//! Export: figures to PNG, SVG and PDF at a pixel size or a size for print, drawn offscreen by
+//! the same view code as the window (PNG: egui_kittest's wgpu renderer, which also runs on a
+//! software Vulkan driver; SVG and PDF: the frame's shapes through [`super::vector`]), the
+//! numbers behind each figure to CSV, and every table to CSV, Markdown and LaTeX.
 
 use std::path::{Path, PathBuf};
 
@@ -8,8 +9,136 @@ use anyhow::{Context, Result};
 use driftlab_engine::report::{write_atomic, Table};
 
 use super::state::{Settings, ViewKind};
-use super::views;
 use super::workspace::Workspace;
+
+/// A figure file's format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FigureFormat {
+    /// A raster image (the wgpu renderer's pixels).
+    Png,
+    /// Vector: text as text, lines as paths, cells as rectangles.
+    Svg,
+    /// Vector, the fonts embedded (from the SVG).
+    Pdf,
+}
+
+impl FigureFormat {
+    /// All three, as the Export menu lists them.
+    pub const ALL: [FigureFormat; 3] = [FigureFormat::Png, FigureFormat::Svg, FigureFormat::Pdf];
+    /// The format of a file named `path` (by its extension, any case).
+    pub fn from_path(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?;
+        Self::ALL.into_iter().find(|f| f.extension().eq_ignore_ascii_case(ext))
+    }
+    /// File extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            FigureFormat::Png => "png",
+            FigureFormat::Svg => "svg",
+            FigureFormat::Pdf => "pdf",
+        }
+    }
+    /// Button text.
+    pub fn name(self) -> &'static str {
+        match self {
+            FigureFormat::Png => "PNG",
+            FigureFormat::Svg => "SVG",
+            FigureFormat::Pdf => "PDF",
+        }
+    }
+}
+
+/// Millimetres per typographic point (1/72 inch).
+const MM_PER_PT: f32 = 25.4 / 72.0;
+
+/// egui's body text size, points: the size every figure's layout is designed around.
+pub const DESIGN_BODY_PT: f32 = 12.5;
+
+/// A figure's size on paper and the size of its text.
+///
+/// The view is laid out on a canvas of `width / k` × `height / k` egui points with
+/// `k = font_pt / 12.5` (egui's body size), and each egui point is printed as `k` typographic
+/// points: body text comes out at `font_pt`, and every line width, spacing and hand-set font
+/// size of the figure scales with it, whatever the screen's zoom. A PNG renders that layout at
+/// `dpi`; an SVG or PDF is `width_mm` × `height_mm`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FigureSize {
+    /// Width on paper, millimetres.
+    pub width_mm: f32,
+    /// Height on paper, millimetres.
+    pub height_mm: f32,
+    /// Body text, typographic points (small text is 0.85 of it, headings 1.2).
+    pub font_pt: f32,
+    /// Pixels per inch of a PNG.
+    pub dpi: f32,
+}
+
+impl FigureSize {
+    /// One IEEE column: 88 mm × 66 mm, 8 pt text.
+    pub const COLUMN: FigureSize = FigureSize { width_mm: 88.0, height_mm: 66.0, font_pt: 8.0, dpi: 300.0 };
+    /// The page's width (IEEE's two columns): 181 mm × 100 mm, 8 pt text.
+    pub const PAGE: FigureSize = FigureSize { width_mm: 181.0, height_mm: 100.0, font_pt: 8.0, dpi: 300.0 };
+    /// A 16:9 slide (254 mm × 142.9 mm, the 10 in wide format), 14 pt text.
+    pub const SLIDE: FigureSize = FigureSize { width_mm: 254.0, height_mm: 142.875, font_pt: 14.0, dpi: 300.0 };
+    /// The names of the presets, for messages.
+    pub const PRESETS: [&'static str; 3] = ["column", "page", "slide"];
+
+    /// The preset named `name`: `column`, `page` or `slide`.
+    pub fn preset(name: &str) -> Option<FigureSize> {
+        match name.to_ascii_lowercase().as_str() {
+            "column" => Some(Self::COLUMN),
+            "page" => Some(Self::PAGE),
+            "slide" => Some(Self::SLIDE),
+            _ => None,
+        }
+    }
+    /// The screen's layout at `pixels` (one pixel per egui point, screen text): what the PNG
+    /// export draws without a preset.
+    pub fn from_pixels(pixels: [u32; 2]) -> FigureSize {
+        FigureSize { width_mm: pixels[0] as f32 * MM_PER_PT, height_mm: pixels[1] as f32 * MM_PER_PT, font_pt: DESIGN_BODY_PT, dpi: 72.0 }
+    }
+    /// Whether this is [`FigureSize::from_pixels`]' screen layout (egui's own text styles).
+    pub fn is_screen(&self) -> bool {
+        self.dpi == 72.0 && self.font_pt == DESIGN_BODY_PT
+    }
+    /// Typographic points per egui point.
+    pub fn pt_per_point(&self) -> f32 {
+        self.font_pt / DESIGN_BODY_PT
+    }
+    /// The canvas the view is laid out on, egui points.
+    pub fn canvas_points(&self) -> egui::Vec2 {
+        let k = self.pt_per_point();
+        // Whole points where they nearly are (a pixel size round-tripped through millimetres).
+        let snap = |x: f32| if (x - x.round()).abs() < 1e-3 { x.round() } else { x };
+        egui::Vec2::new(snap(self.width_mm / MM_PER_PT / k), snap(self.height_mm / MM_PER_PT / k))
+    }
+    /// Pixels per egui point of a PNG.
+    pub fn pixels_per_point(&self) -> f32 {
+        self.dpi / 72.0 * self.pt_per_point()
+    }
+    /// The PNG's size, pixels.
+    pub fn pixels(&self) -> [u32; 2] {
+        let px = |mm: f32| (mm / 25.4 * self.dpi).round().max(1.0) as u32;
+        [px(self.width_mm), px(self.height_mm)]
+    }
+    /// Whether the size is one the renderer can draw (positive, at most 16384 pixels a side,
+    /// text from 4 to 40 pt); otherwise why not.
+    pub fn check(&self) -> Result<()> {
+        let ok = |x: f32| x.is_finite() && x > 0.0;
+        if !(ok(self.width_mm) && ok(self.height_mm) && ok(self.dpi)) {
+            anyhow::bail!("the figure's width, height and dpi must be positive");
+        }
+        if !(4.0..=40.0).contains(&self.font_pt) {
+            anyhow::bail!("the font size must be between 4 and 40 pt (got {})", self.font_pt);
+        }
+        let [w, h] = self.pixels();
+        if w > 16384 || h > 16384 || w < 16 || h < 16 {
+            anyhow::bail!("{w} × {h} pixels is outside what the renderer draws (16 to 16384 a side): change the size or --dpi");
+        }
+        Ok(())
+    }
+}
 
 /// A text format of the report's tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -102,19 +231,16 @@ pub fn figure_csv(figure: ViewKind, ws: &Workspace, selected: usize) -> Option<S
     figure_csv_with(figure, ws, selected, &Settings::default())
 }
 
-/// The numbers behind `figure` for the selected sequence as drawn with `settings`, as CSV.
+/// The numbers behind `figure` for the selected sequence as drawn with `settings`, as CSV
+/// (Teaching's are the drift figure's, Tables' the biases').
 pub fn figure_csv_with(figure: ViewKind, ws: &Workspace, selected: usize, settings: &Settings) -> Option<String> {
-    let data = ws.entries.get(selected)?;
-    Some(match figure {
-        ViewKind::Signals => views::signals::csv(data),
-        ViewKind::Density => views::density::csv(data),
-        ViewKind::Allan => views::allan::figure_csv(data, settings.allan_signal),
-        ViewKind::Drift | ViewKind::Teaching => views::drift::csv(data),
-        ViewKind::Position => views::position::csv(data),
-        ViewKind::Trajectory => views::trajectory::csv(data),
-        ViewKind::Biases | ViewKind::Tables => views::biases::csv(ws),
-        ViewKind::Calibrators => return None,
-    })
+    let figure = match figure {
+        ViewKind::Teaching => ViewKind::Drift,
+        ViewKind::Tables => ViewKind::Biases,
+        other => other,
+    };
+    ws.entries.get(selected)?;
+    (figure.figure()?.csv)(ws, selected, settings)
 }
 
 /// A folder chosen in the native dialog (`None`: cancelled, or no dialog on this platform).
@@ -160,7 +286,11 @@ pub fn pick_folders(title: &str) -> Vec<PathBuf> {
 pub fn pick_zips() -> Vec<PathBuf> {
     #[cfg(not(target_arch = "wasm32"))]
     {
-        rfd::FileDialog::new().set_title("EuRoC .zip files").add_filter("EuRoC zip", &["zip"]).pick_files().unwrap_or_default()
+        rfd::FileDialog::new()
+            .set_title("EuRoC .zip, ROS .bag or .mcap files")
+            .add_filter("EuRoC zip, ROS bag, MCAP", &["zip", "bag", "mcap"])
+            .pick_files()
+            .unwrap_or_default()
     }
     #[cfg(target_arch = "wasm32")]
     {
@@ -182,7 +312,7 @@ pub fn save_file(title: &str, name: &str, extension: &str) -> Option<PathBuf> {
 }
 
 #[cfg(not(target_arch = "wasm32"))]
-pub use offscreen::{figure_harness, render_figure, save_png};
+pub use offscreen::{figure_harness, figure_harness_at, figure_svg, render_figure, render_figure_at, save_png, write_figure};
 
 #[cfg(not(target_arch = "wasm32"))]
 mod offscreen {
@@ -191,9 +321,10 @@ mod offscreen {
     use anyhow::{anyhow, Context, Result};
     use egui_kittest::Harness;
 
-    use crate::ui::app::Views;
+    use super::{FigureFormat, FigureSize};
     use crate::ui::cursor::TimeCursor;
     use crate::ui::state::{Settings, ViewKind};
+    use crate::ui::views::ViewCtx;
     use crate::ui::workspace::Workspace;
 
     /// Renders `figure` of sequence `selected` offscreen at `size` pixels (1 pixel per point)
@@ -207,7 +338,19 @@ mod offscreen {
         cursor_s: f64,
         size: [u32; 2],
     ) -> Result<image::RgbaImage> {
-        let mut harness = figure_harness(figure, ws, selected, settings, cursor_s, size)?;
+        render_figure_at(figure, ws, selected, settings, cursor_s, &FigureSize::from_pixels(size))
+    }
+
+    /// Renders `figure` at `size` (a print size: its layout, at its dpi).
+    pub fn render_figure_at(
+        figure: ViewKind,
+        ws: &Workspace,
+        selected: usize,
+        settings: &Settings,
+        cursor_s: f64,
+        size: &FigureSize,
+    ) -> Result<image::RgbaImage> {
+        let mut harness = figure_harness_at(figure, ws, selected, settings, cursor_s, size, true)?;
         harness.render().map_err(|e| anyhow!("rendering {} offscreen: {e}", figure.key()))
     }
 
@@ -221,30 +364,123 @@ mod offscreen {
         cursor_s: f64,
         size: [u32; 2],
     ) -> Result<Harness<'a>> {
-        if ws.entries.get(selected).is_none() {
-            return Err(anyhow!("no sequence to draw"));
-        }
+        figure_harness_at(figure, ws, selected, settings, cursor_s, &FigureSize::from_pixels(size), true)
+    }
+
+    /// `figure` drawn offscreen on `size`'s canvas, settled; `gpu`: with the wgpu renderer (for
+    /// pixels; the vector path needs only the shapes).
+    pub fn figure_harness_at<'a>(
+        figure: ViewKind,
+        ws: &'a Workspace,
+        selected: usize,
+        settings: &Settings,
+        cursor_s: f64,
+        size: &FigureSize,
+        gpu: bool,
+    ) -> Result<Harness<'a>> {
+        let def = figure.figure().with_context(|| format!("{} is not a figure", figure.key()))?;
+        let Some(data) = ws.entries.get(selected).cloned() else { return Err(anyhow!("no sequence to draw")) };
+        size.check()?;
         let mut settings = settings.clone();
         settings.view = figure;
-        let mut cursor = TimeCursor { t_s: cursor_s, duration_s: ws.entries[selected].duration_s(), ..TimeCursor::default() };
-        let mut views = Views::default();
+        let mut cursor = TimeCursor { t_s: cursor_s, duration_s: data.duration_s(), ..TimeCursor::default() };
+        let mut view = (def.new_view)();
         let mut selected = selected;
         let theme = if settings.dark { egui::Theme::Dark } else { egui::Theme::Light };
-        let mut harness = Harness::builder()
-            .with_size(egui::Vec2::new(size[0] as f32, size[1] as f32))
+        let print = !size.is_screen();
+        let builder = Harness::builder()
+            .with_size(size.canvas_points())
+            .with_pixels_per_point(size.pixels_per_point())
             .with_theme(theme)
             .with_accessibility_check(false)
-            .with_context_setup(crate::ui::fonts::install)
-            .wgpu()
-            .build_ui(move |ui| {
-                ui.ctx().set_theme(theme);
-                egui::CentralPanel::default().show(ui, |ui| {
-                    views.figure_ui(figure, ui, ws, &mut selected, &mut settings, &mut cursor, true);
-                });
+            .with_context_setup(move |ctx| {
+                crate::ui::fonts::install(ctx);
+                if print {
+                    print_style(ctx);
+                }
             });
+        let builder = if gpu { builder.wgpu() } else { builder };
+        let mut harness = builder.build_ui(move |ui| {
+            ui.ctx().set_theme(theme);
+            // On paper the page is the margin: a thin one, on white.
+            let frame = egui::Frame::central_panel(ui.style());
+            let frame = if print { frame.inner_margin(3.0) } else { frame };
+            egui::CentralPanel::default().frame(frame).show(ui, |ui| {
+                let mut ctx = ViewCtx {
+                    data: &data,
+                    selected: &mut selected,
+                    workspace: ws,
+                    settings: &mut settings,
+                    cursor: &mut cursor,
+                    export: true,
+                    print,
+                };
+                crate::ui::plot::with_print(print, || view.ui(ui, &mut ctx));
+            });
+        });
         // Layout settles over a couple of frames (text sizes, panel widths).
         harness.run_steps(4);
         Ok(harness)
+    }
+
+    /// Text styles for print, relative to the body size: small text no smaller than 0.85 of
+    /// it (egui's 0.72 is too small on paper), headings 1.2.
+    fn print_style(ctx: &egui::Context) {
+        use egui::{FontFamily, FontId, TextStyle};
+        let body = super::DESIGN_BODY_PT;
+        ctx.all_styles_mut(|style| {
+            style.text_styles = [
+                (TextStyle::Small, FontId::new(0.85 * body, FontFamily::Proportional)),
+                (TextStyle::Body, FontId::new(body, FontFamily::Proportional)),
+                (TextStyle::Button, FontId::new(body, FontFamily::Proportional)),
+                (TextStyle::Monospace, FontId::new(body, FontFamily::Monospace)),
+                (TextStyle::Heading, FontId::new(1.2 * body, FontFamily::Proportional)),
+            ]
+            .into();
+        });
+        ctx.style_mut_of(egui::Theme::Light, |style| style.visuals.panel_fill = egui::Color32::WHITE);
+    }
+
+    /// The SVG of `figure` at `size` (the frame's shapes, as the window draws them).
+    pub fn figure_svg(
+        figure: ViewKind,
+        ws: &Workspace,
+        selected: usize,
+        settings: &Settings,
+        cursor_s: f64,
+        size: &FigureSize,
+    ) -> Result<String> {
+        let harness = figure_harness_at(figure, ws, selected, settings, cursor_s, size, false)?;
+        let (svg, _) = crate::ui::vector::svg_from_shapes(&harness.output().shapes, size.canvas_points(), size.width_mm, size.height_mm);
+        Ok(svg)
+    }
+
+    /// Draws `figure` of sequence `selected` with `settings` (and the cursor at `cursor_s`) at
+    /// `size` and writes it to `path` (atomically) in `format`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn write_figure(
+        figure: ViewKind,
+        ws: &Workspace,
+        selected: usize,
+        settings: &Settings,
+        cursor_s: f64,
+        size: &FigureSize,
+        format: FigureFormat,
+        path: &Path,
+    ) -> Result<()> {
+        let bytes = match format {
+            FigureFormat::Png => {
+                let image = render_figure_at(figure, ws, selected, settings, cursor_s, size)?;
+                return save_png(&image, path);
+            }
+            FigureFormat::Svg => figure_svg(figure, ws, selected, settings, cursor_s, size)?.into_bytes(),
+            FigureFormat::Pdf => {
+                let svg = figure_svg(figure, ws, selected, settings, cursor_s, size)?;
+                crate::ui::vector::pdf_from_svg(&svg).with_context(|| format!("writing {}", path.display()))?
+            }
+        };
+        super::create_parent(path)?;
+        driftlab_engine::report::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
     }
 
     /// Writes `image` as a PNG to `path` (atomically).

@@ -1,5 +1,5 @@
-//! `driftlab export`: the app's figures without a window, rendered offscreen by the same view code
-//! (PNG), or the numbers behind them (CSV).
+//! `driftlab export`: the app's figures without a window, drawn offscreen by the same view code
+//! (PNG, SVG, PDF; at a pixel size or a print size), or the numbers behind them (CSV).
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -14,31 +14,123 @@ use super::state::{Settings, ViewKind};
 /// The arguments of `driftlab export`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ExportArgs {
-    /// A EuRoC sequence folder (holding mav0/), its .zip, or a folder of them; without it, the
-    /// built-in synthetic flights.
+    /// A EuRoC sequence folder (holding mav0/), its .zip, a ROS 1 .bag or MCAP .mcap file, or a
+    /// folder of them; without it, the built-in synthetic flights.
     #[arg(long)]
     pub dataset: Option<PathBuf>,
+    /// The IMU topic of a .bag or .mcap (sensor_msgs/Imu); by default the only one.
+    #[arg(long, value_name = "TOPIC")]
+    pub imu_topic: Option<String>,
+    /// The ground-truth topic of a .bag or .mcap; by default the only one.
+    #[arg(long, value_name = "TOPIC")]
+    pub pose_topic: Option<String>,
     /// The sequence to draw (default: the first with IMU data).
     #[arg(long)]
     pub sequence: Option<String>,
     /// The figure: signals, density, allan, drift, position, trajectory or biases.
     #[arg(long)]
     pub figure: String,
-    /// Where to write: a .png draws the figure, a .csv writes the numbers behind it.
+    /// Where to write: .png, .svg or .pdf draw the figure, .csv writes the numbers behind it.
     #[arg(long)]
     pub out: PathBuf,
-    /// Width of the PNG, pixels.
-    #[arg(long, default_value_t = 1600)]
-    pub width: u32,
-    /// Height of the PNG, pixels.
-    #[arg(long, default_value_t = 1000)]
-    pub height: u32,
+    /// Width of a PNG laid out as on screen, pixels (default 1600).
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Height of a PNG laid out as on screen, pixels (default 1000).
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// A size for print: column (88 × 66 mm, 8 pt), page (181 × 100 mm, 8 pt) or slide
+    /// (254 × 142.9 mm, 14 pt). An SVG or PDF without a size is a column.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Width on paper, millimetres (with --height-mm, or changing a preset's).
+    #[arg(long)]
+    pub width_mm: Option<f32>,
+    /// Height on paper, millimetres.
+    #[arg(long)]
+    pub height_mm: Option<f32>,
+    /// Body text of a print size, points (default: the preset's, 8 pt for column and page).
+    #[arg(long)]
+    pub font_pt: Option<f32>,
+    /// Pixels per inch of a PNG at a print size.
+    #[arg(long, default_value_t = 300.0)]
+    pub dpi: f32,
     /// Dark background (PGT and ground truth light grey) instead of the light one for print.
     #[arg(long)]
     pub dark: bool,
     /// Time cursor (the body pose in the 3D view), seconds from the start.
     #[arg(long, default_value_t = 0.0)]
     pub cursor: f64,
+    /// png, svg, pdf or csv (default: from --out's extension); or `tum` (with `--figure
+    /// trajectory`): the ground truth and each combination as TUM files into the folder `--out`,
+    /// for evo.
+    #[arg(long)]
+    pub format: Option<String>,
+}
+
+/// What `--format` and `--out` ask for, besides `tum`.
+enum Output {
+    Figure(export::FigureFormat),
+    Csv,
+}
+
+/// The output's kind: `--format`, else `--out`'s extension (anything else draws a PNG, as
+/// before the vector formats).
+fn output(args: &ExportArgs) -> Result<Output> {
+    match args.format.as_deref().map(str::to_ascii_lowercase).as_deref() {
+        Some("csv") => Ok(Output::Csv),
+        Some(f) => export::FigureFormat::ALL
+            .into_iter()
+            .find(|x| x.extension() == f)
+            .map(Output::Figure)
+            .with_context(|| format!("no format {f:?}: png, svg, pdf, csv or tum")),
+        None if args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) => Ok(Output::Csv),
+        None => Ok(Output::Figure(export::FigureFormat::from_path(&args.out).unwrap_or(export::FigureFormat::Png))),
+    }
+}
+
+/// The figure's size: a print size (`--preset`, `--width-mm`/`--height-mm`, `--font-pt`,
+/// `--dpi`), or for a PNG without one the screen's layout at `--width` × `--height` pixels.
+fn size(args: &ExportArgs, format: export::FigureFormat) -> Result<export::FigureSize> {
+    let pixels = args.width.is_some() || args.height.is_some();
+    let print = args.preset.is_some() || args.width_mm.is_some() || args.height_mm.is_some();
+    if pixels && print {
+        bail!("--width and --height are pixels of the screen layout; a print size (--preset, --width-mm, --height-mm) takes --dpi instead");
+    }
+    if !print && (pixels || format == export::FigureFormat::Png) {
+        if args.font_pt.is_some() {
+            bail!("--font-pt sets the text of a print size: add --preset or --width-mm and --height-mm");
+        }
+        let (w, h) = (args.width.unwrap_or(1600), args.height.unwrap_or(1000));
+        if !(64..=16384).contains(&w) || !(64..=16384).contains(&h) {
+            bail!("--width and --height must be between 64 and 16384 pixels");
+        }
+        return Ok(export::FigureSize::from_pixels([w, h]));
+    }
+    let mut size = match &args.preset {
+        Some(name) => {
+            export::FigureSize::preset(name).with_context(|| format!("no preset {name:?}: {}", export::FigureSize::PRESETS.join(", ")))?
+        }
+        None if args.width_mm.is_none() || args.height_mm.is_none() => {
+            if args.width_mm.is_some() || args.height_mm.is_some() {
+                bail!("give both --width-mm and --height-mm (or a --preset to change)");
+            }
+            export::FigureSize::COLUMN
+        }
+        None => export::FigureSize::COLUMN,
+    };
+    if let Some(w) = args.width_mm {
+        size.width_mm = w;
+    }
+    if let Some(h) = args.height_mm {
+        size.height_mm = h;
+    }
+    if let Some(p) = args.font_pt {
+        size.font_pt = p;
+    }
+    size.dpi = args.dpi;
+    size.check()?;
+    Ok(size)
 }
 
 /// Runs `driftlab export`.
@@ -47,7 +139,17 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         let names: Vec<&str> = ViewKind::FIGURES.iter().map(|f| f.key()).collect();
         format!("no figure named {:?}; figures: {}", args.figure, names.join(", "))
     })?;
+    // The format and size are checked before the data is loaded (which takes a while).
+    let tum = args.format.as_deref().is_some_and(|f| f.eq_ignore_ascii_case("tum"));
+    let drawn = match output(args) {
+        _ if tum => None,
+        Ok(Output::Csv) => None,
+        Ok(Output::Figure(format)) => Some((format, size(args, format)?)),
+        Err(e) => return Err(e),
+    };
     let mut app = DriftlabApp::new(Settings { dark: args.dark, ..Settings::default() });
+    app.load_options.imu_topic = args.imu_topic.clone();
+    app.load_options.pose_topic = args.pose_topic.clone();
     match &args.dataset {
         Some(path) => app.open_paths(vec![path.clone()]),
         None => app.open_synthetic(SyntheticConfig::default_set()),
@@ -66,17 +168,21 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         })?,
         None => app.workspace.entries.iter().position(|e| e.prepared.is_some()).unwrap_or(0),
     };
-    let is_csv = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    if is_csv {
-        let csv = export::figure_csv(figure, &app.workspace, selected).context("this figure has no numbers to export")?;
-        export::create_parent(&args.out)?;
-        driftlab_engine::report::write_atomic(&args.out, csv.as_bytes()).with_context(|| format!("writing {}", args.out.display()))?;
-    } else {
-        if !(64..=16384).contains(&args.width) || !(64..=16384).contains(&args.height) {
-            bail!("--width and --height must be between 64 and 16384 pixels");
+    if tum {
+        anyhow::ensure!(figure == ViewKind::Trajectory, "--format tum writes trajectories: use --figure trajectory");
+        let written = super::tum_export::write(&app.workspace, selected, &args.out)?;
+        print!("{}", super::tum_export::summary(&app.workspace, selected, &written));
+        return Ok(());
+    }
+    match drawn {
+        None => {
+            let csv = export::figure_csv(figure, &app.workspace, selected).context("this figure has no numbers to export")?;
+            export::create_parent(&args.out)?;
+            driftlab_engine::report::write_atomic(&args.out, csv.as_bytes()).with_context(|| format!("writing {}", args.out.display()))?;
         }
-        let image = export::render_figure(figure, &app.workspace, selected, &app.settings, args.cursor, [args.width, args.height])?;
-        export::save_png(&image, &args.out)?;
+        Some((format, size)) => {
+            export::write_figure(figure, &app.workspace, selected, &app.settings, args.cursor, &size, format, &args.out)?;
+        }
     }
     eprintln!("wrote {} ({} of {})", args.out.display(), figure.key(), app.workspace.entries[selected].name());
     Ok(())

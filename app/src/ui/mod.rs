@@ -18,6 +18,10 @@ pub mod jobs;
 pub mod plot;
 pub mod rerun_hook;
 pub mod state;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod tum_export;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod vector;
 pub mod views;
 pub mod workspace;
 

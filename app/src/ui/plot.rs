@@ -7,6 +7,7 @@
 //! right under it, shows through its gaps; the ground truth is a wide band in its own grey under
 //! everything. Legends are not drawn inside plots: each figure has its key above the plots.
 
+use std::cell::Cell;
 use std::collections::HashMap;
 
 use driftlab_engine::{style, Variant};
@@ -87,8 +88,28 @@ pub fn combo_line<'a>(acc: Variant, gyro: Variant, points: Vec<PlotPoint>, dark:
     }
 }
 
+/// Width (points) under which a plot is narrow (a third of a print column): its x axis labels
+/// its ticks closer together than egui_plot's 60 points, which would leave none.
+pub const NARROW_PLOT: f32 = 160.0;
+
+/// The x axis of a narrow plot: `label`, ticks by `fmt`, labels from `min_spacing` points apart.
+pub fn narrow_x_axis<'a>(
+    label: String,
+    fmt: impl Fn(GridMark, &std::ops::RangeInclusive<f64>) -> String + 'a,
+    min_spacing: f32,
+) -> Vec<egui_plot::AxisHints<'a>> {
+    vec![egui_plot::AxisHints::new_x().label(label).formatter(fmt).label_spacing(min_spacing..=min_spacing * 1.3)]
+}
+
 /// A key entry drawn as the series is: a short line of `color`, `width`, dashed or not.
 pub fn key_swatch_ui(ui: &mut egui::Ui, label: &str, color: Color32, width: f32, dashed: bool) {
+    // In a wrapping row, the swatch goes to the next line with its label, not without it.
+    if ui.layout().main_wrap {
+        let galley = egui::WidgetText::from(label).into_galley(ui, Some(egui::TextWrapMode::Extend), f32::INFINITY, egui::TextStyle::Body);
+        if 26.0 + ui.spacing().item_spacing.x + galley.size().x > ui.available_size_before_wrap().x {
+            ui.end_row();
+        }
+    }
     let (rect, _) = ui.allocate_exact_size(egui::Vec2::new(26.0, 12.0), egui::Sense::hover());
     let stroke = Stroke::new(width, color);
     let (a, b) = (rect.left_center(), rect.right_center());
@@ -225,14 +246,42 @@ pub fn time_plot<'a>(id_salt: &str, y_label: &str) -> Plot<'a> {
 /// A figure that does not follow time (densities, window lengths, the top view): fixed bounds,
 /// no pan or zoom, so the wheel cannot push its data out of sight.
 pub fn static_plot<'a>(id_salt: &str) -> Plot<'a> {
-    Plot::new(id_salt)
-        .allow_drag(false)
+    let plot = Plot::new(id_salt);
+    let plot = if printing() {
+        // egui_plot labels a tick only 60 points (x) or 20 points (y) from the next: on a print
+        // canvas a plot is a hundred points wide, which left one label per axis. Labels still
+        // never overlap (egui_plot skips one its text does not fit).
+        plot.custom_x_axes(vec![egui_plot::AxisHints::new_x().label_spacing(32.0..=40.0)])
+            .custom_y_axes(vec![egui_plot::AxisHints::new_y().label_spacing(12.0..=16.0)])
+    } else {
+        plot
+    };
+    plot.allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
         .allow_boxed_zoom(false)
         .allow_axis_zoom_drag(false)
         .allow_double_click_reset(false)
         .y_axis_min_width(48.0)
+}
+
+thread_local! {
+    /// Whether the frame being drawn is a figure for print. Plots are built before they get a
+    /// `Ui` to ask, and an offscreen export draws on the calling thread.
+    static PRINT: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Whether the frame being drawn is a figure for print (see [`with_print`]).
+pub fn printing() -> bool {
+    PRINT.with(Cell::get)
+}
+
+/// Runs `draw` with plots laid out for print (or not), then restores the window's.
+pub fn with_print<R>(print: bool, draw: impl FnOnce() -> R) -> R {
+    let before = PRINT.with(|p| p.replace(print));
+    let out = draw();
+    PRINT.with(|p| p.set(before));
+    out
 }
 
 /// A key entry of the combination `(acc, gyro)`, drawn as its line is drawn.
@@ -380,7 +429,10 @@ pub fn step_ticks(mark: GridMark, _range: &std::ops::RangeInclusive<f64>) -> Str
 
 /// Grid lines at 1–2–5 steps (egui_plot's default jumps by tens, leaving axes with one label).
 pub fn nice_grid_spacer(input: egui_plot::GridInput) -> Vec<GridMark> {
-    let s1 = nice_step_at_least(input.base_step_size.abs());
+    // On a print canvas the plots are small: a coarser first step leaves labelled ticks where
+    // egui_plot's 8-point grid would put them too close to label.
+    let base = if printing() { 2.0 * input.base_step_size.abs() } else { input.base_step_size.abs() };
+    let s1 = nice_step_at_least(base);
     // 1 → 5 → 10, 2 → 10 → 20, 5 → 10 → 50: the labelled steps stay uniform.
     let lead = (s1 / 10f64.powf(s1.log10().floor())).round();
     let s2 = if lead >= 5.0 { s1 * 2.0 } else { s1 * 5.0 / lead * if lead >= 2.0 { 2.0 } else { 1.0 } };

@@ -9,87 +9,82 @@ use driftlab_engine::Variant;
 use serde::{Deserialize, Serialize};
 
 use super::cursor::TimeCursor;
+use super::export::FigureFormat;
 
-/// The figures and panels of the app, in the order of the view bar.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ViewKind {
+/// A figure or panel of the app, by its stable key (`signals`, `allan`, …: the command line's
+/// `--figure` names, file names and the saved settings). Figures come from the registry
+/// ([`views::FIGURES`](super::views::FIGURES)); the three panels are the app's own.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ViewKind(&'static str);
+
+/// The built-in keys, named like the variants of the enum this replaced, so that matches and
+/// tests read as before.
+#[allow(non_upper_case_globals)]
+impl ViewKind {
     /// Acceleration and angular rate per axis over time.
-    Signals,
+    pub const Signals: ViewKind = ViewKind("signals");
     /// Error densities of X − PGT per axis, with mean and variance.
-    Density,
+    pub const Density: ViewKind = ViewKind("density");
     /// Allan deviation of X − PGT per sensor and axis, with the fitted noise parameters.
-    Allan,
+    pub const Allan: ViewKind = ViewKind("allan");
     /// Velocity and orientation drift: over time, AVE/AOE, RVE/ROE by window.
-    Drift,
+    pub const Drift: ViewKind = ViewKind("drift");
     /// The 16-combination ATE matrix and RTE by window.
-    Position,
+    pub const Position: ViewKind = ViewKind("position");
     /// GT and chosen combinations as 3D curves, the body pose at the cursor.
-    Trajectory,
+    pub const Trajectory: ViewKind = ViewKind("trajectory");
     /// Mean provided biases of every loaded sequence, outliers highlighted.
-    Biases,
+    pub const Biases: ViewKind = ViewKind("biases");
     /// Every table of the report, with Markdown, LaTeX and CSV export.
-    Tables,
+    pub const Tables: ViewKind = ViewKind("tables");
     /// Loaded calibrators, weights, training.
-    Calibrators,
+    pub const Calibrators: ViewKind = ViewKind("calibrators");
     /// Error-model sliders on a synthetic flight, every view live.
-    Teaching,
+    pub const Teaching: ViewKind = ViewKind("teaching");
 }
 
-impl ViewKind {
-    /// All views, in the order of the view bar.
-    pub const ALL: [ViewKind; 10] = [
-        ViewKind::Signals,
-        ViewKind::Density,
-        ViewKind::Allan,
-        ViewKind::Drift,
-        ViewKind::Position,
-        ViewKind::Trajectory,
-        ViewKind::Biases,
-        ViewKind::Tables,
-        ViewKind::Calibrators,
-        ViewKind::Teaching,
-    ];
-    /// The figures that can be exported to PNG (headless and from the window).
-    pub const FIGURES: [ViewKind; 7] = [
-        ViewKind::Signals,
-        ViewKind::Density,
-        ViewKind::Allan,
-        ViewKind::Drift,
-        ViewKind::Position,
-        ViewKind::Trajectory,
-        ViewKind::Biases,
-    ];
+/// The panels after the figures in the view bar: (key, title).
+const PANELS: [ViewKind; 3] = [ViewKind::Tables, ViewKind::Calibrators, ViewKind::Teaching];
+const N_FIGURES: usize = super::views::FIGURES.len();
 
+impl ViewKind {
+    /// The figures (exportable to PNG, SVG, PDF and CSV), in the registry's order.
+    pub const FIGURES: [ViewKind; N_FIGURES] = {
+        let mut out = [ViewKind(""); N_FIGURES];
+        let mut i = 0;
+        while i < N_FIGURES {
+            out[i] = ViewKind(super::views::FIGURES[i].key);
+            i += 1;
+        }
+        out
+    };
+    /// All views, in the order of the view bar: the figures, then the panels.
+    pub const ALL: [ViewKind; N_FIGURES + 3] = {
+        let mut out = [ViewKind(""); N_FIGURES + 3];
+        let mut i = 0;
+        while i < N_FIGURES + 3 {
+            out[i] = if i < N_FIGURES { ViewKind::FIGURES[i] } else { PANELS[i - N_FIGURES] };
+            i += 1;
+        }
+        out
+    };
+
+    /// The registry's entry of this view, if it is a figure.
+    pub fn figure(self) -> Option<&'static super::views::FigureDef> {
+        super::views::figure(self.0)
+    }
     /// Title in the view bar.
     pub fn title(self) -> &'static str {
         match self {
-            ViewKind::Signals => "Signals",
-            ViewKind::Density => "Error density",
-            ViewKind::Allan => "Noise (Allan)",
-            ViewKind::Drift => "Velocity & orientation",
-            ViewKind::Position => "Position",
-            ViewKind::Trajectory => "3D trajectory",
-            ViewKind::Biases => "Sequences & biases",
             ViewKind::Tables => "Tables",
             ViewKind::Calibrators => "Calibrators",
             ViewKind::Teaching => "Teaching",
+            _ => self.figure().map_or(self.0, |f| f.title),
         }
     }
     /// Name on the command line (`driftlab export --figure NAME`) and in file names.
     pub fn key(self) -> &'static str {
-        match self {
-            ViewKind::Signals => "signals",
-            ViewKind::Density => "density",
-            ViewKind::Allan => "allan",
-            ViewKind::Drift => "drift",
-            ViewKind::Position => "position",
-            ViewKind::Trajectory => "trajectory",
-            ViewKind::Biases => "biases",
-            ViewKind::Tables => "tables",
-            ViewKind::Calibrators => "calibrators",
-            ViewKind::Teaching => "teaching",
-        }
+        self.0
     }
     /// The view named `key`.
     pub fn from_key(key: &str) -> Option<ViewKind> {
@@ -97,7 +92,28 @@ impl ViewKind {
     }
     /// Whether the view draws over time (and so follows the time cursor).
     pub fn is_time_view(self) -> bool {
-        matches!(self, ViewKind::Signals | ViewKind::Drift | ViewKind::Trajectory | ViewKind::Teaching)
+        self == ViewKind::Teaching || self.figure().is_some_and(|f| f.time_view)
+    }
+}
+
+impl std::fmt::Debug for ViewKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "ViewKind({})", self.0)
+    }
+}
+
+impl Serialize for ViewKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for ViewKind {
+    /// A key no longer known (a figure since removed) reads as the first view, so that the
+    /// rest of the saved settings still load.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let key = String::deserialize(d)?;
+        Ok(ViewKind::from_key(&key).unwrap_or(ViewKind::ALL[0]))
     }
 }
 
@@ -159,8 +175,10 @@ pub struct Settings {
     pub selected: Option<String>,
     /// Cursor speed and hover behaviour.
     pub cursor: TimeCursor,
-    /// Size of exported PNGs, pixels.
+    /// Size of exported PNGs on the screen preset, pixels.
     pub export_size: [u32; 2],
+    /// The figure export's format and size (a print preset, or the pixels above).
+    pub export: ExportChoice,
     /// Zoom of the whole interface (1.5 or more to project in a lecture).
     pub ui_scale: f32,
     /// How the biases view flags outliers: α and the bias examined.
@@ -185,9 +203,54 @@ impl Default for Settings {
             selected: None,
             cursor: TimeCursor::default(),
             export_size: [1600, 1000],
+            export: ExportChoice::default(),
             ui_scale: 1.0,
             outlier_rule: OutlierRule::default(),
             allan_signal: AllanSignal::Error,
+        }
+    }
+}
+
+/// What the Export menu writes: a format and a size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ExportChoice {
+    /// PNG, SVG or PDF.
+    pub format: FigureFormat,
+    /// `screen` (the pixel size, screen fonts), or a print preset: `column`, `page`, `slide`.
+    pub preset: ExportPreset,
+}
+
+impl Default for ExportChoice {
+    fn default() -> Self {
+        ExportChoice { format: FigureFormat::Png, preset: ExportPreset::Screen }
+    }
+}
+
+/// The figure sizes the Export menu offers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExportPreset {
+    /// The PNG pixel size, laid out as on screen.
+    Screen,
+    /// One IEEE column (88 mm), 8 pt text.
+    Column,
+    /// The full page width (181 mm), 8 pt text.
+    Page,
+    /// A 16:9 slide.
+    Slide,
+}
+
+impl ExportPreset {
+    /// All of them, as the menu lists them.
+    pub const ALL: [ExportPreset; 4] = [ExportPreset::Screen, ExportPreset::Column, ExportPreset::Page, ExportPreset::Slide];
+    /// The key (`--preset` on the command line).
+    pub fn key(self) -> &'static str {
+        match self {
+            ExportPreset::Screen => "screen",
+            ExportPreset::Column => "column",
+            ExportPreset::Page => "page",
+            ExportPreset::Slide => "slide",
         }
     }
 }

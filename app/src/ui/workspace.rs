@@ -160,9 +160,10 @@ impl Opening {
         title: &str,
         repaint: Option<egui::Context>,
         sources: Vec<Source>,
+        options: LoadOptions,
         calibrators: Arc<dyn CalibratorBackend>,
     ) -> Job<Opened> {
-        let mut opening = Opening::new(sources, LoadOptions::default(), calibrators);
+        let mut opening = Opening::new(sources, options, calibrators);
         Job::stepped(title, repaint, move |obs| opening.step(obs))
     }
 

@@ -27,7 +27,7 @@ const GYRO_RANGE_RAD_S: f64 = 35.0;
 const ACC_RANGE_M_S2: f64 = 392.4; // 40 g
 
 /// How to read a sequence.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct LoadOptions {
     /// Half-width of the smoothing differentiator that derives velocity from pose-only ground
     /// truth, seconds (a tapered local quadratic fit over ±this; at 200 Hz, 0.1 s turns 1 mm of
@@ -40,16 +40,21 @@ pub struct LoadOptions {
     pub orientation_half_window_s: f64,
     /// Use a pose-only file (TUM `.txt`) even where the full 17-column state file exists.
     pub prefer_poses: bool,
+    /// The IMU topic of a ROS bag or MCAP file; `None` takes the only `sensor_msgs/Imu` topic.
+    pub imu_topic: Option<String>,
+    /// The ground-truth topic of a ROS bag or MCAP file (PoseStamped, TransformStamped or
+    /// Odometry); `None` takes the only one.
+    pub pose_topic: Option<String>,
 }
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        LoadOptions { velocity_half_window_s: 0.1, orientation_half_window_s: 0.2, prefer_poses: false }
+        LoadOptions { velocity_half_window_s: 0.1, orientation_half_window_s: 0.2, prefer_poses: false, imu_topic: None, pose_topic: None }
     }
 }
 
-/// Loads everything under `path`: one sequence folder (holding `mav0/`), one EuRoC `.zip`, or a
-/// folder of such folders and zips. With many, a sequence that fails is returned beside those
+/// Loads everything under `path`: one sequence folder (holding `mav0/`), one EuRoC `.zip`, one
+/// ROS 1 `.bag` or MCAP `.mcap` file, or a folder of these. With many, a sequence that fails is returned beside those
 /// that loaded, so one bad recording does not hide the others.
 pub fn load(path: &Path, options: &LoadOptions, observer: &dyn Observer) -> Result<Loaded> {
     let targets = discover(path)?;
@@ -61,7 +66,10 @@ pub fn load(path: &Path, options: &LoadOptions, observer: &dyn Observer) -> Resu
         }
         let name = target.display();
         observer.progress(i as u64, total, &name);
-        let result = target.open().and_then(|mut source| read_sequence(source.as_mut(), options));
+        let result = match target {
+            Target::Recording(path) => read_recording(&path, options, &Within { observer, i: i as u64, total }),
+            target => target.open().and_then(|mut source| read_sequence(source.as_mut(), options)),
+        };
         match result {
             Ok(seq) => loaded.sequences.push(seq),
             Err(e) if total == 1 => return Err(e),
@@ -90,11 +98,61 @@ pub struct Loaded {
     pub failed: Vec<(String, Error)>,
 }
 
-/// One sequence to read: a folder, or a prefix inside a zip.
+/// One sequence to read: a folder, a prefix inside a zip, or a ROS recording (`.bag`, `.mcap`).
 enum Target {
     Dir(PathBuf),
     Zip { path: PathBuf, prefix: String },
+    Recording(PathBuf),
 }
+
+/// Progress inside target `i` of `total`, as a share of the whole.
+struct Within<'a> {
+    observer: &'a dyn Observer,
+    i: u64,
+    total: u64,
+}
+
+impl Observer for Within<'_> {
+    fn progress(&self, done: u64, of: u64, what: &str) {
+        let share = if of == 0 { 0 } else { (done.min(of) as f64 / of as f64 * 1000.0) as u64 };
+        self.observer.progress(self.i * 1000 + share, self.total * 1000, what);
+    }
+    fn cancelled(&self) -> bool {
+        self.observer.cancelled()
+    }
+}
+
+/// `.bag` (ROS 1) or `.mcap` (ROS 2, or ROS 1 messages in MCAP).
+fn is_recording(path: &Path) -> bool {
+    path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bag") || e.eq_ignore_ascii_case("mcap"))
+}
+
+/// Reads a ROS recording at `path` (see [`super::ros`]).
+#[cfg(not(target_arch = "wasm32"))]
+fn read_recording(path: &Path, options: &LoadOptions, observer: &dyn Observer) -> Result<Sequence> {
+    let shown = path.display().to_string();
+    let choice = super::ros::TopicChoice { imu: options.imu_topic.as_deref(), pose: options.pose_topic.as_deref() };
+    let mut collector = super::ros::Collector::new(&shown, choice);
+    let is_bag = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bag"));
+    if is_bag {
+        super::ros1::scan(path, &mut collector, observer)?;
+    } else {
+        let file = File::open(path).map_err(|e| Error::io(&shown, e))?;
+        let len = file.metadata().map_err(|e| Error::io(&shown, e))?.len();
+        super::mcap::scan(file, len, &mut collector, observer)?;
+    }
+    let name = path.file_stem().map_or_else(|| "sequence".into(), |n| n.to_string_lossy().into_owned());
+    collector.finish(name, path.parent(), options)
+}
+
+#[cfg(target_arch = "wasm32")]
+fn read_recording(path: &Path, _: &LoadOptions, _: &dyn Observer) -> Result<Sequence> {
+    Err(Error::file(path.display(), BROWSER_RECORDINGS))
+}
+
+/// Why the web build refuses bags: the chunk codecs (bz2, lz4, zstd) are C libraries.
+#[cfg(target_arch = "wasm32")]
+const BROWSER_RECORDINGS: &str = "ROS bags and MCAP files are read by the desktop app and the command line, not in the browser";
 
 impl Target {
     fn display(&self) -> String {
@@ -102,12 +160,14 @@ impl Target {
             Target::Dir(p) => p.display().to_string(),
             Target::Zip { path, prefix } if prefix.is_empty() => path.display().to_string(),
             Target::Zip { path, prefix } => format!("{}!{prefix}", path.display()),
+            Target::Recording(path) => path.display().to_string(),
         }
     }
     fn open(self) -> Result<Box<dyn Source>> {
         Ok(match self {
             Target::Dir(dir) => Box::new(DirSource { dir }),
             Target::Zip { path, prefix } => Box::new(ZipSource::open(&path, prefix)?),
+            Target::Recording(path) => return Err(Error::file(path.display(), "a ROS recording, not a EuRoC layout")),
         })
     }
 }
@@ -121,10 +181,13 @@ fn discover(path: &Path) -> Result<Vec<Target>> {
         return Err(Error::file(path.display(), "no such file or folder"));
     }
     if path.is_file() {
+        if is_recording(path) {
+            return Ok(vec![Target::Recording(path.to_path_buf())]);
+        }
         if !is_zip(path) {
             return Err(Error::file(
                 path.display(),
-                "not a folder or a .zip: give a EuRoC sequence folder (holding mav0/), its .zip, or a folder of them",
+                "not a folder, a .zip, a .bag or an .mcap: give a EuRoC sequence folder (holding mav0/), its .zip, a ROS bag or MCAP file, or a folder of them",
             ));
         }
         return zip_targets(path);
@@ -141,10 +204,15 @@ fn discover(path: &Path) -> Result<Vec<Target>> {
             targets.push(Target::Dir(entry));
         } else if entry.is_file() && is_zip(&entry) {
             targets.extend(zip_targets(&entry)?);
+        } else if entry.is_file() && is_recording(&entry) {
+            targets.push(Target::Recording(entry));
         }
     }
     if targets.is_empty() {
-        return Err(Error::file(path.display(), "no EuRoC sequence here: expected mav0/, sequence folders holding mav0/, or .zip files"));
+        return Err(Error::file(
+            path.display(),
+            "no EuRoC sequence here: expected mav0/, sequence folders holding mav0/, .zip files, or ROS .bag or .mcap files",
+        ));
     }
     Ok(targets)
 }
@@ -174,6 +242,9 @@ fn mav0_prefixes<R: Read + Seek>(path: &Path, archive: &zip::ZipArchive<R>) -> R
 /// messages. As with [`load`], one bad sequence among several is returned beside the others.
 pub fn load_zip_bytes(name: &str, bytes: Vec<u8>, options: &LoadOptions) -> Result<Loaded> {
     let path = PathBuf::from(name);
+    if is_recording(&path) {
+        return recording_bytes(&path, bytes, options).map(|seq| Loaded { sequences: vec![seq], failed: Vec::new() });
+    }
     let archive = zip::ZipArchive::new(Cursor::new(Arc::<[u8]>::from(bytes)))
         .map_err(|e| Error::file(name, format!("not a readable zip archive (truncated or corrupt?): {e}")))?;
     let prefixes = mav0_prefixes(&path, &archive)?;
@@ -188,6 +259,26 @@ pub fn load_zip_bytes(name: &str, bytes: Vec<u8>, options: &LoadOptions) -> Resu
         }
     }
     Ok(loaded)
+}
+
+/// An MCAP file held in memory streams as from disk; a ROS 1 bag is read from a path only (the
+/// `rosbag` crate maps the file).
+#[cfg(not(target_arch = "wasm32"))]
+fn recording_bytes(path: &Path, bytes: Vec<u8>, options: &LoadOptions) -> Result<Sequence> {
+    let shown = path.display().to_string();
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bag")) {
+        return Err(Error::file(&shown, "a ROS 1 bag is read from its path (open it as a file or drop it on the window)"));
+    }
+    let choice = super::ros::TopicChoice { imu: options.imu_topic.as_deref(), pose: options.pose_topic.as_deref() };
+    let mut collector = super::ros::Collector::new(&shown, choice);
+    super::mcap::scan(bytes.as_slice(), bytes.len() as u64, &mut collector, &crate::progress::Silent)?;
+    let name = path.file_stem().map_or_else(|| "sequence".into(), |n| n.to_string_lossy().into_owned());
+    collector.finish(name, None, options)
+}
+
+#[cfg(target_arch = "wasm32")]
+fn recording_bytes(path: &Path, _: Vec<u8>, _: &LoadOptions) -> Result<Sequence> {
+    Err(Error::file(path.display(), BROWSER_RECORDINGS))
 }
 
 fn open_zip(path: &Path) -> Result<zip::ZipArchive<File>> {
@@ -313,6 +404,11 @@ pub(crate) struct ImuRange {
     declared: bool,
 }
 
+/// The limits where no `sensor.yaml` declares any (ROS recordings).
+pub(crate) fn default_imu_range() -> ImuRange {
+    ImuRange { gyro_rad_s: GYRO_RANGE_RAD_S, acc_m_s2: ACC_RANGE_M_S2, declared: false }
+}
+
 fn imu_range(path: &str, yaml: Option<&[u8]>) -> Result<ImuRange> {
     let mut range = ImuRange { gyro_rad_s: GYRO_RANGE_RAD_S, acc_m_s2: ACC_RANGE_M_S2, declared: false };
     let Some(yaml) = yaml else { return Ok(range) };
@@ -331,7 +427,13 @@ fn imu_range(path: &str, yaml: Option<&[u8]>) -> Result<ImuRange> {
 /// `range` are skipped and warned: one corrupt number (`1e308`, a 1000 rad/s spike) would
 /// otherwise dominate every mean and variance of the sequence.
 pub(crate) fn read_imu(path: &str, bytes: &[u8], range: &ImuRange, warnings: &mut Vec<Warning>) -> Result<Imu> {
-    let mut rows = table::parse(path, bytes, 6, TimeUnit::NanosecondsOrInferred, warnings)?;
+    let rows = table::parse(path, bytes, 6, TimeUnit::NanosecondsOrInferred, warnings)?;
+    imu_from_rows(path, rows, range, warnings)
+}
+
+/// IMU rows (ω xyz, a xyz per timestamp) to [`Imu`], whatever file they came from: values
+/// beyond `range` skipped, gaps said.
+pub(crate) fn imu_from_rows(path: &str, mut rows: Rows, range: &ImuRange, warnings: &mut Vec<Warning>) -> Result<Imu> {
     const AXES: [&str; 6] = ["ω_x", "ω_y", "ω_z", "a_x", "a_y", "a_z"];
     let mut first_bad = None;
     let dropped = rows.retain(|r| {
@@ -431,17 +533,7 @@ fn read_ground_truth(
             None => None,
         };
         let gt = parse_ground_truth(&path, &bytes, rel.ends_with(".txt"), options, body_from_sensor.as_ref(), warnings)?;
-        let (rate, imu_rate) = (gt.rate_hz(), imu_rate_hz.unwrap_or(100.0));
-        if rate < 0.9 * imu_rate {
-            warnings.push(Warning::new(
-                &path,
-                None,
-                format!(
-                    "ground truth at {rate:.0} Hz, below the IMU's {imu_rate:.0} Hz: interpolated linearly (slerp for orientation), so PGT is piecewise constant between states (constant acceleration and angular rate over each {:.3} s interval)",
-                    1.0 / rate
-                ),
-            ));
-        }
+        warn_slow_ground_truth(&path, &gt, imu_rate_hz, warnings);
         return Ok(gt);
     }
     let also = positions_only.map_or(String::new(), |p| format!(" ({p} has positions only)"));
@@ -454,6 +546,21 @@ fn read_ground_truth(
     ))
 }
 
+/// Says when ground truth comes slower than the IMU (interpolated between states).
+pub(crate) fn warn_slow_ground_truth(path: &str, gt: &GroundTruth, imu_rate_hz: Option<f64>, warnings: &mut Vec<Warning>) {
+    let (rate, imu_rate) = (gt.rate_hz(), imu_rate_hz.unwrap_or(100.0));
+    if rate < 0.9 * imu_rate {
+        warnings.push(Warning::new(
+            path,
+            None,
+            format!(
+                "ground truth at {rate:.0} Hz, below the IMU's {imu_rate:.0} Hz: interpolated linearly (slerp for orientation), so PGT is piecewise constant between states (constant acceleration and angular rate over each {:.3} s interval)",
+                1.0 / rate
+            ),
+        ));
+    }
+}
+
 /// `T_BS` (body = IMU from marker) of the marker folder `dir`, or identity, said, when its
 /// `sensor.yaml` or the `T_BS` in it is absent.
 fn marker_extrinsics(source: &mut dyn Source, dir: &str, warnings: &mut Vec<Warning>) -> Result<Isometry3<f64>> {
@@ -463,10 +570,15 @@ fn marker_extrinsics(source: &mut dyn Source, dir: &str, warnings: &mut Vec<Warn
         Some(bytes) => sensor_yaml::body_from_sensor(&path, &bytes)?,
         None => None,
     };
-    let t_bs = match found {
+    Ok(marker_to_imu(&path, found, warnings))
+}
+
+/// The `T_BS` found in the marker's `sensor.yaml` at `path`, or identity; either said.
+pub(crate) fn marker_to_imu(path: &str, found: Option<Isometry3<f64>>, warnings: &mut Vec<Warning>) -> Isometry3<f64> {
+    match found {
         Some(t_bs) => {
             warnings.push(Warning::new(
-                &path,
+                path,
                 None,
                 format!(
                     "marker poses taken to the IMU frame with T_BS (rotation {:.2}°, lever arm {:.3} m)",
@@ -478,14 +590,13 @@ fn marker_extrinsics(source: &mut dyn Source, dir: &str, warnings: &mut Vec<Warn
         }
         None => {
             warnings.push(Warning::new(
-                &path,
+                path,
                 None,
                 "no T_BS (marker to IMU) here: identity assumed, so PGT is the marker's motion, in its axes, not the IMU's",
             ));
             Isometry3::identity()
         }
-    };
-    Ok(t_bs)
+    }
 }
 
 /// Parses a ground-truth file: EuRoC's 17-column state, an 8-column pose CSV
@@ -504,11 +615,11 @@ pub(crate) fn parse_ground_truth(
     warnings: &mut Vec<Warning>,
 ) -> Result<GroundTruth> {
     let width = table::first_row_width(bytes).ok_or_else(|| Error::file(path, "no data rows"))?;
-    let (unit, kind) = match (tum, width) {
-        (true, 8) => (TimeUnit::Seconds, GroundTruthKind::PoseOnly),
+    let (unit, layout) = match (tum, width) {
+        (true, 8) => (TimeUnit::Seconds, GroundTruthLayout::Tum),
         (true, n) => return Err(Error::file(path, format!("TUM pose file: expected 8 fields (t tx ty tz qx qy qz qw), found {n}"))),
-        (false, 17) => (TimeUnit::NanosecondsOrInferred, GroundTruthKind::Full),
-        (false, 8) => (TimeUnit::NanosecondsOrInferred, GroundTruthKind::PoseOnly),
+        (false, 17) => (TimeUnit::NanosecondsOrInferred, GroundTruthLayout::State),
+        (false, 8) => (TimeUnit::NanosecondsOrInferred, GroundTruthLayout::Pose8),
         (false, n) => {
             return Err(Error::file(
                 path,
@@ -517,6 +628,36 @@ pub(crate) fn parse_ground_truth(
         }
     };
     let rows = table::parse(path, bytes, width - 1, unit, warnings)?;
+    ground_truth_from_rows(path, rows, layout, options, body_from_sensor, warnings)
+}
+
+/// The columns of ground-truth rows (after the timestamp).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum GroundTruthLayout {
+    /// EuRoC's state: p, q wxyz, v, b_w, b_a.
+    State,
+    /// Poses: p, q wxyz.
+    Pose8,
+    /// TUM poses: p, q xyzw.
+    Tum,
+    /// p, q wxyz, world-frame velocity; no biases (nav_msgs/Odometry).
+    PoseVelocity,
+}
+
+/// Ground-truth rows to [`GroundTruth`], whatever file they came from (see [`parse_ground_truth`]).
+pub(crate) fn ground_truth_from_rows(
+    path: &str,
+    rows: Rows,
+    layout: GroundTruthLayout,
+    options: &LoadOptions,
+    body_from_sensor: Option<&Isometry3<f64>>,
+    warnings: &mut Vec<Warning>,
+) -> Result<GroundTruth> {
+    let tum = layout == GroundTruthLayout::Tum;
+    let kind = match layout {
+        GroundTruthLayout::State | GroundTruthLayout::PoseVelocity => GroundTruthKind::Full,
+        GroundTruthLayout::Pose8 | GroundTruthLayout::Tum => GroundTruthKind::PoseOnly,
+    };
     if rows.len() < 2 {
         return Err(Error::file(path, "fewer than two ground-truth states"));
     }
@@ -538,6 +679,9 @@ pub(crate) fn parse_ground_truth(
     }
     let mut position_in_world: Vec<Vec3> = (0..rows.len()).map(|i| v3(rows.row(i), 0)).collect();
     let (velocity_in_world, gyro_bias, acc_bias) = match kind {
+        GroundTruthKind::Full if layout == GroundTruthLayout::PoseVelocity => {
+            ((0..rows.len()).map(|i| v3(rows.row(i), 7)).collect(), None, None)
+        }
         GroundTruthKind::Full => (
             (0..rows.len()).map(|i| v3(rows.row(i), 7)).collect(),
             Some((0..rows.len()).map(|i| v3(rows.row(i), 10)).collect()),

@@ -1,8 +1,16 @@
 //! Sequences as recorded: IMU samples and ground truth, from EuRoC folders and zips, pose-only
-//! files, or the built-in synthetic generator.
+//! files, ROS 1 bags and MCAP files, or the built-in synthetic generator.
 
 mod euroc;
+#[cfg(not(target_arch = "wasm32"))]
+mod mcap;
 mod poses;
+#[cfg(not(target_arch = "wasm32"))]
+mod ros;
+#[cfg(not(target_arch = "wasm32"))]
+mod ros1;
+#[cfg(not(target_arch = "wasm32"))]
+mod ros_msgs;
 mod sensor_yaml;
 pub mod synthetic;
 pub mod table;
@@ -33,7 +41,8 @@ pub struct Imu {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum GroundTruthKind {
-    /// Position, orientation, velocity and both sensor biases (EuRoC's 17 columns).
+    /// Position, orientation and velocity as recorded, with both sensor biases where the source
+    /// has them (EuRoC's 17 columns; not nav_msgs/Odometry, whose velocity comes from its twist).
     Full,
     /// Poses only: velocity derived by a smoothing differentiator, no provided biases (no PB).
     PoseOnly,
@@ -54,9 +63,9 @@ pub struct GroundTruth {
     pub world_from_imu: Vec<UnitQuaternion<f64>>,
     /// `v_RS_R`, m/s (derived for pose-only ground truth).
     pub velocity_in_world: Vec<Vec3>,
-    /// `b_w_RS_S`, rad/s; `None` for pose-only ground truth.
+    /// `b_w_RS_S`, rad/s; `None` for pose-only ground truth and odometry.
     pub gyro_bias: Option<Vec<Vec3>>,
-    /// `b_a_RS_S`, m/s²; `None` for pose-only ground truth.
+    /// `b_a_RS_S`, m/s²; `None` for pose-only ground truth and odometry.
     pub acc_bias: Option<Vec<Vec3>>,
 }
 

@@ -2,6 +2,7 @@
 //! export to JSON, CSV, Markdown and LaTeX.
 
 mod tables;
+pub mod tum;
 mod write;
 
 pub use tables::{format_number, in_sample_note, seq_name, tables, Cell, Table, IN_SAMPLE_MARK};
@@ -15,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::dataset::{GroundTruthKind, Sequence, Vec3};
 use crate::error::{Error, Result};
 use crate::kinematics;
-use crate::metrics::{self, Density, SignalStats, ATE_SPAN_S, WINDOWS_S};
+use crate::metrics::{self, Density, SignalStats, WINDOWS_S};
 use crate::outliers::{BiasSource, OutlierRule, MIN_SEQUENCES};
 use crate::progress::Observer;
 use crate::provenance::{Network, NnInSample};
@@ -177,6 +178,9 @@ pub struct Curves {
     pub orientation_truth: Vec<Rotation3<f64>>,
     /// Position of each `(acc, gyro)` combination integrated from the start, m.
     pub position: BTreeMap<(Variant, Variant), Vec<Vec3>>,
+    /// Orientation (world_from_imu) integrated from each angular-rate variant: that of every
+    /// combination with this `gyro`.
+    pub orientation: BTreeMap<Variant, Vec<Rotation3<f64>>>,
 }
 
 /// Everything computed for one sequence.
@@ -466,6 +470,7 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
             e.orientation.roe_deg.set(v, Some(per_window(&|l| metrics::roe_deg(&truth.world_from_imu, &est, l))), None);
             if let Some(c) = curves.as_mut() {
                 c.orientation_error_deg.insert(v, metrics::orientation_error_deg(&truth.world_from_imu, &est));
+                c.orientation.insert(v, est);
             }
         }
         increments.insert(v, inc);
@@ -475,7 +480,7 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
     e.orientation.roe_deg.missing.remove(&Variant::Pgt);
 
     // Step 3: position, 16 combinations; one pass per angular rate and reset period.
-    let ate_len = a.time_s.partition_point(|&t| t <= ATE_SPAN_S + 1e-9).max(1);
+    let ate_len = metrics::ate_samples(&a.time_s);
     let accs: Vec<(Variant, &[Vec3])> = Variant::ALL.iter().filter_map(|&v| p.acc.get(v).map(|x| (v, x))).collect();
     let acc_slices: Vec<&[Vec3]> = accs.iter().map(|(_, x)| *x).collect();
     let mut jobs: Vec<(Variant, Option<u32>)> = Vec::new();

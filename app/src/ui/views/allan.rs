@@ -20,7 +20,10 @@ use driftlab_engine::{Sensor, Variant};
 use egui::{Color32, RichText, Ui, Vec2};
 use egui_plot::{FilledArea, GridInput, GridMark, LineStyle, PlotBounds, PlotPoint};
 
-use super::{figure_title_ui, number, panels_beside_table_ui, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
+use super::{
+    figure_title_ui, number, panels_beside_table_ui, unavailable_ui, variant_key_ui, variant_label, why_missing, FigureDef, FigureView,
+    ViewCtx, AXES,
+};
 use crate::ui::jobs::Job;
 use crate::ui::plot;
 use crate::ui::workspace::{SequenceData, Workspace};
@@ -127,6 +130,27 @@ impl AllanCache {
 pub struct AllanView {
     /// Reports by sequence.
     pub cache: AllanCache,
+}
+
+/// The figure's entry in the registry ([`super::FIGURES`]).
+pub const FIGURE: FigureDef = FigureDef {
+    key: "allan",
+    title: "Noise (Allan)",
+    time_view: false,
+    new_view: || -> Box<dyn FigureView> { Box::<AllanView>::default() },
+    csv: |ws, selected, settings| ws.entries.get(selected).map(|d| figure_csv(d, settings.allan_signal)),
+};
+
+impl FigureView for AllanView {
+    fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        AllanView::ui(self, ui, ctx);
+    }
+    fn busy(&self) -> bool {
+        self.cache.busy()
+    }
+    fn wait(&mut self, timeout: Duration) {
+        self.cache.wait(timeout);
+    }
 }
 
 /// The values a sequence's noise is compared with: what `sensor.yaml` records, or the exact
@@ -253,20 +277,27 @@ impl AllanView {
         };
         let shown: Vec<Variant> = Variant::MEASURED.into_iter().filter(|&v| ctx.settings.variants.shows(v)).collect();
         let reference = Reference::of(data, &report);
+        // A print column keeps the plots, with the short key; the notes and the fit table go to
+        // the paper's text.
+        let narrow = ctx.print_narrow(ui);
         ui.horizontal_wrapped(|ui| {
             variant_key_ui(ui, &shown, dark, &|v| {
                 why_missing(data, Sensor::Gyro, v).or_else(|| report.gyro.get(v).is_none().then(|| "not computed".to_string()))
             });
-            guide_key_ui(ui, dark, reference.as_ref(), false);
+            guide_key_ui(ui, dark, reference.as_ref(), narrow);
         });
-        ui.label(RichText::new(signal_caption(signal)).italics());
+        if !narrow {
+            ui.label(RichText::new(signal_caption(signal)).italics());
+        }
         for gap in &report.gaps {
             ui.label(RichText::new(format!("sampling: {gap}")).small().weak());
         }
         panels_beside_table_ui(
             ui,
             [Sensor::Gyro, Sensor::Acc],
-            400.0,
+            // The fit table is longer than a printed figure: it goes to the paper's tables
+            // (`driftlab allan`, the CSV) at any print size.
+            if ctx.print { 0.0 } else { 400.0 },
             0.36,
             |ui, sensor, c, size| {
                 let id = format!("allan-{}-{}", sensor.key(), AXES[c]);
@@ -434,12 +465,24 @@ pub fn adev_plot_ui(
     plot::static_plot(id)
         .width(size.x)
         .height(size.y)
-        .x_axis_label("τ [s]")
-        .y_axis_label(format!("σ(τ) [{unit}]"))
+        // A narrow plot is short: the shorter name of σ(τ).
+        .y_axis_label(if size.x < plot::NARROW_PLOT { format!("σ [{unit}]") } else { format!("σ(τ) [{unit}]") })
         .x_grid_spacer(log_paper_spacer)
         .y_grid_spacer(log_paper_spacer)
-        .x_axis_formatter(plot::log10_ticks)
         .y_axis_formatter(plot::log10_ticks)
+        .custom_x_axes(if size.x < plot::NARROW_PLOT {
+            // Every other decade, closer together: a narrow plot still reads its τ.
+            let every_other = |mark: egui_plot::GridMark, range: &std::ops::RangeInclusive<f64>| {
+                if (mark.value.round() as i64).rem_euclid(2) == 0 {
+                    plot::log10_ticks(mark, range)
+                } else {
+                    String::new()
+                }
+            };
+            plot::narrow_x_axis("τ [s]".into(), every_other, 20.0)
+        } else {
+            vec![egui_plot::AxisHints::new_x().label("τ [s]").formatter(plot::log10_ticks)]
+        })
         .label_formatter(move |hover| match hover {
             egui_plot::HoverPosition::NearDataPoint { plot_name, position, .. } => Some(format!(
                 "{plot_name}\nτ = {} s\nσ = {} {unit}",

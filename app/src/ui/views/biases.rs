@@ -9,12 +9,27 @@ use driftlab_engine::{Evaluation, Sensor};
 use egui::{Color32, RichText, Stroke, Ui, Vec2};
 use egui_plot::{GridMark, Line, MarkerShape, Plot, PlotPoint, PlotPoints, Points};
 
-use super::{figure_title_ui, number, ViewCtx, AXES, OUTLIER};
+use super::{figure_title_ui, number, FigureDef, FigureView, ViewCtx, AXES, OUTLIER};
 use crate::ui::workspace::Workspace;
 
 /// The biases figure and table.
 #[derive(Default)]
 pub struct BiasesView;
+
+/// The figure's entry in the registry ([`super::FIGURES`]).
+pub const FIGURE: FigureDef = FigureDef {
+    key: "biases",
+    title: "Sequences & biases",
+    time_view: false,
+    new_view: || -> Box<dyn FigureView> { Box::<BiasesView>::default() },
+    csv: |ws, _, _| Some(csv(ws)),
+};
+
+impl FigureView for BiasesView {
+    fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        BiasesView::ui(self, ui, ctx);
+    }
+}
 
 /// Colour of the predicted interval: a grey well apart from the values, which are drawn in the
 /// text colour (no variant's colour: the values are of sequences, not of a signal variant).
@@ -93,8 +108,12 @@ impl BiasesView {
                 caption = format!("{caption} {note}");
             }
         }
-        ui.label(RichText::new(caption).italics());
-        ui.add_space(4.0);
+        // A print column keeps the charts; the caption goes to the paper's.
+        let narrow = ctx.print_narrow(ui);
+        if !narrow {
+            ui.label(RichText::new(caption).italics());
+            ui.add_space(4.0);
+        }
         if !ctx.export {
             if let Some(clicked) = table_ui(ui, ws, *ctx.selected) {
                 *ctx.selected = clicked;
@@ -104,8 +123,9 @@ impl BiasesView {
         key_ui(ui);
         let order = order(ws);
         let spacing = ui.spacing().item_spacing;
-        let w = ((ui.available_width() - 2.0 * spacing.x) / 3.0).max(160.0);
-        let h = ((ui.available_height() - 2.0 * spacing.y - 40.0) / 2.0).max(150.0);
+        let (min_w, min_h) = if narrow { (60.0, 60.0) } else { (160.0, 150.0) };
+        let w = ((ui.available_width() - 2.0 * spacing.x) / 3.0).max(min_w);
+        let h = ((ui.available_height() - 2.0 * spacing.y - 40.0) / 2.0).max(min_h);
         let selected = *ctx.selected;
         for sensor in Sensor::ALL {
             ui.horizontal_top(|ui| {
@@ -253,6 +273,14 @@ fn axis_chart_ui(
             let decimals = (-mark.step_size.log10().floor()).max(0.0) as usize;
             format!("{:.decimals$}", mark.value)
         })
+        // For print, a name per row even where rows are close (egui_plot's default needs 20
+        // points between labels and a row as high as the text, which hid every name): names in
+        // the small text style.
+        .custom_y_axes(vec![if crate::ui::plot::printing() {
+            egui_plot::AxisHints::new_y().label_spacing(8.0..=10.0).tick_label_font(egui::TextStyle::Small.resolve(ui.style()))
+        } else {
+            egui_plot::AxisHints::new_y()
+        }])
         .y_axis_min_width(if axis == 0 { 110.0 } else { 8.0 })
         .y_grid_spacer(move |_| (0..n).map(|i| GridMark { value: i as f64, step_size: 1.0 }).collect())
         .y_axis_formatter(move |mark, _| {

@@ -9,7 +9,10 @@ use driftlab_engine::{Sensor, Variant};
 use egui::{RichText, Ui};
 use egui_plot::{PlotPoint, VLine};
 
-use super::{figure_title_ui, number, panels_beside_table_ui, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
+use super::{
+    figure_title_ui, number, panels_beside_table_ui, unavailable_ui, variant_key_ui, variant_label, why_missing, FigureDef, FigureView,
+    ViewCtx, AXES,
+};
 use crate::ui::plot;
 use crate::ui::workspace::SequenceData;
 
@@ -20,6 +23,21 @@ pub const SIGN_CAPTION: &str = "error = X − PGT (measured − true): the mean 
 /// mean/variance table.
 #[derive(Default)]
 pub struct DensityView;
+
+/// The figure's entry in the registry ([`super::FIGURES`]).
+pub const FIGURE: FigureDef = FigureDef {
+    key: "density",
+    title: "Error density",
+    time_view: false,
+    new_view: || -> Box<dyn FigureView> { Box::<DensityView>::default() },
+    csv: |ws, selected, _| ws.entries.get(selected).map(|d| csv(d)),
+};
+
+impl FigureView for DensityView {
+    fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        DensityView::ui(self, ui, ctx);
+    }
+}
 
 fn per_sensor<T>(sensor: Sensor, gyro: T, acc: T) -> T {
     match sensor {
@@ -41,14 +59,19 @@ impl DensityView {
         let dark = ctx.dark();
         let e = &data.evaluation;
         let shown: Vec<Variant> = Variant::MEASURED.into_iter().filter(|&v| ctx.settings.variants.shows(v)).collect();
+        // A print column keeps the plots; the sign goes to the paper's caption.
+        let narrow = ctx.print_narrow(ui);
         ui.horizontal(|ui| {
             variant_key_ui(ui, &shown, dark, &|v| why_missing(data, Sensor::Gyro, v));
-            ui.label(RichText::new(SIGN_CAPTION).italics());
+            if !narrow {
+                ui.label(RichText::new(SIGN_CAPTION).italics());
+            }
         });
         panels_beside_table_ui(
             ui,
             [Sensor::Acc, Sensor::Gyro],
-            360.0,
+            // The statistics table goes to the paper's tables at any print size.
+            if ctx.print { 0.0 } else { 360.0 },
             0.35,
             |ui, sensor, c, size| {
                 let dens: &PerVariant<[Density; 3]> = per_sensor(sensor, &e.densities.gyro, &e.densities.acc);
@@ -56,12 +79,16 @@ impl DensityView {
                 plot::static_plot(&format!("density-{}-{}", sensor.key(), AXES[c]))
                     .width(size.x)
                     .height(size.y)
-                    .x_axis_label(format!("error X − PGT [{unit}]"))
-                    .y_axis_label(format!("density [1/({unit})]"))
+                    // A column's plots are short: the density's unit (1/x's) is left to the caption.
+                    .y_axis_label(if narrow { "density".to_string() } else { format!("density [1/({unit})]") })
                     .x_grid_spacer(plot::nice_grid_spacer)
                     .y_grid_spacer(plot::nice_grid_spacer)
-                    .x_axis_formatter(plot::step_ticks)
                     .y_axis_formatter(plot::step_ticks)
+                    .custom_x_axes(if narrow {
+                        plot::narrow_x_axis(format!("X − PGT [{unit}]"), plot::step_ticks, 36.0)
+                    } else {
+                        vec![egui_plot::AxisHints::new_x().label(format!("error X − PGT [{unit}]")).formatter(plot::step_ticks)]
+                    })
                     .show(ui, |plot_ui| {
                         plot_ui.vline(VLine::new("", 0.0).color(ui_zero_color(dark)).width(0.8).allow_hover(false));
                         for &v in &shown {

@@ -9,7 +9,10 @@ use driftlab_engine::{Sensor, Variant};
 use egui::{RichText, Ui};
 use egui_plot::{MarkerShape, PlotPoint, Points};
 
-use super::{figure_title_ui, number, unavailable_ui, variant_key_ui, variant_label, why_missing, ViewCtx, AXES};
+use super::{
+    figure_title_ui, grid_cells_ui, number, unavailable_ui, variant_key_ui, variant_label, why_missing, FigureDef, FigureView, ViewCtx,
+    AXES,
+};
 use crate::ui::plot::{self, LineCache};
 use crate::ui::workspace::SequenceData;
 
@@ -17,6 +20,21 @@ use crate::ui::workspace::SequenceData;
 #[derive(Default)]
 pub struct DriftView {
     cache: LineCache,
+}
+
+/// The figure's entry in the registry ([`super::FIGURES`]).
+pub const FIGURE: FigureDef = FigureDef {
+    key: "drift",
+    title: "Velocity & orientation",
+    time_view: true,
+    new_view: || -> Box<dyn FigureView> { Box::<DriftView>::default() },
+    csv: |ws, selected, _| ws.entries.get(selected).map(|d| csv(d)),
+};
+
+impl FigureView for DriftView {
+    fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        DriftView::ui(self, ui, ctx);
+    }
 }
 
 impl DriftView {
@@ -30,67 +48,89 @@ impl DriftView {
         };
         let dark = ctx.dark();
         let shown: Vec<Variant> = Variant::ALL.into_iter().filter(|&v| ctx.settings.variants.shows(v)).collect();
-        ui.horizontal(|ui| {
+        // A print column: the four time plots in a 2 × 2 grid, without the notes and the
+        // window column (AVE, AOE, RVE, ROE belong in the paper's tables).
+        let narrow = ctx.print_narrow(ui);
+        let print = ctx.print;
+        let key = |ui: &mut Ui| {
             variant_key_ui(ui, &shown, dark, &|v| why_missing(data, Sensor::Acc, v));
-            plot::key_swatch_ui(ui, "GT (ground truth, velocity plots)", plot::truth_color(dark), plot::TRUTH_WIDTH, false);
-        });
-        ui.label(
-            RichText::new("Velocity: each acceleration variant integrated with ground-truth orientation. Orientation: each angular-rate variant integrated alone.")
-                .italics(),
-        );
+            let gt = if narrow { "GT (velocity)" } else { "GT (ground truth, velocity plots)" };
+            plot::key_swatch_ui(ui, gt, plot::truth_color(dark), plot::TRUTH_WIDTH, false);
+        };
+        if narrow {
+            ui.horizontal_wrapped(key);
+        } else {
+            ui.horizontal(key);
+        }
+        if !narrow {
+            ui.label(
+                RichText::new("Velocity: each acceleration variant integrated with ground-truth orientation. Orientation: each angular-rate variant integrated alone.")
+                    .italics(),
+            );
+        }
         let time = &curves.time_s;
         let x_range = ctx.cursor.shown_range(data.duration_s());
+        let cache = &mut self.cache;
+        // Plot `which`: velocity x, y, z (0–2) or the orientation error (3).
+        let mut time_plot_ui = |ui: &mut Ui, cursor: &mut crate::ui::cursor::TimeCursor, which: usize, w: f32, h: f32| {
+            let y_label = if which < 3 { format!("v_{} [m/s]", AXES[which]) } else { "orientation error [°]".to_string() };
+            let id = if which < 3 { format!("drift-v{which}") } else { "drift-orientation".to_string() };
+            let shown_cursor = &*cursor;
+            let resp = plot::time_plot(&id, &y_label).width(w).height(h).show(ui, |plot_ui| {
+                let cols = plot::columns(plot_ui);
+                let mut fit = plot::YFit::default();
+                if which < 3 {
+                    // The truth first, as a wide band the estimates are drawn over.
+                    let gt = &curves.velocity_truth;
+                    let pts = cache.get(data.id, &format!("v{which}gt"), x_range, cols, |r, c| {
+                        plot::decimate_min_max(&time[..gt.len()], |i| gt[i][which], r, c)
+                    });
+                    fit.add(&pts, x_range);
+                    plot_ui.line(plot::truth_line(pts, dark));
+                }
+                for &v in &shown {
+                    let pts = if which < 3 {
+                        let Some(vel) = curves.velocity.get(&v) else { continue };
+                        cache.get(data.id, &format!("v{which}{}", v.key()), x_range, cols, |r, c| {
+                            plot::decimate_min_max(&time[..vel.len()], |i| vel[i][which], r, c)
+                        })
+                    } else {
+                        let Some(err) = curves.orientation_error_deg.get(&v) else { continue };
+                        cache.get(data.id, &format!("o{}", v.key()), x_range, cols, |r, c| {
+                            plot::decimate_min_max(&time[..err.len()], |i| err[i], r, c)
+                        })
+                    };
+                    fit.add(&pts, x_range);
+                    plot_ui.line(plot::variant_line(v, pts, dark));
+                }
+                plot::time_plot_overlay(plot_ui, shown_cursor, x_range, fit);
+            });
+            plot::time_plot_interaction(&resp, cursor);
+        };
+        if narrow {
+            grid_cells_ui(ui, 2, 2, 4.0, |ui, r, c, size| time_plot_ui(ui, ctx.cursor, 2 * r + c, size.x, size.y));
+            return;
+        }
         let side_w = 380.0_f32.min(ui.available_width() * 0.38);
         ui.horizontal_top(|ui| {
             let left_w = ui.available_width() - side_w - 12.0;
             let h = ui.available_height();
             ui.vertical(|ui| {
                 ui.set_width(left_w);
-                let plot_h = ((h - 4.0 * 24.0) / 4.0).max(90.0);
-                for axis in 0..3 {
-                    ui.label(RichText::new(format!("velocity {}", AXES[axis])).strong());
-                    let cursor = &*ctx.cursor;
-                    let resp = plot::time_plot(&format!("drift-v{axis}"), &format!("v_{} [m/s]", AXES[axis]))
-                        .width(left_w)
-                        .height(plot_h)
-                        .show(ui, |plot_ui| {
-                            let cols = plot::columns(plot_ui);
-                            let mut fit = plot::YFit::default();
-                            // The truth first, as a wide band the estimates are drawn over.
-                            let gt = &curves.velocity_truth;
-                            let pts = self.cache.get(data.id, &format!("v{axis}gt"), x_range, cols, |r, c| {
-                                plot::decimate_min_max(&time[..gt.len()], |i| gt[i][axis], r, c)
-                            });
-                            fit.add(&pts, x_range);
-                            plot_ui.line(plot::truth_line(pts, dark));
-                            for &v in &shown {
-                                let Some(vel) = curves.velocity.get(&v) else { continue };
-                                let pts = self.cache.get(data.id, &format!("v{axis}{}", v.key()), x_range, cols, |r, c| {
-                                    plot::decimate_min_max(&time[..vel.len()], |i| vel[i][axis], r, c)
-                                });
-                                fit.add(&pts, x_range);
-                                plot_ui.line(plot::variant_line(v, pts, dark));
-                            }
-                            plot::time_plot_overlay(plot_ui, cursor, x_range, fit);
-                        });
-                    plot::time_plot_interaction(&resp, ctx.cursor);
+                if print {
+                    // A printed figure has its page's height: the four plots in a 2 × 2 grid.
+                    grid_cells_ui(ui, 2, 2, 4.0, |ui, r, c, size| time_plot_ui(ui, ctx.cursor, 2 * r + c, size.x, size.y));
+                    return;
                 }
-                ui.label(RichText::new("orientation error: angle between estimated and true orientation").strong());
-                let cursor = &*ctx.cursor;
-                let resp = plot::time_plot("drift-orientation", "orientation error [°]").width(left_w).height(plot_h).show(ui, |plot_ui| {
-                    let cols = plot::columns(plot_ui);
-                    let mut fit = plot::YFit::default();
-                    for &v in &shown {
-                        let Some(err) = curves.orientation_error_deg.get(&v) else { continue };
-                        let pts = self.cache.get(data.id, &format!("o{}", v.key()), x_range, cols, |r, c| {
-                            plot::decimate_min_max(&time[..err.len()], |i| err[i], r, c)
-                        });
-                        fit.add(&pts, x_range);
-                        plot_ui.line(plot::variant_line(v, pts, dark));
-                    }
-                    plot::time_plot_overlay(plot_ui, cursor, x_range, fit);
-                });
-                plot::time_plot_interaction(&resp, ctx.cursor);
+                let plot_h = ((h - 4.0 * 24.0) / 4.0).max(90.0);
+                for which in 0..4 {
+                    let title = match AXES.get(which) {
+                        Some(axis) => format!("velocity {axis}"),
+                        None => "orientation error: angle between estimated and true orientation".to_string(),
+                    };
+                    ui.label(RichText::new(title).strong());
+                    time_plot_ui(ui, ctx.cursor, which, left_w, plot_h);
+                }
             });
             ui.separator();
             ui.vertical(|ui| {
@@ -102,7 +142,7 @@ impl DriftView {
                 ui.add_space(4.0);
                 absolute_table_ui(ui, "AOE [°]", "aoe", &e.orientation.aoe_deg, dark);
                 ui.add_space(8.0);
-                let plot_h = ((ui.available_height() - 60.0) / 2.0).max(120.0);
+                let plot_h = ((ui.available_height() - 60.0) / 2.0).max(if print { 50.0 } else { 120.0 });
                 ui.label(RichText::new("RVE by window").strong());
                 window_plot_ui(ui, "rve", "RVE [m/s]", &e.velocity.rve, &shown, dark, side_w, plot_h);
                 ui.label(RichText::new("ROE by window").strong());

@@ -1,24 +1,142 @@
 //! The figures and panels: small structs with a `ui()` method, each drawing from the engine's
 //! numbers for the selected sequence (or all of them) and the shared time cursor.
 
-pub mod allan;
-pub mod biases;
+//!
+//! The figures are registered below ([`register_figures!`]): a figure is one module here with
+//! a `pub const FIGURE: FigureDef` and a [`FigureView`], and its one line in that list. The
+//! window's view bar, the Export menu, `driftlab export` (PNG, SVG, PDF, CSV) and the figure set
+//! all iterate [`FIGURES`].
+
+/// Declares each figure's module and lists its [`FigureDef`] in [`FIGURES`], in this order
+/// (the view bar's).
+macro_rules! register_figures {
+    ($($figure:ident),* $(,)?) => {
+        $(pub mod $figure;)*
+        /// Every figure, in the order of the view bar.
+        pub const FIGURES: &[FigureDef] = &[$($figure::FIGURE),*];
+    };
+}
+
+register_figures! {
+    signals,
+    density,
+    allan,
+    drift,
+    position,
+    trajectory,
+    biases,
+}
+
+// The panels, drawn by the app itself.
 pub mod calibrators;
-pub mod density;
-pub mod drift;
-pub mod position;
-pub mod signals;
 pub mod tables;
 pub mod teaching;
-pub mod trajectory;
+
+use std::time::Duration;
 
 use driftlab_engine::{Sensor, Variant};
 use egui::{Color32, RichText, Ui, Vec2};
 
 use super::cursor::TimeCursor;
 use super::plot::variant_color;
-use super::state::Settings;
+use super::state::{Settings, ViewKind};
 use super::workspace::{SequenceData, Workspace};
+
+/// A figure: what the window, the exports and the figure set need to know of it.
+pub struct FigureDef {
+    /// Stable name: `driftlab export --figure KEY`, file names, saved settings.
+    pub key: &'static str,
+    /// Title in the view bar.
+    pub title: &'static str,
+    /// Whether it draws over time (and so follows the time cursor).
+    pub time_view: bool,
+    /// A fresh view (its caches, its camera): one lives in the window, one per export.
+    pub new_view: fn() -> Box<dyn FigureView>,
+    /// The numbers behind the figure of sequence `selected` as drawn with `settings`, as CSV.
+    pub csv: fn(ws: &Workspace, selected: usize, settings: &Settings) -> Option<String>,
+}
+
+/// The figure named `key`.
+pub fn figure(key: &str) -> Option<&'static FigureDef> {
+    FIGURES.iter().find(|f| f.key == key)
+}
+
+/// A figure's view: draws it, and says whether work for it runs on a worker.
+pub trait FigureView: std::any::Any {
+    /// Draws the figure of `ctx.data` (alone, without controls, when `ctx.export`).
+    fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>);
+    /// Whether a worker computes for it.
+    fn busy(&self) -> bool {
+        false
+    }
+    /// Waits (up to `timeout`) for its workers (tests and headless use).
+    fn wait(&mut self, _timeout: Duration) {}
+}
+
+/// One view of every registered figure, in the registry's order (each keeps its caches and
+/// camera), and the Tables panel.
+pub struct Views {
+    figures: Vec<Box<dyn FigureView>>,
+    /// Tables.
+    pub tables: tables::TablesView,
+}
+
+impl Default for Views {
+    fn default() -> Self {
+        Views { figures: FIGURES.iter().map(|f| (f.new_view)()).collect(), tables: tables::TablesView::default() }
+    }
+}
+
+impl Views {
+    /// The view of the figure named `key`.
+    pub fn get_mut(&mut self, key: &str) -> Option<&mut (dyn FigureView + 'static)> {
+        let i = FIGURES.iter().position(|f| f.key == key)?;
+        Some(self.figures[i].as_mut())
+    }
+    /// The view of type `T` (the Allan view's cache, for the app and tests).
+    pub fn find<T: FigureView>(&self) -> Option<&T> {
+        self.figures.iter().find_map(|v| (v.as_ref() as &dyn std::any::Any).downcast_ref::<T>())
+    }
+    /// The Noise (Allan) view, with the reports it computed.
+    pub fn allan(&self) -> &allan::AllanView {
+        self.find().expect("the Allan figure is registered")
+    }
+    /// Whether any view's worker is computing.
+    pub fn busy(&self) -> bool {
+        self.figures.iter().any(|v| v.busy())
+    }
+    /// Waits for every view's workers.
+    pub fn wait(&mut self, timeout: Duration) {
+        for v in &mut self.figures {
+            v.wait(timeout);
+        }
+    }
+    /// Draws figure `kind` of sequence `selected` (the panels other than Tables are the app's);
+    /// `export`: the figure alone, for a file (no controls, no hints).
+    #[allow(clippy::too_many_arguments)]
+    pub fn figure_ui(
+        &mut self,
+        kind: ViewKind,
+        ui: &mut Ui,
+        ws: &Workspace,
+        selected: &mut usize,
+        settings: &mut Settings,
+        cursor: &mut TimeCursor,
+        export: bool,
+    ) {
+        if kind == ViewKind::Tables {
+            self.tables.ui(ui, ws);
+            return;
+        }
+        let Some(data) = ws.entries.get(*selected).cloned() else {
+            ui.label("No sequence loaded.");
+            return;
+        };
+        if let Some(view) = self.get_mut(kind.key()) {
+            view.ui(ui, &mut ViewCtx { data: &data, selected, workspace: ws, settings, cursor, export, print: false });
+        }
+    }
+}
 
 /// What a view draws from and may change: the selected sequence, all sequences, the settings
 /// and the time cursor.
@@ -35,12 +153,21 @@ pub struct ViewCtx<'a> {
     pub cursor: &'a mut TimeCursor,
     /// Drawn for an exported figure: the figure alone, without the window's controls and hints.
     pub export: bool,
+    /// Drawn for print (an export at a paper size): where the width is a column's, a figure
+    /// leaves out what belongs in the paper's tables and caption (tables beside the plots, long
+    /// notes), so that its plots keep their size.
+    pub print: bool,
 }
 
 impl ViewCtx<'_> {
     /// Whether the dark theme is on (PGT and ground truth then light grey).
     pub fn dark(&self) -> bool {
         self.settings.dark
+    }
+    /// Whether `ui` is too narrow, for print, to hold a table or note beside or above the plots
+    /// (a column, not a page).
+    pub fn print_narrow(&self, ui: &Ui) -> bool {
+        self.print && ui.available_width() < PRINT_WIDE
     }
 }
 
@@ -120,8 +247,9 @@ pub fn unavailable_ui(ui: &mut Ui, data: &SequenceData, what: &str) {
 pub fn grid_cells_ui(ui: &mut Ui, rows: usize, cols: usize, reserve_h: f32, mut cell: impl FnMut(&mut Ui, usize, usize, Vec2)) {
     let spacing = ui.spacing().item_spacing;
     let avail = ui.available_size();
-    let w = ((avail.x - spacing.x * (cols as f32 - 1.0)) / cols as f32).max(120.0);
-    let h = ((avail.y - reserve_h - spacing.y * (rows as f32 - 1.0)) / rows as f32).max(110.0);
+    // Floors small enough for a print column's canvas.
+    let w = ((avail.x - spacing.x * (cols as f32 - 1.0)) / cols as f32).max(80.0);
+    let h = ((avail.y - reserve_h - spacing.y * (rows as f32 - 1.0)) / rows as f32).max(70.0);
     for r in 0..rows {
         ui.horizontal(|ui| {
             for c in 0..cols {
@@ -135,7 +263,7 @@ pub fn grid_cells_ui(ui: &mut Ui, rows: usize, cols: usize, reserve_h: f32, mut 
 }
 
 /// Six panels, one per sensor (`rows`) and axis, each titled "<quantity> <axis>", with a table
-/// column on the right (`table_w` at most, or `table_frac` of the width): `cell(ui, sensor,
+/// column on the right (`table_w` at most, or `table_frac` of the width; none at 0): `cell(ui, sensor,
 /// axis, plot_size)` draws a panel's plot below its title, `table(ui)` the column.
 pub fn panels_beside_table_ui(
     ui: &mut Ui,
@@ -147,7 +275,8 @@ pub fn panels_beside_table_ui(
 ) {
     let table_w = table_w.min(ui.available_width() * table_frac);
     ui.horizontal_top(|ui| {
-        let plots_w = ui.available_width() - table_w - 12.0;
+        // No table (print): the plots take the width, less room for the last x label's overhang.
+        let plots_w = if table_w > 0.0 { ui.available_width() - table_w - 12.0 } else { ui.available_width() - 10.0 };
         let h = ui.available_height();
         ui.vertical(|ui| {
             ui.set_width(plots_w);
@@ -158,13 +287,18 @@ pub fn panels_beside_table_ui(
                 cell(ui, sensor, c, Vec2::new(size.x, size.y - 22.0));
             });
         });
-        ui.separator();
-        ui.vertical(|ui| {
-            ui.set_width(table_w);
-            table(ui);
-        });
+        if table_w > 0.0 {
+            ui.separator();
+            ui.vertical(|ui| {
+                ui.set_width(table_w);
+                table(ui);
+            });
+        }
     });
 }
+
+/// Width (egui points) from which a print figure has room for its tables: a page's, not a column's.
+pub const PRINT_WIDE: f32 = 600.0;
 
 /// A number as the tables print it (four significant digits), `—` when absent.
 pub fn number(x: Option<f64>) -> String {

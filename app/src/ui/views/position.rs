@@ -9,7 +9,7 @@ use driftlab_engine::Variant;
 use egui::{Align2, Color32, FontId, Pos2, Rect, RichText, Sense, Stroke, StrokeKind, Ui, Vec2};
 use egui_plot::{MarkerShape, PlotPoint, Points};
 
-use super::{figure_title_ui, number, unavailable_ui, ViewCtx};
+use super::{figure_title_ui, number, unavailable_ui, FigureDef, FigureView, ViewCtx};
 use crate::ui::plot;
 use crate::ui::state::Settings;
 use crate::ui::workspace::SequenceData;
@@ -17,6 +17,21 @@ use crate::ui::workspace::SequenceData;
 /// The position figure.
 #[derive(Default)]
 pub struct PositionView;
+
+/// The figure's entry in the registry ([`super::FIGURES`]).
+pub const FIGURE: FigureDef = FigureDef {
+    key: "position",
+    title: "Position",
+    time_view: false,
+    new_view: || -> Box<dyn FigureView> { Box::<PositionView>::default() },
+    csv: |ws, selected, _| ws.entries.get(selected).map(|d| csv(d)),
+};
+
+impl FigureView for PositionView {
+    fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        PositionView::ui(self, ui, ctx);
+    }
+}
 
 /// Viridis at 9 stops (perceptually uniform, colour-blind safe), dark to bright.
 const VIRIDIS: [[u8; 3]; 9] = [
@@ -136,6 +151,13 @@ impl PositionView {
         }
         let dark = ctx.dark();
         let e = &data.evaluation;
+        // A print column holds the ATE matrix alone, big enough to read; its caption and RTE go
+        // to the paper's caption and a figure of their own.
+        if ctx.print_narrow(ui) {
+            let (w, h) = (ui.available_width(), ui.available_height());
+            ate_heatmap_ui(ui, e, w, h - 4.0, dark, &ctx.settings.combos);
+            return;
+        }
         ui.label(
             RichText::new("ATE over the first 60 s: rows acceleration variant, columns angular-rate variant, integrated with the full motion model from the ground-truth state. Colour: log₁₀ ATE.")
                 .italics(),

@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use driftlab_engine::{Sensor, Variant};
 use egui::Ui;
 
-use super::{figure_title_ui, grid_cells_ui, unavailable_ui, variant_key_ui, why_missing, ViewCtx, AXES};
+use super::{figure_title_ui, grid_cells_ui, unavailable_ui, variant_key_ui, why_missing, FigureDef, FigureView, ViewCtx, AXES};
 use crate::ui::plot::{self, LineCache};
 use crate::ui::workspace::SequenceData;
 
@@ -13,6 +13,21 @@ use crate::ui::workspace::SequenceData;
 #[derive(Default)]
 pub struct SignalsView {
     cache: LineCache,
+}
+
+/// The figure's entry in the registry ([`super::FIGURES`]).
+pub const FIGURE: FigureDef = FigureDef {
+    key: "signals",
+    title: "Signals",
+    time_view: true,
+    new_view: || -> Box<dyn FigureView> { Box::<SignalsView>::default() },
+    csv: |ws, selected, _| ws.entries.get(selected).map(|d| csv(d)),
+};
+
+impl FigureView for SignalsView {
+    fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        SignalsView::ui(self, ui, ctx);
+    }
 }
 
 impl SignalsView {

@@ -181,7 +181,7 @@ impl TeachingView {
     pub fn start(&mut self, backend: &Arc<dyn CalibratorBackend>, repaint: Option<egui::Context>) {
         self.backend = Some(backend.clone());
         let sources = vec![Source::Synthetic(Box::new(self.flight_config()))];
-        self.job = Some(Opening::start("teaching", repaint, sources, backend.clone()));
+        self.job = Some(Opening::start("teaching", repaint, sources, Default::default(), backend.clone()));
     }
 
     /// Starts "Train NN for this unit" on a worker: see [`retrain_for_unit`].

@@ -8,7 +8,7 @@ use egui::{Align2, Color32, FontId, Pos2, Rect, RichText, Sense, Stroke, Ui, Vec
 use glam::{DMat4, DVec3, DVec4};
 use serde::{Deserialize, Serialize};
 
-use super::{figure_title_ui, unavailable_ui, ViewCtx};
+use super::{figure_title_ui, unavailable_ui, FigureDef, FigureView, ViewCtx};
 use crate::ui::plot;
 use crate::ui::workspace::SequenceData;
 
@@ -140,6 +140,21 @@ pub struct TrajectoryView {
     framed_for: u64,
     /// Keep the body at the centre of the view as the cursor moves.
     pub follow: bool,
+}
+
+/// The figure's entry in the registry ([`super::FIGURES`]).
+pub const FIGURE: FigureDef = FigureDef {
+    key: "trajectory",
+    title: "3D trajectory",
+    time_view: true,
+    new_view: || -> Box<dyn FigureView> { Box::<TrajectoryView>::default() },
+    csv: |ws, selected, _| ws.entries.get(selected).map(|d| csv(d)),
+};
+
+impl FigureView for TrajectoryView {
+    fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
+        TrajectoryView::ui(self, ui, ctx);
+    }
 }
 
 impl TrajectoryView {
@@ -289,7 +304,12 @@ impl TrajectoryView {
         painter.text(
             rect.left_bottom() + Vec2::new(8.0, -8.0),
             Align2::LEFT_BOTTOM,
-            format!("t = {:.2} s · body axes: IMU frame (x, y, z) at the cursor · grid {} m", ctx.cursor.t_s, step),
+            // A print column has room for the time and the grid only.
+            if ctx.print_narrow(ui) {
+                format!("t = {:.2} s · grid {} m", ctx.cursor.t_s, step)
+            } else {
+                format!("t = {:.2} s · body axes: IMU frame (x, y, z) at the cursor · grid {} m", ctx.cursor.t_s, step)
+            },
             FontId::proportional(12.0),
             text,
         );

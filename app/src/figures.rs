@@ -1,0 +1,446 @@
+//! `driftlab figures`: the seed paper's figure set (its Figs. 3–10) in one command, drawn by the
+//! app's own views, with a `figures.tex` that includes them, the report's tables as LaTeX, and
+//! the reproduction report that sets the paper's Tables 3–6 and claims beside this run
+//! ([`driftlab_engine::paper`]).
+//!
+//! Every file is written atomically, and a figure that fails names itself and does not stop the
+//! others: the command reports every failure at the end and then exits non-zero.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, bail, Context, Result};
+use driftlab_engine::paper::{self, Paper};
+use driftlab_engine::progress::Observer;
+use driftlab_engine::report::{self, write_atomic, EvalOptions, Evaluation, Report, IN_SAMPLE_MARK};
+use driftlab_engine::{Prepared, Sequence};
+
+use crate::cli::{Bar, NnArgs, Sources};
+use crate::ui::export::{write_figure, FigureFormat, FigureSize};
+use crate::ui::state::{Settings, ViewKind};
+use crate::ui::workspace::{SequenceData, Workspace};
+
+/// The arguments of `driftlab figures`.
+#[derive(clap::Args)]
+pub struct FiguresArgs {
+    /// Where the sequences come from; `--sequence` picks which get the per-sequence figures
+    /// (every loaded sequence still enters the biases figure, the tables and the reproduction report).
+    #[command(flatten)]
+    pub(crate) sources: Sources,
+    #[command(flatten)]
+    pub(crate) nn: NnArgs,
+    /// The folder to write into (created if needed).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Format of the figures (PDF and SVG: vector, text as text; PNG: 300 dpi).
+    #[arg(long, value_enum, default_value_t = FormatArg::Pdf)]
+    pub format: FormatArg,
+}
+
+/// `--format`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FormatArg {
+    Pdf,
+    Svg,
+    Png,
+}
+
+impl FormatArg {
+    fn format(self) -> FigureFormat {
+        match self {
+            FormatArg::Pdf => FigureFormat::Pdf,
+            FormatArg::Svg => FigureFormat::Svg,
+            FormatArg::Png => FigureFormat::Png,
+        }
+    }
+}
+
+/// One of the app's figures standing for figures of the paper.
+struct Kind {
+    view: ViewKind,
+    /// File stem (the sequence's name follows for per-sequence figures).
+    stem: &'static str,
+    /// The paper's figures it corresponds to.
+    paper: &'static str,
+    /// What it shows, for the caption.
+    shows: &'static str,
+    /// Height on paper (the page preset's width), mm, and body text, pt: what its panels need.
+    height_mm: f32,
+    font_pt: f32,
+}
+
+impl Kind {
+    /// The page preset's width (and dpi) at this figure's height and text size.
+    fn size(&self) -> FigureSize {
+        FigureSize { height_mm: self.height_mm, font_pt: self.font_pt, ..FigureSize::PAGE }
+    }
+}
+
+/// The figure set, in the paper's order: one figure of the app per group of the paper's figures
+/// (each view holds the panels of its group).
+const PER_SEQUENCE: [Kind; 3] = [
+    Kind {
+        view: ViewKind::Density,
+        stem: "density",
+        paper: "Fig. 3",
+        shows: "Kernel densities of the signal error X − PGT per axis, acceleration and angular rate, for RAW, NN and PB, with the per-axis mean and variance (error = measured − true, so the mean is the bias; the paper's tables print PGT − X)",
+        // 7 pt: the mean/variance table beside the six panels needs the width.
+        height_mm: 140.0,
+        font_pt: 7.0,
+    },
+    Kind {
+        view: ViewKind::Drift,
+        stem: "drift",
+        paper: "Figs. 5–8",
+        shows: "Velocity (each acceleration variant integrated with ground-truth orientation) and orientation (each angular-rate variant integrated alone) against the ground truth over time, AVE and AOE, and RVE and ROE against the window length (not divided by it)",
+        height_mm: 200.0,
+        font_pt: 8.0,
+    },
+    Kind {
+        view: ViewKind::Position,
+        stem: "position",
+        paper: "Figs. 9–10",
+        shows: "ATE over the first 60 s of the 16 acceleration × angular-rate combinations (log colour scale), and RTE by window with the estimate reset to the ground-truth state every t seconds (the reset reading of the paper's sentence, not a sliding start)",
+        height_mm: 100.0,
+        font_pt: 8.0,
+    },
+];
+
+const BIASES: Kind = Kind {
+    view: ViewKind::Biases,
+    stem: "biases",
+    paper: "Fig. 4",
+    shows: "Each loaded sequence's mean provided bias per axis, gyroscope and accelerometer, against the interval the other sequences predict; outliers flagged by the leave-one-out test with Holm's adjustment",
+    height_mm: 130.0,
+    font_pt: 8.0,
+};
+
+/// The sizes used, in words: every figure is the page preset's width, since each is a
+/// multi-panel view that the column preset would shrink below legible text.
+fn sizes_words() -> String {
+    let each: Vec<String> =
+        PER_SEQUENCE.iter().chain([&BIASES]).map(|k| format!("{} {} mm at {} pt", k.stem, k.height_mm, k.font_pt)).collect();
+    format!(
+        "every figure is the page preset's width ({} mm; the column preset would shrink these multi-panel views below legible text) at the height (and text size) its panels need: {}",
+        FigureSize::PAGE.width_mm,
+        each.join(", ")
+    )
+}
+
+/// A figure to draw.
+struct Planned {
+    file: String,
+    view: ViewKind,
+    /// The workspace entry drawn (the selected sequence).
+    index: usize,
+    caption: String,
+    size: FigureSize,
+}
+
+/// What one run wrote and what failed.
+#[derive(Debug, Default)]
+pub struct Summary {
+    /// Every file written, with its size in bytes and how long it took.
+    pub written: Vec<(PathBuf, u64, Duration)>,
+    /// Every file that failed, with why.
+    pub failed: Vec<(PathBuf, String)>,
+    /// Loading excluded, evaluation and calibration time.
+    pub evaluate: Duration,
+    /// The claims: holds, fails, not checkable.
+    pub claims: (usize, usize, usize),
+}
+
+/// Runs `driftlab figures`.
+pub fn run(mut args: FiguresArgs) -> Result<()> {
+    // `--sequence` picks the figures, not what is loaded: the biases and the report want every sequence.
+    let wanted = std::mem::take(&mut args.sources.sequences);
+    let sequences = crate::cli::load_sources(&args.sources)?;
+    let known: Vec<&str> = sequences.iter().map(|s| s.name.as_str()).collect();
+    if let Some(missing) = wanted.iter().find(|w| !known.contains(&w.as_str())) {
+        bail!("no sequence named {missing}; found: {}", known.join(", "));
+    }
+    let mut calibrate = crate::cli::calibrator_hook(&args.nn)?;
+    let bar = Bar::new("figures");
+    let summary = write_set(sequences, &mut calibrate, &wanted, &args.out, args.format.format(), &bar)?;
+    drop(bar);
+    for (path, bytes, _) in &summary.written {
+        eprintln!("wrote {} ({bytes} bytes)", path.display());
+    }
+    let (holds, fails, not) = summary.claims;
+    eprintln!("reproduction: {holds} claim(s) hold, {fails} fail, {not} not checkable on this run (reproduction.md)");
+    if summary.failed.is_empty() {
+        eprintln!("{} files in {}", summary.written.len(), args.out.display());
+        return Ok(());
+    }
+    for (path, why) in &summary.failed {
+        eprintln!("FAILED {}: {why}", path.display());
+    }
+    let names: Vec<String> =
+        summary.failed.iter().map(|(p, _)| p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into())).collect();
+    Err(anyhow!("{} of {} files failed: {}", summary.failed.len(), summary.failed.len() + summary.written.len(), names.join(", ")))
+}
+
+/// Evaluates `sequences` (NN from `calibrate`) and writes the figure set, `figures.tex`,
+/// `tables.tex`, `reproduction.md` and `reproduction.tex` into `out`. Per-sequence figures for
+/// the sequences named in `wanted`, or for every sequence with IMU data when it is empty.
+/// Fails only where nothing can be written; each failed file is in the summary.
+pub fn write_set(
+    sequences: Vec<Sequence>,
+    calibrate: &mut dyn FnMut(&Sequence, &mut Prepared) -> driftlab_engine::Result<()>,
+    wanted: &[String],
+    out: &Path,
+    format: FigureFormat,
+    observer: &dyn Observer,
+) -> Result<Summary> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut summary = Summary::default();
+    let n = sequences.len() as u64;
+    // Evaluation, then every figure, then the text files: one bar over all of it.
+    let mut total = n + 1;
+    let start = Instant::now();
+    let mut entries = Vec::new();
+    for (i, seq) in sequences.into_iter().enumerate() {
+        observer.progress(i as u64, total, &format!("evaluating {}", seq.name));
+        entries.push(evaluate(seq, calibrate)?);
+    }
+    summary.evaluate = start.elapsed();
+    let mut report = Report { sequences: entries.iter().map(|d| d.evaluation.clone()).collect(), ..Report::default() };
+    report.flag_bias_outliers(&Default::default());
+    let mut ws = Workspace::default();
+    ws.add(entries);
+
+    let plan = plan(&ws, &report, wanted);
+    total += plan.len() as u64;
+    let settings = Settings::default();
+    let mut included = Vec::new();
+    for (k, p) in plan.iter().enumerate() {
+        let path = out.join(format!("{}.{}", p.file, format.extension()));
+        observer.progress(n + k as u64, total, &format!("drawing {}", p.file));
+        let t = Instant::now();
+        match draw(p, &ws, &settings, format, &path) {
+            Ok(bytes) => {
+                summary.written.push((path.clone(), bytes, t.elapsed()));
+                included.push((p, path));
+            }
+            Err(e) => {
+                let why = format!("{e:#}");
+                eprintln!("figure {} failed: {why}", path.display());
+                summary.failed.push((path, why));
+            }
+        }
+    }
+
+    observer.progress(total - 1, total, "writing the tables and the reproduction report");
+    let reproduction = Paper::liu2022().reproduce(&report);
+    summary.claims = reproduction.counts();
+    let tables: Vec<String> = report::tables(&report).iter().map(|t| paper::latex_unicode(&t.to_latex())).collect();
+    let failed: Vec<(String, String)> = summary
+        .failed
+        .iter()
+        .map(|(p, why)| (p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()), why.clone()))
+        .collect();
+    let texts = [
+        ("tables.tex", tables.join("\n")),
+        ("figures.tex", figures_tex(&included, &failed, &report, format)),
+        ("reproduction.md", reproduction.to_markdown()),
+        ("reproduction.tex", reproduction.to_latex()),
+    ];
+    for (name, text) in texts {
+        let path = out.join(name);
+        let t = Instant::now();
+        match write_atomic(&path, text.as_bytes()) {
+            Ok(()) => summary.written.push((path, text.len() as u64, t.elapsed())),
+            Err(e) => summary.failed.push((path, e.to_string())),
+        }
+    }
+    observer.progress(total, total, "done");
+    Ok(summary)
+}
+
+/// Prepares, calibrates and evaluates one sequence with the figures' time series; without IMU
+/// (or without overlap with the ground truth) only its biases, with the reason.
+fn evaluate(seq: Sequence, calibrate: &mut dyn FnMut(&Sequence, &mut Prepared) -> driftlab_engine::Result<()>) -> Result<SequenceData> {
+    let (prepared, evaluation) = match seq.imu.as_ref().map(|_| Prepared::new(&seq)) {
+        Some(Ok(mut prepared)) => {
+            calibrate(&seq, &mut prepared).with_context(|| format!("calibrating {}", seq.name))?;
+            let e = report::evaluate(&seq, &prepared, &EvalOptions { curves: true, densities: true });
+            (Some(prepared), e)
+        }
+        Some(Err(e)) => (None, report::evaluate_biases_only(&seq, &e.to_string())),
+        None => (None, report::evaluate_biases_only(&seq, "no IMU data")),
+    };
+    // Through the public constructor, for the workspace's unique id; then the recording itself.
+    let mut data = SequenceData::from_evaluation(evaluation);
+    data.sequence = seq;
+    data.prepared = prepared;
+    Ok(data)
+}
+
+/// A file stem from a sequence name: letters, digits, `_` and `-` (LaTeX and every file system read it).
+fn stem_of(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}
+
+fn plan(ws: &Workspace, report: &Report, wanted: &[String]) -> Vec<Planned> {
+    let mut plan = Vec::new();
+    for (index, data) in ws.entries.iter().enumerate() {
+        let chosen = if wanted.is_empty() { data.prepared.is_some() } else { wanted.iter().any(|w| w == data.name()) };
+        if !chosen {
+            continue;
+        }
+        if data.prepared.is_none() {
+            eprintln!(
+                "note: no per-sequence figures of {}: {}",
+                data.name(),
+                data.evaluation.unavailable.as_deref().unwrap_or("no IMU data")
+            );
+            continue;
+        }
+        let e = report.sequences.iter().find(|e| e.name == data.name()).unwrap_or(&data.evaluation);
+        for kind in &PER_SEQUENCE {
+            plan.push(Planned {
+                file: format!("{}_{}", kind.stem, stem_of(data.name())),
+                view: kind.view,
+                index,
+                caption: caption(kind, Some(e)),
+                size: kind.size(),
+            });
+        }
+    }
+    let index = ws.entries.iter().position(|e| e.prepared.is_some()).unwrap_or(0);
+    if !ws.is_empty() {
+        let mut caption = caption(&BIASES, None);
+        let names: Vec<String> = report.sequences.iter().map(report::seq_name).collect();
+        caption.push_str(&format!(" Sequences: {}. {}", names.join(", "), report.bias_outlier_rule));
+        if let Some(why) = &report.bias_outliers_untested {
+            caption.push_str(&format!(" ({why})"));
+        }
+        plan.push(Planned { file: BIASES.stem.to_string(), view: BIASES.view, index, caption, size: BIASES.size() });
+    }
+    plan
+}
+
+fn caption(kind: &Kind, e: Option<&Evaluation>) -> String {
+    let mut c = match e {
+        Some(e) => format!("{}: {}. {}. Corresponds to the paper's {}.", report::seq_name(e), e.source, kind.shows, kind.paper),
+        None => format!("{}. Corresponds to the paper's {}.", kind.shows, kind.paper),
+    };
+    if let Some(e) = e.filter(|e| e.nn_in_sample.any()) {
+        c.push_str(&format!(
+            " {IN_SAMPLE_MARK} NN is in-sample here ({}): computed on data the network was trained or validated on, so not a held-out result.",
+            e.nn_in_sample.describe()
+        ));
+    }
+    c
+}
+
+/// Draws one figure (`write_figure` writes atomically: the target is complete or untouched); a
+/// panic while drawing fails this figure only. Returns its size.
+fn draw(p: &Planned, ws: &Workspace, settings: &Settings, format: FigureFormat, path: &Path) -> Result<u64> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| write_figure(p.view, ws, p.index, settings, 0.0, &p.size, format, path)))
+        .unwrap_or_else(|panic| {
+            let why = panic.downcast_ref::<String>().cloned().or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()));
+            Err(anyhow!("drawing panicked: {}", why.unwrap_or_else(|| "no message".into())))
+        })?;
+    let bytes = std::fs::metadata(path).with_context(|| format!("reading back {}", path.display()))?.len();
+    if bytes == 0 {
+        bail!("{}: the drawing wrote an empty file", path.display());
+    }
+    Ok(bytes)
+}
+
+/// `figures.tex`: a document including every figure written, with its caption, then the tables.
+fn figures_tex(included: &[(&Planned, PathBuf)], failed: &[(String, String)], report: &Report, format: FigureFormat) -> String {
+    use std::fmt::Write as _;
+    let e = paper::latex_escape;
+    let mut s = String::new();
+    let _ = writeln!(s, "% The paper's figure set, written by `driftlab figures`; compile with pdflatex (SVG: with --shell-escape and Inkscape, for the svg package).");
+    let _ = writeln!(s, "% Sizes: {}.", paper::latex_unicode(&sizes_words()));
+    s.push_str("\\documentclass[a4paper]{article}\n\\usepackage[margin=2cm]{geometry}\n\\usepackage{graphicx}\n\\usepackage{booktabs}\n\\usepackage{amssymb}\n");
+    if format == FigureFormat::Svg {
+        s.push_str("\\usepackage{svg}\n");
+    }
+    s.push_str("\\begin{document}\n\\section*{The paper's figure set}\n");
+    let _ = writeln!(
+        s,
+        "{}\n",
+        e(&format!(
+            "Figures after Liu et al. (2022), Figs. 3–10, drawn by driftlab's views: the error densities (Fig. 3), the biases per sequence (Fig. 4), velocity and orientation drift with RVE and ROE (Figs. 5–8), the 16-combination ATE and RTE (Figs. 9–10). Errors are X − PGT (measured − true); RTE resets the estimate to the ground truth every t seconds. Sizes: {}. The paper's tables beside this run, and its claims checked on it, are in reproduction.tex.",
+            sizes_words()
+        ))
+    );
+    if let Some(note) = report::in_sample_note(report) {
+        let _ = writeln!(s, "{}\n", e(&note));
+    }
+    if !failed.is_empty() {
+        let _ = writeln!(s, "\\paragraph{{Not drawn.}}\n\\begin{{itemize}}");
+        for (name, why) in failed {
+            let _ = writeln!(s, "\\item {}: {}", e(name), e(why));
+        }
+        s.push_str("\\end{itemize}\n");
+    }
+    for (p, path) in included {
+        let file = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let include = match format {
+            FigureFormat::Svg => format!("\\includesvg[width=\\textwidth]{{{}}}", file.trim_end_matches(".svg")),
+            _ => format!("\\includegraphics[width=\\textwidth,height=0.8\\textheight,keepaspectratio]{{{file}}}"),
+        };
+        let _ = writeln!(
+            s,
+            "\\begin{{figure}}[p]\n\\centering\n{include}\n\\caption{{{}}}\n\\label{{fig:{}}}\n\\end{{figure}}\n",
+            e(&p.caption),
+            p.file
+        );
+    }
+    s.push_str("\\clearpage\n\\section*{The report's tables}\n\\input{tables.tex}\n\\end{document}\n");
+    s
+}
+
+/// `driftlab bench --dataset`: the whole figure set of one recording (PDF, the bundled NN), with
+/// the time and size of each file.
+pub fn bench(path: &Path) -> Result<()> {
+    use driftlab_engine::dataset::{self, LoadOptions};
+    let seq = dataset::load_sequence(path, &LoadOptions::default()).with_context(|| format!("loading {}", path.display()))?;
+    let name = seq.name.clone();
+    let nn = NnArgs {
+        #[cfg(feature = "torch")]
+        calib: None,
+        no_calib: false,
+    };
+    let mut calibrate = crate::cli::calibrator_hook(&nn)?;
+    let out = std::env::temp_dir().join(format!("driftlab-bench-figures-{}", std::process::id()));
+    let start = Instant::now();
+    let summary = write_set(vec![seq], &mut calibrate, &[], &out, FigureFormat::Pdf, &driftlab_engine::progress::Silent);
+    let total = start.elapsed();
+    let _ = std::fs::remove_dir_all(&out);
+    let summary = summary?;
+    println!(
+        "figures {name} (PDF at the page preset's width, NN by the bundled networks): evaluate and calibrate {:.0} ms",
+        summary.evaluate.as_secs_f64() * 1e3
+    );
+    let mut bytes = 0;
+    for (path, size, t) in &summary.written {
+        let file = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        println!("  {file:<28} {:>8.0} ms {:>9.1} kB", t.as_secs_f64() * 1e3, *size as f64 / 1e3);
+        bytes += size;
+    }
+    println!(
+        "  total {:.1} s, {} files, {:.2} MB{}",
+        total.as_secs_f64(),
+        summary.written.len(),
+        bytes as f64 / 1e6,
+        if summary.failed.is_empty() { String::new() } else { format!(", {} FAILED", summary.failed.len()) }
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stems_are_safe_file_names() {
+        assert_eq!(stem_of("V1_01_easy"), "V1_01_easy");
+        assert_eq!(stem_of("my run.2/a"), "my_run_2_a");
+    }
+}
