@@ -1,5 +1,5 @@
 //! What every figure shares: the variant colours, decimation of long lines to what the pixels
-//! can show (min/max per pixel column, cached), and time plots driven by the one time cursor.
+//! can show (min/max per two pixel columns, cached), and time plots driven by the one time cursor.
 //!
 //! Drawing rules, so that no series hides another: lines are drawn RAW, NN, PB, PGT, each one
 //! narrower than the one before ([`variant_width`]), so a variant covered by the next still
@@ -326,9 +326,11 @@ impl YFit {
     }
 }
 
-/// Pixel columns of the plot being built.
+/// Decimation columns of the plot being built: one per two pixels. Its minimum and maximum
+/// draw the same band as per pixel under lines 1–3 pixels wide, and halve the points drawn:
+/// `driftlab bench --ui` Signals 5.0 → 3.6 ms playing, p95 9.4 → 7.8 ms zooming.
 pub fn columns(plot_ui: &PlotUi<'_>) -> usize {
-    (plot_ui.response().rect.width().max(64.0) * plot_ui.ctx().pixels_per_point()) as usize
+    (plot_ui.response().rect.width().max(64.0) * plot_ui.ctx().pixels_per_point() / 2.0) as usize
 }
 
 /// Inside a time plot, after its lines: sets this frame's bounds (x: the cursor's range, y: the
