@@ -269,11 +269,7 @@ fn evaluate(seq: Sequence, calibrate: &mut dyn FnMut(&Sequence, &mut Prepared) -
         Some(Err(e)) => (None, report::evaluate_biases_only(&seq, &e.to_string())),
         None => (None, report::evaluate_biases_only(&seq, "no IMU data")),
     };
-    // Through the public constructor, for the workspace's unique id; then the recording itself.
-    let mut data = SequenceData::from_evaluation(evaluation);
-    data.sequence = seq;
-    data.prepared = prepared;
-    Ok(data)
+    Ok(SequenceData::new(seq, prepared, evaluation))
 }
 
 /// A file stem from a sequence name: letters, digits, `_` and `-` (LaTeX and every file system read it).

@@ -46,12 +46,17 @@ pub struct SignalRow {
 
 impl SignalRow {
     fn of(&self, v: Variant) -> Option<[f64; 2]> {
-        match v {
-            Variant::Raw => Some(self.raw),
-            Variant::Nn => Some(self.nn),
-            Variant::Pb => Some(self.pb),
-            Variant::Pgt => None,
-        }
+        by_variant(v, self.raw, self.nn, self.pb)
+    }
+}
+
+/// The paper's value of `v` among its RAW, NN and PB columns (it prints no PGT column).
+fn by_variant<T>(v: Variant, raw: T, nn: T, pb: T) -> Option<T> {
+    match v {
+        Variant::Raw => Some(raw),
+        Variant::Nn => Some(nn),
+        Variant::Pb => Some(pb),
+        Variant::Pgt => None,
     }
 }
 
@@ -78,12 +83,7 @@ pub struct Trio {
 
 impl Trio {
     fn of(&self, v: Variant) -> Option<f64> {
-        match v {
-            Variant::Raw => Some(self.raw),
-            Variant::Nn => Some(self.nn),
-            Variant::Pb => Some(self.pb),
-            Variant::Pgt => None,
-        }
+        by_variant(v, self.raw, self.nn, self.pb)
     }
 }
 

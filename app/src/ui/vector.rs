@@ -151,6 +151,23 @@ struct Writer {
 }
 
 /// A coordinate or size with two decimals (a hundredth of a point), trailing zeros dropped.
+/// Path data of a Bézier curve: `M` to the first point, then `command` (`Q` or `C`) through the rest.
+fn curve_d(command: char, points: &[Pos2], closed: bool) -> String {
+    let mut d = String::new();
+    for (i, p) in points.iter().enumerate() {
+        let lead = match i {
+            0 => "M".to_string(),
+            1 => format!(" {command}"),
+            _ => " ".to_string(),
+        };
+        let _ = write!(d, "{lead}{} {}", num(p.x), num(p.y));
+    }
+    if closed {
+        d.push_str(" Z");
+    }
+    d
+}
+
 fn num(x: f32) -> String {
     let mut s = format!("{x:.2}");
     while s.contains('.') && (s.ends_with('0') || s.ends_with('.')) {
@@ -297,33 +314,11 @@ impl Writer {
                 self.mesh(mesh);
             }
             Shape::QuadraticBezier(q) => {
-                let [a, b, c] = q.points;
-                let d = format!(
-                    "M{} {} Q{} {} {} {}{}",
-                    num(a.x),
-                    num(a.y),
-                    num(b.x),
-                    num(b.y),
-                    num(c.x),
-                    num(c.y),
-                    if q.closed { " Z" } else { "" }
-                );
+                let d = curve_d('Q', &q.points, q.closed);
                 self.path(&d, q.closed, q.fill, &q.stroke);
             }
             Shape::CubicBezier(cb) => {
-                let [a, b, c, e] = cb.points;
-                let d = format!(
-                    "M{} {} C{} {} {} {} {} {}{}",
-                    num(a.x),
-                    num(a.y),
-                    num(b.x),
-                    num(b.y),
-                    num(c.x),
-                    num(c.y),
-                    num(e.x),
-                    num(e.y),
-                    if cb.closed { " Z" } else { "" }
-                );
+                let d = curve_d('C', &cb.points, cb.closed);
                 self.path(&d, cb.closed, cb.fill, &cb.stroke);
             }
             Shape::Callback(_) => {

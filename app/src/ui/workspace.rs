@@ -50,6 +50,10 @@ impl SequenceData {
     pub fn curves(&self) -> Option<&report::Curves> {
         self.evaluation.curves.as_ref()
     }
+    /// `sequence` with its prepared variants and evaluation, under a new id.
+    pub fn new(sequence: Sequence, prepared: Option<Prepared>, evaluation: Evaluation) -> SequenceData {
+        SequenceData { id: NEXT_ID.fetch_add(1, Ordering::Relaxed), sequence, prepared, evaluation }
+    }
     /// A sequence known only from an evaluation report (`driftlab eval --json`): its numbers
     /// (tables, biases) without the recording or the time series behind the figures.
     pub fn from_evaluation(evaluation: Evaluation) -> SequenceData {
@@ -73,7 +77,7 @@ impl SequenceData {
             imu_model: None,
             imu_noise: None,
         };
-        SequenceData { id: NEXT_ID.fetch_add(1, Ordering::Relaxed), sequence, prepared: None, evaluation }
+        SequenceData::new(sequence, None, evaluation)
     }
     /// Whether this came from a report: IMU samples were evaluated, but the recording is absent.
     pub fn from_report(&self) -> bool {
@@ -96,7 +100,7 @@ pub fn evaluate_sequence(sequence: Sequence, calibrators: &dyn CalibratorBackend
         }
         None => (None, report::evaluate_biases_only(&sequence, "no IMU data")),
     };
-    Ok(SequenceData { id: NEXT_ID.fetch_add(1, Ordering::Relaxed), sequence, prepared, evaluation })
+    Ok(SequenceData::new(sequence, prepared, evaluation))
 }
 
 /// What a worker hands back: the sequences that were evaluated, and why others were not.
