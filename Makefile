@@ -19,8 +19,9 @@ APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libv
 .PHONY: run test setup apt bench lint web serve-web clean-tools
 WEB_PORT ?= 8080
 
-## The app on the built-in default (synthetic flights).
+## The app on the built-in default (synthetic flights), with its libtorch helper for training.
 run: setup
+	cargo build --release -p driftlab-torch
 	cargo run --release -p driftlab --
 
 ## The whole test suite.
@@ -29,6 +30,7 @@ test: setup
 
 ## Benchmarks: `driftlab bench` on V1_01_easy (when ../shared/euroc is there) and synthetic flights.
 bench: setup
+	cargo build --release -p driftlab-torch
 	cargo run --release -p driftlab -- bench $(if $(wildcard ../shared/euroc/V1_01_easy),--dataset ../shared/euroc/V1_01_easy)
 
 lint: setup

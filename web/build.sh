@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Builds the browser version of driftlab into web/dist/: index.html, driftlab.js, driftlab_bg.wasm.
 #
-# The same app as the desktop, compiled to WebAssembly without features `torch` and `rerun`
-# (libtorch and the Rerun SDK do not exist in a browser). Idempotent: installs the wasm32 target
+# The same app as the desktop, compiled to WebAssembly without feature `rerun` (the Rerun SDK
+# does not exist in a browser); the calibrator networks run in it as natively, in pure Rust
+# (training, which needs libtorch, is the desktop's). Idempotent: installs the wasm32 target
 # and wasm-bindgen-cli (at exactly the version of the wasm-bindgen crate in Cargo.lock, into
 # .tools/wasm-bindgen) only when missing. Compiled output goes to CARGO_TARGET_DIR when set.
 #

@@ -130,3 +130,52 @@ fn allan(heap: &PeakAlloc, repeat: usize) -> Result<()> {
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
+
+/// `driftlab bench --process`: whole processes as a user starts them, `driftlab --version` and
+/// `driftlab eval` (bundled NN, report discarded), this binary and `against` taking turns so
+/// that both see the same machine; minimum and median of `runs`, and their ratios.
+pub fn processes(against: Option<&Path>, dataset: Option<&Path>, sequence: Option<&str>, runs: usize) -> Result<()> {
+    let this = std::env::current_exe().context("this binary's path")?;
+    let mut commands: Vec<(String, Vec<String>)> = vec![("--version".into(), vec!["--version".into()])];
+    if let Some(d) = dataset {
+        let d = d.display().to_string();
+        match sequence {
+            Some(name) => commands.push((
+                format!("eval --dataset {d} --sequence {name}"),
+                vec!["eval".into(), "--dataset".into(), d, "--sequence".into(), name.into()],
+            )),
+            None => commands.push((format!("eval --dataset {d}"), vec!["eval".into(), "--dataset".into(), d])),
+        }
+    }
+    let binaries: Vec<&Path> = std::iter::once(this.as_path()).chain(against).collect();
+    println!("whole processes, {runs} runs each, taking turns (min / median):");
+    for (label, args) in &commands {
+        let mut times = vec![Vec::new(); binaries.len()];
+        for _ in 0..runs.max(1) {
+            for (bin, t) in binaries.iter().zip(&mut times) {
+                let start = Instant::now();
+                let out = std::process::Command::new(bin).args(args).output().with_context(|| format!("running {}", bin.display()))?;
+                t.push(start.elapsed().as_secs_f64());
+                anyhow::ensure!(out.status.success(), "{} {label} failed: {}", bin.display(), String::from_utf8_lossy(&out.stderr));
+            }
+        }
+        let stats = |t: &mut Vec<f64>| {
+            t.sort_by(f64::total_cmp);
+            (t[0], t[t.len() / 2])
+        };
+        let (min, median) = stats(&mut times[0]);
+        print!("  driftlab {label}: this build {:.1} / {:.1} ms", min * 1e3, median * 1e3);
+        if let Some(other) = times.get_mut(1) {
+            let (omin, omedian) = stats(other);
+            print!(
+                "; {} {:.1} / {:.1} ms; this build takes {:.3}× its time (median)",
+                binaries[1].display(),
+                omin * 1e3,
+                omedian * 1e3,
+                median / omedian
+            );
+        }
+        println!();
+    }
+    Ok(())
+}

@@ -47,7 +47,6 @@ enum Command {
     #[cfg(feature = "rerun")]
     Record(crate::record::RecordArgs),
     /// Train a calibrator (gyroscope: DIG; accelerometer: Liu et al.) and write its model folder.
-    #[cfg(feature = "torch")]
     Train(crate::train::TrainArgs),
 }
 
@@ -146,12 +145,30 @@ struct EvalArgs {
 #[derive(clap::Args)]
 pub struct NnArgs {
     /// Fill NN with the calibrators of this folder (DIR/gyro/, DIR/acc/; see `driftlab train`) for every sequence.
-    #[cfg(feature = "torch")]
     #[arg(long, conflicts_with = "no_calib")]
     pub(crate) calib: Option<PathBuf>,
     /// Leave NN empty.
     #[arg(long)]
     pub(crate) no_calib: bool,
+    /// What runs driftlab's networks: pure Rust, or libtorch in the driftlab-torch helper (a reference).
+    #[arg(long, value_enum, default_value_t = EngineArg::Rust)]
+    pub(crate) engine: EngineArg,
+}
+
+/// What runs driftlab's networks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub(crate) enum EngineArg {
+    /// The pure-Rust forward pass, in this process.
+    Rust,
+    /// libtorch, in the driftlab-torch helper process.
+    Torch,
+}
+
+impl NnArgs {
+    /// The bundled networks, the engine being Rust.
+    pub(crate) fn bundled() -> NnArgs {
+        NnArgs { calib: None, no_calib: false, engine: EngineArg::Rust }
+    }
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -197,8 +214,7 @@ struct BenchArgs {
     /// A EuRoC sequence with IMU and ground truth (for example V1_01_easy).
     #[arg(long)]
     dataset: Option<PathBuf>,
-    /// Also time the calibrators of this folder: inference on the whole sequence, seconds per training epoch.
-    #[cfg(feature = "torch")]
+    /// Also time the calibrators of this folder: inference on the whole sequence (pure Rust and libtorch), seconds per training epoch.
     #[arg(long)]
     calib: Option<PathBuf>,
     /// Longest synthetic flight, minutes (timed at 1/8, 1/4, 1/2 and all of it).
@@ -213,6 +229,19 @@ struct BenchArgs {
     /// Frames per view and scenario with --ui.
     #[arg(long, default_value_t = 120)]
     frames: usize,
+    /// Time whole processes instead: `driftlab --version` and `driftlab eval` of --dataset (or of
+    /// --sequence of --dataset), this binary against --against, alternating.
+    #[arg(long)]
+    process: bool,
+    /// The other driftlab binary (for example an earlier build) for --process.
+    #[arg(long, value_name = "BINARY")]
+    against: Option<PathBuf>,
+    /// With --process: also time `eval --dataset DATASET --sequence NAME`.
+    #[arg(long, value_name = "NAME")]
+    sequence: Option<String>,
+    /// Runs of each command with --process (minimum and median are reported).
+    #[arg(long, default_value_t = 10)]
+    runs: usize,
 }
 
 #[derive(clap::Args)]
@@ -261,6 +290,9 @@ pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
         Command::Eval(args) => eval(&args),
         Command::Allan(args) => allan_cmd(&args),
         Command::Bench(args) if args.ui => crate::ui::bench::run(args.frames),
+        Command::Bench(args) if args.process => {
+            crate::bench::processes(args.against.as_deref(), args.dataset.as_deref(), args.sequence.as_deref(), args.runs)
+        }
         Command::Bench(args) => {
             crate::bench::run(heap, args.dataset.as_deref(), args.minutes, args.repeat).and_then(|()| bench_calib(&args))
         }
@@ -269,7 +301,6 @@ pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
         Command::Figures(args) => crate::figures::run(args),
         #[cfg(feature = "rerun")]
         Command::Record(args) => crate::record::main(&args),
-        #[cfg(feature = "torch")]
         Command::Train(args) => crate::train::main(&args),
     };
     finish(result)
@@ -286,7 +317,6 @@ fn finish(result: Result<()>) -> ExitCode {
     }
 }
 
-#[cfg(feature = "torch")]
 fn bench_calib(args: &BenchArgs) -> Result<()> {
     match &args.calib {
         Some(dir) => crate::train::bench(dir, args.dataset.as_deref(), args.repeat),
@@ -294,19 +324,17 @@ fn bench_calib(args: &BenchArgs) -> Result<()> {
     }
 }
 
-#[cfg(not(feature = "torch"))]
-fn bench_calib(_: &BenchArgs) -> Result<()> {
-    Ok(())
-}
-
 /// Loads what the arguments name, printing what was skipped or failed.
 pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
     let mut sequences = Vec::new();
+    // Found in the dataset but left unread because --sequence did not name them.
+    let mut unread = Vec::new();
     if let Some(path) = &sources.dataset {
         let options = LoadOptions {
             prefer_poses: sources.prefer_poses,
             imu_topic: sources.imu_topic.clone(),
             pose_topic: sources.pose_topic.clone(),
+            only: sources.sequences.clone(),
             ..LoadOptions::default()
         };
         let loaded = dataset::load(path, &options, &Bar::new("loading")).with_context(|| format!("loading {}", path.display()))?;
@@ -314,18 +342,23 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
             eprintln!("skipped {what}: {why}");
         }
         sequences.extend(loaded.sequences);
+        unread = loaded.skipped;
     }
     if sources.synthetic || (sources.dataset.is_none() && sources.synthetic_seeds.is_empty()) {
         sequences.extend(SyntheticConfig::default_set().iter().map(dataset::synthetic::generate));
     }
     sequences.extend(sources.synthetic_seeds.iter().map(|&seed| dataset::synthetic::generate(&SyntheticConfig::adis16448(seed))));
     if !sources.sequences.is_empty() {
-        let known: Vec<String> = sequences.iter().map(|s| s.name.clone()).collect();
+        let loaded: Vec<&str> = sequences.iter().map(|s| s.name.as_str()).collect();
         for want in &sources.sequences {
-            if !known.contains(want) {
-                bail!("no sequence named {want}; found: {}", known.join(", "));
+            if !loaded.contains(&want.as_str()) {
+                let mut found: Vec<&str> = loaded.iter().copied().chain(unread.iter().map(String::as_str)).collect();
+                found.sort_unstable();
+                found.dedup();
+                bail!("no sequence named {want}; found: {}", found.join(", "));
             }
         }
+        // The dataset's were filtered before reading; this filters the synthetic ones.
         sequences.retain(|s| sources.sequences.contains(&s.name));
     }
     for seq in &sequences {
@@ -356,17 +389,21 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
 /// sequence ([`driftlab_engine::provenance::bundled_set_for`]), the reason in NN's place where
 /// there is none.
 pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut driftlab_engine::Prepared) -> driftlab_engine::Result<()>> {
-    #[cfg(feature = "torch")]
-    let (given, bundled_on) = {
-        let given = match (&nn.calib, nn.no_calib) {
-            (Some(dir), _) => Some(crate::train::load_calibrators(dir)?),
-            _ => None,
-        };
-        let bundled_on = given.is_none() && !nn.no_calib;
-        (given, bundled_on)
+    use driftlab_engine::calib::{Calibrators, Engine};
+    use driftlab_engine::provenance::{bundled_set_for, BundledSet};
+    let engine = match nn.engine {
+        EngineArg::Rust => Engine::Rust,
+        EngineArg::Torch => Engine::Torch,
     };
+    let given = match (&nn.calib, nn.no_calib) {
+        (Some(dir), _) => Some(Calibrators::load_with(dir, engine).with_context(|| format!("loading calibrators from {}", dir.display()))?),
+        _ => None,
+    };
+    if engine == Engine::Torch && given.is_none() && !nn.no_calib {
+        bail!("--engine torch runs the networks of a folder: give it with --calib (the bundled ones are assets/calib and assets/calib/synthetic)");
+    }
+    let bundled_on = given.is_none() && !nn.no_calib;
     // Each bundled set is read on first need, so that a run whose sequences need none pays nothing.
-    #[cfg(feature = "torch")]
     let (euroc, synthetic) = (std::cell::OnceCell::new(), std::cell::OnceCell::new());
     let no_calib = nn.no_calib;
     Ok(move |seq: &Sequence, prepared: &mut driftlab_engine::Prepared| {
@@ -374,36 +411,22 @@ pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut 
             prepared.set_nn_missing("--no-calib");
             return Ok(());
         }
-        #[cfg(feature = "torch")]
-        {
-            use driftlab_engine::calib::Calibrators;
-            use driftlab_engine::provenance::{bundled_set_for, BundledSet};
-            if let Some(c) = &given {
-                return c.apply(prepared);
-            }
-            if bundled_on {
-                let set = bundled_set_for(seq).and_then(|set| {
-                    type Load = fn() -> driftlab_engine::Result<Calibrators>;
-                    let (cell, load): (&std::cell::OnceCell<Result<Calibrators, String>>, Load) = match set {
-                        BundledSet::Euroc => (&euroc, Calibrators::pretrained),
-                        BundledSet::Synthetic => (&synthetic, Calibrators::pretrained_synthetic),
-                    };
-                    let loaded = cell.get_or_init(|| {
-                        crate::train::set_threads(None);
-                        load().map_err(|e| e.to_string())
-                    });
-                    loaded.as_ref().map_err(Clone::clone)
-                });
-                match set {
-                    Ok(c) => return c.apply(prepared),
-                    Err(why) => prepared.set_nn_missing(&why),
-                }
-            }
+        if let Some(c) = &given {
+            return c.apply(prepared);
         }
-        #[cfg(not(feature = "torch"))]
-        {
-            let _ = seq;
-            prepared.set_nn_missing("this build has no calibrators (feature `torch`)");
+        if bundled_on {
+            let set = bundled_set_for(seq).and_then(|set| {
+                type Load = fn() -> driftlab_engine::Result<Calibrators>;
+                let (cell, load): (&std::cell::OnceCell<Result<Calibrators, String>>, Load) = match set {
+                    BundledSet::Euroc => (&euroc, Calibrators::pretrained),
+                    BundledSet::Synthetic => (&synthetic, Calibrators::pretrained_synthetic),
+                };
+                cell.get_or_init(|| load().map_err(|e| e.to_string())).as_ref().map_err(Clone::clone)
+            });
+            match set {
+                Ok(c) => return c.apply(prepared),
+                Err(why) => prepared.set_nn_missing(&why),
+            }
         }
         Ok(())
     })

@@ -398,11 +398,7 @@ pub fn bench(path: &Path) -> Result<()> {
     use driftlab_engine::dataset::{self, LoadOptions};
     let seq = dataset::load_sequence(path, &LoadOptions::default()).with_context(|| format!("loading {}", path.display()))?;
     let name = seq.name.clone();
-    let nn = NnArgs {
-        #[cfg(feature = "torch")]
-        calib: None,
-        no_calib: false,
-    };
+    let nn = NnArgs::bundled();
     let mut calibrate = crate::cli::calibrator_hook(&nn)?;
     let out = std::env::temp_dir().join(format!("driftlab-bench-figures-{}", std::process::id()));
     let start = Instant::now();

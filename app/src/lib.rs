@@ -11,7 +11,7 @@ pub mod figures;
 pub mod record;
 #[cfg(feature = "rerun")]
 pub mod rerun_launch;
-#[cfg(feature = "torch")]
+#[cfg(not(target_arch = "wasm32"))]
 pub mod train;
 pub mod ui;
 #[cfg(target_arch = "wasm32")]

@@ -1,10 +1,12 @@
-//! `driftlab train`: trains a calibrator (METHOD.md §5) and writes its model folder, with a
-//! progress bar; Ctrl-C stops after the current epoch and keeps the best checkpoint.
+//! `driftlab train`: trains a calibrator (METHOD.md §5) in the `driftlab-torch` helper and
+//! writes its model folder, with a progress bar; Ctrl-C stops after the current epoch and keeps
+//! the best checkpoint.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use driftlab_engine::calib::{self, Architecture, Calibrators, EpochReport, SensorCalibrator, TrainConfig, TrainObserver};
+use driftlab_engine::calib::helper::{self, SequenceRef, TrainRequest};
+use driftlab_engine::calib::{Architecture, Calibrators, Engine, EpochReport, TrainConfig, TrainObserver};
 use driftlab_engine::progress::CancelFlag;
 use driftlab_engine::{Sensor, Sequence};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -37,7 +39,7 @@ pub struct TrainArgs {
     /// Epochs, one optimiser step each (DIG: 1800).
     #[arg(long)]
     epochs: Option<usize>,
-    /// libtorch threads (default: all cores).
+    /// libtorch threads of the helper (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
     /// Seed of initialisation, windows and augmentation: the same seed and threads give the same weights.
@@ -107,17 +109,19 @@ fn pick(all: &[Sequence], names: &[String], what: &str) -> Result<Vec<Sequence>>
         .collect()
 }
 
-/// Sets libtorch's thread count to `threads` or all cores, and says which.
-pub fn set_threads(threads: Option<usize>) -> usize {
-    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    calib::set_threads(n);
-    n
-}
-
-/// Loads a calibrator folder for `eval --calib`.
-pub fn load_calibrators(dir: &Path) -> Result<Calibrators> {
-    set_threads(None);
-    Calibrators::load(dir).with_context(|| format!("loading calibrators from {}", dir.display()))
+/// Writes `sequences` in the EuRoC layout under `dir` for the helper to read (numbers in
+/// round-trip form: it reads the same values, and so the same data checksums).
+pub fn write_for_helper(sequences: &[&Sequence], dir: &Path) -> Result<Vec<SequenceRef>> {
+    sequences
+        .iter()
+        .enumerate()
+        .map(|(i, seq)| {
+            // The folder's name is the sequence's name, as the metadata records it.
+            let path = dir.join(i.to_string()).join(&seq.name);
+            driftlab_engine::dataset::write_euroc(seq, &path).with_context(|| format!("writing {} for training", seq.name))?;
+            Ok(SequenceRef { path, source: seq.source.clone() })
+        })
+        .collect()
 }
 
 /// Runs `driftlab train`.
@@ -126,7 +130,6 @@ pub fn main(args: &TrainArgs) -> Result<()> {
         SensorArg::Gyro => Sensor::Gyro,
         SensorArg::Acc => Sensor::Acc,
     };
-    let threads = set_threads(args.threads);
     let all = load_sources(&args.sources)?;
     let train = pick(&all, &args.train, "training")?;
     let val = pick(&all, &args.val, "validation")?;
@@ -155,22 +158,31 @@ pub fn main(args: &TrainArgs) -> Result<()> {
     }
     let gyro_dir = args.out.join(Sensor::Gyro.key());
     let gyro = if sensor == Sensor::Acc && !args.raw_gyro && gyro_dir.is_dir() {
-        let g = SensorCalibrator::load(&gyro_dir, Sensor::Gyro)
-            .with_context(|| format!("loading the gyroscope calibrator {}", gyro_dir.display()))?;
         eprintln!("the accelerometer network reads the angular rate calibrated by {}", gyro_dir.display());
-        Some(g)
+        Some(gyro_dir)
     } else {
         None
     };
     let out = args.out.join(sensor.key());
+    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     eprintln!(
-        "training the {} calibrator on {} ({} epochs, {threads} libtorch threads, {}) into {}",
+        "training the {} calibrator on {} ({} epochs, {threads} libtorch threads) into {}",
         sensor.key(),
         args.train.join(", "),
         config.epochs,
-        if tch_cuda() { "CUDA" } else { "CPU" },
         out.display()
     );
+    let tmp = tempfile::tempdir().context("a temporary folder for the training data")?;
+    let request = TrainRequest {
+        sensor,
+        architecture: Architecture::for_sensor(sensor),
+        config: config.clone(),
+        train: write_for_helper(&train.iter().collect::<Vec<_>>(), &tmp.path().join("train"))?,
+        validation: write_for_helper(&val.iter().collect::<Vec<_>>(), &tmp.path().join("val"))?,
+        gyro,
+        out: out.clone(),
+        threads: Some(threads),
+    };
 
     let cancel = CancelFlag::default();
     let flag = cancel.clone();
@@ -190,7 +202,7 @@ pub fn main(args: &TrainArgs) -> Result<()> {
     );
     bar.set_prefix(format!("train {}", sensor.key()));
     let progress = Progress { bar, cancel };
-    let result = calib::train(sensor, &Architecture::for_sensor(sensor), &train, &val, gyro.as_ref(), &config, &out, &progress);
+    let result = helper::train(&request, &progress);
     progress.bar.finish_and_clear();
     let meta = result.with_context(|| format!("training the {} calibrator", sensor.key()))?;
     let val = meta.final_validation_loss.map_or("no validation data".to_string(), |v| format!("final validation loss {v:.5}"));
@@ -209,13 +221,9 @@ pub fn main(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
-fn tch_cuda() -> bool {
-    calib::cuda_available()
-}
-
-/// `driftlab bench --calib DIR`: inference on a whole sequence (both networks, 1 and 2 libtorch
-/// threads) and seconds per training epoch of each network, on `dataset` or a synthetic flight
-/// of EuRoC length.
+/// `driftlab bench --calib DIR`: inference of both networks on a whole sequence, pure Rust
+/// against libtorch (in the helper, its start-up timed apart), and seconds per training epoch of
+/// each network, on `dataset` or a synthetic flight of EuRoC length.
 pub fn bench(dir: &Path, dataset: Option<&Path>, repeat: usize) -> Result<()> {
     use driftlab_engine::dataset::{self, synthetic, LoadOptions};
     use driftlab_engine::Prepared;
@@ -225,33 +233,61 @@ pub fn bench(dir: &Path, dataset: Option<&Path>, repeat: usize) -> Result<()> {
         Some(path) => dataset::load_sequence(path, &LoadOptions::default()).with_context(|| format!("loading {}", path.display()))?,
         None => synthetic::generate(&synthetic::SyntheticConfig { duration_s: 145.6, ..synthetic::SyntheticConfig::adis16448(1) }),
     };
-    let calibrators = Calibrators::load(dir).with_context(|| format!("loading calibrators from {}", dir.display()))?;
     let prepared = Prepared::new(&seq)?;
-    let networks = [calibrators.gyro.is_some(), calibrators.acc.is_some()].iter().filter(|&&b| b).count();
-    for threads in [1, 2] {
-        calib::set_threads(threads);
+    let time = |calibrators: &Calibrators| -> Result<(Duration, driftlab_engine::calib::Calibrated)> {
         let mut best = Duration::MAX;
+        let mut out = (None, None);
         for _ in 0..repeat.max(1) {
-            let mut p = prepared.clone();
             let start = Instant::now();
-            calibrators.apply(&mut p)?;
+            out = calibrators.calibrate(&prepared.aligned.gyro_raw, &prepared.aligned.acc_raw)?;
             best = best.min(start.elapsed());
         }
-        println!(
-            "calibrate {} ({} samples, {networks} networks, {threads} libtorch thread{}): {:.1} ms",
-            seq.name,
-            prepared.aligned.len(),
-            if threads == 1 { "" } else { "s" },
-            best.as_secs_f64() * 1e3
-        );
-    }
-    calib::set_threads(2);
+        Ok((best, out))
+    };
+    let rust = Calibrators::load(dir).with_context(|| format!("loading calibrators from {}", dir.display()))?;
+    let (rust_time, rust_out) = time(&rust)?;
+    let n = prepared.aligned.len();
+    let networks = [rust.gyro.is_some(), rust.acc.is_some()].iter().filter(|&&b| b).count();
+    println!("calibrate {} ({n} samples, {networks} networks), pure Rust: {:.1} ms", seq.name, rust_time.as_secs_f64() * 1e3);
+    let torch = Calibrators::load_with(dir, Engine::Torch)?;
+    // The helper's start-up alone: a run on one sample, each network.
+    let start = Instant::now();
+    torch.calibrate(&prepared.aligned.gyro_raw[..1], &prepared.aligned.acc_raw[..1])?;
+    let startup = start.elapsed();
+    let (torch_time, torch_out) = time(&torch)?;
+    let diff = |a: &Option<Vec<driftlab_engine::Vec3>>, b: &Option<Vec<driftlab_engine::Vec3>>| {
+        a.iter().zip(b).flat_map(|(a, b)| a.iter().zip(b)).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max)
+    };
+    println!(
+        "calibrate {}, libtorch in {} ({networks} processes): {:.1} ms, of which start-up about {:.1} ms; pure Rust takes {:.2}× its time, {:.2}× without start-up",
+        seq.name,
+        helper::HELPER,
+        torch_time.as_secs_f64() * 1e3,
+        startup.as_secs_f64() * 1e3,
+        rust_time.as_secs_f64() / torch_time.as_secs_f64(),
+        rust_time.as_secs_f64() / (torch_time.saturating_sub(startup)).as_secs_f64().max(1e-9),
+    );
+    println!(
+        "largest difference, pure Rust against libtorch: {:.2e} rad/s (gyro), {:.2e} m/s² (acc)",
+        diff(&rust_out.0, &torch_out.0),
+        diff(&rust_out.1, &torch_out.1)
+    );
     let tmp = tempfile::tempdir().context("temporary folder")?;
+    let data = write_for_helper(&[&seq], &tmp.path().join("data"))?;
     for sensor in [Sensor::Gyro, Sensor::Acc] {
         let config = TrainConfig { epochs: 6, validate_every: 1000, ..TrainConfig::default() };
-        let gyro = if sensor == Sensor::Acc { calibrators.gyro.as_ref() } else { None };
-        let out = tmp.path().join(sensor.key());
-        let meta = calib::train(sensor, &Architecture::for_sensor(sensor), std::slice::from_ref(&seq), &[], gyro, &config, &out, &Silent)?;
+        let gyro = (sensor == Sensor::Acc && rust.gyro.is_some()).then(|| dir.join(Sensor::Gyro.key()));
+        let request = TrainRequest {
+            sensor,
+            architecture: Architecture::for_sensor(sensor),
+            config,
+            train: data.clone(),
+            validation: Vec::new(),
+            gyro,
+            out: tmp.path().join(sensor.key()),
+            threads: Some(2),
+        };
+        let meta = helper::train(&request, &Silent)?;
         println!(
             "train {} on {} (window {} samples, batch 1, 2 threads): {:.3} s per epoch",
             sensor.key(),

@@ -2,15 +2,22 @@
 //! by `eframe::WebRunner`, without the Rerun SDK and libtorch, which do not exist in a browser.
 //!
 //! The page may name a EuRoC zip or an evaluation report to open instead of the synthetic flights,
-//! `index.html?open=<url>`, and a figure to download as PNG once loaded, `?export=<figure>`
+//! `index.html?open=<url>`, a view to start in, `?view=<key>` (`signals`, `teaching`,
+//! `calibrators`, …), and a figure to download as PNG once loaded, `?export=<figure>`
 //! (`signals`, `density`, `drift`, `position`, `trajectory`, `biases`). The app publishes how far
 //! it got on the page, as `data-*` attributes of the element `#driftlab-status` (time to the
-//! first frame and to the first loaded sequence, the loaded sequences, whether it is busy, errors,
-//! and how smoothly the page drew while it was: frames drawn and the longest pause between two of
-//! them), for tests and for anyone curious.
+//! first frame, to the first loaded sequence and to the first frame drawing NN, the loaded
+//! sequences, whether it is busy, errors, how smoothly the page drew while it was: frames drawn
+//! and the longest pause between two of them; and NN of the selected sequence: the networks'
+//! sources and weights, its AOE and AVE), for tests and for anyone curious.
+//!
+//! The calibrators run here as on the desktop (the engine's pure-Rust networks, the bundled set
+//! for each kind of data); a model folder dropped or picked as a zip or loose files replaces them.
 
 use std::fmt::Write as _;
 
+use driftlab_engine::dataset::synthetic::SyntheticConfig;
+use driftlab_engine::{Sensor, Variant};
 use wasm_bindgen::JsCast as _;
 
 use crate::ui::inbox::{self, FileBytes};
@@ -43,6 +50,7 @@ async fn run() -> Result<(), String> {
         .map_err(|_| format!("#{CANVAS_ID} is not a canvas"))?;
     let open_url = query_parameter(&window, "open");
     let export = query_parameter(&window, "export");
+    let view = query_parameter(&window, "view").and_then(|v| state::ViewKind::from_key(&v));
     let fetch_url = open_url.clone();
     eframe::WebRunner::new()
         .start(
@@ -51,17 +59,22 @@ async fn run() -> Result<(), String> {
             Box::new(move |cc| {
                 let settings: state::Settings = cc.storage.and_then(|s| eframe::get_value(s, app::SETTINGS_KEY)).unwrap_or_default();
                 let mut app = DriftlabApp::new(settings);
+                if let Some(view) = view {
+                    app.settings.view = view;
+                }
                 app.set_repaint(cc.egui_ctx.clone());
                 inbox::set_repaint(&cc.egui_ctx);
                 Ok(Box::new(WebApp {
                     app,
                     frames: 0,
                     load_default: open_url.is_none(),
+                    default_rest: Vec::new(),
                     status: String::new(),
                     shown: None,
                     settle_frames: 0,
                     busy: BusyFrames::default(),
                     export: export.as_deref().and_then(state::ViewKind::from_key),
+                    nn_drawn: false,
                 }))
             }),
         )
@@ -82,6 +95,8 @@ struct WebApp {
     app: DriftlabApp,
     frames: u64,
     load_default: bool,
+    /// The default flights after the first, opened once it is drawn.
+    default_rest: Vec<SyntheticConfig>,
     status: String,
     /// What was drawn: the view, the selected sequence and a sum of the loaded sequences' ids.
     shown: Option<(state::ViewKind, usize, u64)>,
@@ -90,6 +105,8 @@ struct WebApp {
     busy: BusyFrames,
     /// The figure `?export=` asks for, until it is exported.
     export: Option<state::ViewKind>,
+    /// Whether a frame has drawn NN yet (`data-nn-ms` says when).
+    nn_drawn: bool,
 }
 
 /// Frames drawn while the app was busy (loading, evaluating), and the longest pause between two:
@@ -108,9 +125,17 @@ fn now_ms() -> f64 {
 impl eframe::App for WebApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         if self.frames == 1 && self.load_default {
-            self.app.open_default();
+            // The first flight alone, then the rest: its figures (NN included) show after one
+            // flight's work rather than five on the page's one thread.
+            let mut first = SyntheticConfig::default_set();
+            self.default_rest = first.split_off(1);
+            self.app.open_synthetic(first);
         }
         eframe::App::ui(&mut self.app, ui, frame);
+        // In the frame that took the first flight in, so that the page never looks idle between.
+        if !self.default_rest.is_empty() && self.app.job.is_none() {
+            self.app.open_synthetic(std::mem::take(&mut self.default_rest));
+        }
         self.frames += 1;
         if !self.app.busy() && !self.app.workspace.is_empty() {
             if let Some(figure) = self.export.take() {
@@ -158,7 +183,22 @@ impl WebApp {
     fn publish_status(&mut self) {
         let names: Vec<&str> = self.app.workspace.entries.iter().map(|e| e.name()).collect();
         let errors = self.app.messages.iter().filter(|m| m.level == app::Level::Error).count();
-        let mut status = format!("{}|{}|{errors}", names.join(","), self.app.busy());
+        let nn = self.selected_nn();
+        // This frame drew the selected sequence's NN (in a view that draws it) for the first time.
+        let first_nn = !self.nn_drawn && nn.drawn && self.app.settings.view != state::ViewKind::Calibrators;
+        self.nn_drawn |= first_nn;
+        let loaded: Vec<String> = self
+            .app
+            .backend
+            .loaded()
+            .iter()
+            .map(|c| {
+                let sha = c.details.iter().find(|(k, _)| k == "weights sha256").map_or("", |(_, v)| v.as_str());
+                format!("{}:{}", c.sensor.key(), &sha[..sha.len().min(SHA_PREFIX)])
+            })
+            .collect();
+        let loaded = loaded.join(",");
+        let mut status = format!("{}|{}|{errors}|{}|{loaded}|{first_nn}", names.join(","), self.app.busy(), nn.summary());
         let _ = write!(status, "|{}|{}", self.frames.min(2), self.busy.frames);
         if status == self.status {
             return;
@@ -181,6 +221,65 @@ impl WebApp {
         if !names.is_empty() && el.get_attribute("data-ready-ms").is_none() {
             set("data-ready-ms", &format!("{:.0}", now_ms()));
         }
+        if first_nn {
+            set("data-nn-ms", &format!("{:.0}", now_ms()));
+        }
+        set("data-selected", self.app.selected_name().unwrap_or(""));
+        set("data-view", self.app.settings.view.key());
+        set("data-nn-drawn", &nn.drawn.to_string());
+        set("data-nn-weights", &nn.weights);
+        set("data-nn-source", &nn.source);
+        set("data-nn-aoe-deg", &nn.aoe_deg);
+        set("data-nn-ave-m-s", &nn.ave_m_s);
+        set("data-nn-missing", &nn.missing);
+        set("data-loaded-weights", &loaded);
+    }
+
+    /// NN of the selected sequence as its evaluation has it.
+    fn selected_nn(&self) -> SelectedNn {
+        let Some(data) = self.app.workspace.entries.get(self.app.selected) else { return SelectedNn::default() };
+        let e = &data.evaluation;
+        let networks = |f: &dyn Fn(&driftlab_engine::provenance::Network) -> String| {
+            e.nn_networks.iter().map(|(sensor, n)| format!("{}:{}", sensor.key(), f(n))).collect::<Vec<_>>().join(",")
+        };
+        let number = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v:.6}"));
+        let missing: Vec<String> = Sensor::ALL
+            .into_iter()
+            .filter_map(|s| crate::ui::views::why_missing(data, s, Variant::Nn).map(|why| format!("{}: {why}", s.key())))
+            .collect();
+        SelectedNn {
+            drawn: data.prepared.as_ref().is_some_and(|p| Sensor::ALL.iter().any(|&s| p.signal(s, Variant::Nn).is_some())),
+            weights: networks(&|n| n.weights_sha256.chars().take(SHA_PREFIX).collect()),
+            source: networks(&|n| n.source.clone()),
+            aoe_deg: number(e.orientation.aoe_deg.nn),
+            ave_m_s: number(e.velocity.ave.nn),
+            missing: missing.join("; "),
+        }
+    }
+}
+
+/// Hex digits of a weights sha256 the page shows (enough to tell networks apart).
+const SHA_PREFIX: usize = 12;
+
+/// What the page says about NN of the selected sequence.
+#[derive(Default)]
+struct SelectedNn {
+    /// Whether the sequence has NN of either sensor (so the views draw it).
+    drawn: bool,
+    /// `gyro:<sha>,acc:<sha>`: the weights that produced it.
+    weights: String,
+    /// `gyro:<source>,acc:<source>`.
+    source: String,
+    /// AOE and AVE of NN, empty when absent.
+    aoe_deg: String,
+    ave_m_s: String,
+    /// Why NN of a sensor is missing, if it is.
+    missing: String,
+}
+
+impl SelectedNn {
+    fn summary(&self) -> String {
+        format!("{}|{}|{}|{}|{}", self.drawn, self.weights, self.aoe_deg, self.ave_m_s, self.missing)
     }
 }
 

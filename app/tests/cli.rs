@@ -50,7 +50,6 @@ fn eval_writes_the_documented_json_report() {
 }
 
 /// The one rule of which networks fill NN by default, and the report naming them.
-#[cfg(feature = "torch")]
 #[test]
 fn eval_fills_nn_by_the_one_rule_and_names_the_networks() {
     let out = driftlab(&["eval", "--synthetic", "--sequence", "synthetic_02", "--json", "-"]);
@@ -232,8 +231,7 @@ fn export_tum_trajectories_whose_evo_ape_rmse_is_the_ate() {
             Some((file.to_string(), rest.strip_suffix(" m")?.parse().ok()?))
         })
         .collect();
-    let expected = if cfg!(feature = "torch") { 16 } else { 9 };
-    assert_eq!(ates.len(), expected, "{stdout}");
+    assert_eq!(ates.len(), 16, "{stdout}");
     let rows = |file: &std::path::Path| std::fs::read_to_string(file).expect("written").lines().filter(|l| !l.starts_with('#')).count();
     let n = rows(&dir.join("gt.tum"));
     assert!(n > 1000, "{n} poses");
@@ -243,7 +241,7 @@ fn export_tum_trajectories_whose_evo_ape_rmse_is_the_ate() {
     }
     let names: Vec<String> =
         std::fs::read_dir(&dir).expect("folder").map(|e| e.expect("entry").file_name().to_string_lossy().into_owned()).collect();
-    assert_eq!(names.len(), 1 + expected, "{names:?}");
+    assert_eq!(names.len(), 1 + 16, "{names:?}");
     assert!(names.iter().any(|n| n == "acc-RAW_gyro-RAW.tum") && names.iter().any(|n| n == "acc-PGT_gyro-PB.tum"), "{names:?}");
 
     // The printed command, no alignment; run it where evo is installed.
@@ -320,4 +318,54 @@ fn eval_reads_a_ros_bag_and_asks_for_a_topic_when_ambiguous() {
     assert_eq!(seq["name"], "ambiguous");
     assert!(seq["imu_samples"].as_u64().is_some_and(|n| n > 500), "{}", seq["imu_samples"]);
     assert!(seq["velocity"]["ave"]["raw"].as_f64().is_some_and(f64::is_finite), "{}", seq["velocity"]);
+}
+
+/// `--sequence` reads only the sequences it names: the other, corrupt, is never opened, and an
+/// unknown name lists those found (unread) beside it.
+#[test]
+fn sequence_reads_only_what_it_names() {
+    use driftlab_engine::dataset::{self, synthetic};
+    let tmp = tempfile::tempdir().expect("tmp");
+    for name in ["good", "corrupt"] {
+        let mut seq = synthetic::generate(&synthetic::SyntheticConfig { duration_s: 20.0, ..synthetic::SyntheticConfig::adis16448(1) });
+        seq.name = name.to_string();
+        dataset::write_euroc(&seq, &tmp.path().join(name)).expect("writes");
+    }
+    std::fs::write(tmp.path().join("corrupt/mav0/imu0/data.csv"), "#t,w\n1,2\n").expect("write");
+    let root = tmp.path().to_str().expect("utf-8");
+
+    let out = driftlab(&["eval", "--dataset", root, "--sequence", "good", "--no-calib", "--json", "-"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("corrupt"), "the corrupt sequence was read: {err}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(report["sequences"].as_array().map(Vec::len), Some(1));
+    assert_eq!(report["sequences"][0]["name"], "good");
+
+    let out = driftlab(&["eval", "--dataset", root, "--sequence", "nope", "--no-calib"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no sequence named nope; found: corrupt, good"), "{err}");
+}
+
+/// `driftlab train` runs libtorch in the driftlab-torch helper; without it, it says what is
+/// missing and how to build it, and the rest of driftlab does not need it.
+#[test]
+fn train_without_the_helper_says_how_to_build_it() {
+    let out = Command::new(env!("CARGO_BIN_EXE_driftlab"))
+        .args(["train", "--synthetic-seed", "3", "--sensor", "gyro", "--train", "synthetic_03", "--epochs", "1", "--out"])
+        .arg(tempfile::tempdir().expect("tmp").path())
+        .env("DRIFTLAB_TORCH", "/nonexistent/driftlab-torch")
+        .output()
+        .expect("runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("driftlab-torch helper") && stderr.contains("cargo build --release -p driftlab-torch"), "{stderr}");
+    // Evaluation with the bundled networks needs no helper.
+    let out = Command::new(env!("CARGO_BIN_EXE_driftlab"))
+        .args(["eval", "--synthetic", "--sequence", "synthetic_02", "--json", "-"])
+        .env("DRIFTLAB_TORCH", "/nonexistent/driftlab-torch")
+        .output()
+        .expect("runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }

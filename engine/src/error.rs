@@ -21,19 +21,19 @@ pub enum Error {
     /// The user cancelled long work.
     #[error("cancelled")]
     Cancelled,
-    /// libtorch refused an operation of a calibrator (training, inference, export).
-    #[error("libtorch: {0}")]
+    /// A calibrator could not run (its helper process, libtorch, or an output that breaks the contract).
+    #[error("calibrator: {0}")]
     Torch(String),
 }
 
 impl Error {
-    pub(crate) fn file(path: impl fmt::Display, reason: impl Into<String>) -> Self {
+    pub fn file(path: impl fmt::Display, reason: impl Into<String>) -> Self {
         Error::File { path: path.to_string(), reason: reason.into() }
     }
-    pub(crate) fn parse(path: impl fmt::Display, line: usize, reason: impl Into<String>) -> Self {
+    pub fn parse(path: impl fmt::Display, line: usize, reason: impl Into<String>) -> Self {
         Error::Parse { path: path.to_string(), line, reason: reason.into() }
     }
-    pub(crate) fn io(path: impl fmt::Display, source: std::io::Error) -> Self {
+    pub fn io(path: impl fmt::Display, source: std::io::Error) -> Self {
         Error::Io { path: path.to_string(), source }
     }
 }

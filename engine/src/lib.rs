@@ -6,7 +6,6 @@
 
 pub mod align;
 pub mod allan;
-#[cfg(feature = "torch")]
 pub mod calib;
 pub mod dataset;
 pub mod error;

@@ -405,17 +405,9 @@ fn reproduction_on_the_real_recordings() {
     let wanted = ["V1_01_easy", "MH_02_easy", "MH_04_difficult", "V1_03_difficult", "V2_02_medium"];
     let sequences: Vec<_> = loaded.sequences.into_iter().filter(|s| wanted.contains(&s.name.as_str())).collect();
     assert_eq!(sequences.len(), 5, "{:?}", sequences.iter().map(|s| &s.name).collect::<Vec<_>>());
-    #[cfg(feature = "torch")]
     let nets = driftlab_engine::calib::Calibrators::pretrained().expect("the bundled networks");
-    let mut calibrate = |_seq: &driftlab_engine::Sequence, _p: &mut driftlab_engine::Prepared| -> driftlab_engine::Result<()> {
-        #[cfg(feature = "torch")]
-        return nets.apply(_p);
-        #[cfg(not(feature = "torch"))]
-        {
-            _p.set_nn_missing("no calibrators in this build");
-            Ok(())
-        }
-    };
+    let mut calibrate =
+        |_seq: &driftlab_engine::Sequence, p: &mut driftlab_engine::Prepared| -> driftlab_engine::Result<()> { nets.apply(p) };
     let options = EvalOptions { curves: true, densities: false };
     let report = Report::evaluate(&sequences, &options, &mut calibrate, &driftlab_engine::progress::Silent).expect("evaluates");
     let r = Paper::liu2022().reproduce(&report);
@@ -446,7 +438,6 @@ fn reproduction_on_the_real_recordings() {
         assert!(matches!(p.outcome, Outcome::Holds | Outcome::Fails) && p.measured.contains("V1_01_easy"), "{id}: {p:?}");
     }
     // With the bundled networks, the NN claims have their figures too.
-    #[cfg(feature = "torch")]
     for id in ["gyro_nn_bias", "acc_nn_bias_noise", "rve_growth", "rte_ratio", "nn_pb_30s"] {
         assert!(matches!(get(id).outcome, Outcome::Holds | Outcome::Fails), "{id}: {:?}", get(id));
     }

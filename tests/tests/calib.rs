@@ -1,9 +1,15 @@
-//! The calibrators through libtorch: training recovers a known sensor error, training is
-//! deterministic, the NN variant reaches the evaluation, and the bundled weights hold up on the
-//! held-out real recording.
-#![cfg(feature = "torch")]
+//! The calibrators: training in the `driftlab-torch` helper recovers a known sensor error, is
+//! deterministic, can be cancelled and survives the helper's crash; the NN variant reaches the
+//! evaluation, and the bundled weights hold up on the held-out real recording.
+//!
+//! The helper is built by `cargo test --workspace` (its crate's own tests need it); run alone,
+//! build it first with `cargo build -p driftlab-torch`. Each training runs in a process of its
+//! own, with its own libtorch thread count: no test waits on another.
 
-use driftlab_engine::calib::{self, Architecture, Calibrators, TrainConfig, TrainObserver};
+use std::path::Path;
+
+use driftlab_engine::calib::helper::{self, TrainRequest};
+use driftlab_engine::calib::{self, Architecture, Calibrators, ModelMeta, TrainConfig, TrainObserver};
 use driftlab_engine::dataset::synthetic::{generate, SensorErrors, SyntheticConfig};
 use driftlab_engine::dataset::{load_sequence, LoadOptions};
 use driftlab_engine::progress::Silent;
@@ -14,13 +20,33 @@ use nalgebra::{Matrix3, Matrix4, Vector4};
 struct Quiet;
 impl TrainObserver for Quiet {}
 
-/// A flight whose gyroscope has a large constant bias, scale error and misalignment.
-/// libtorch's thread count is process-wide: tests that set it run one at a time, so that the
-/// determinism test's single thread is not changed under it by another test.
-static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn torch_lock() -> std::sync::MutexGuard<'static, ()> {
-    TORCH.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+/// Trains in the helper, as `driftlab train` does: the sequences written as EuRoC folders.
+#[allow(clippy::too_many_arguments, reason = "the training request's fields")]
+fn train(
+    sensor: Sensor,
+    train: &[Sequence],
+    validation: &[Sequence],
+    gyro: Option<&Path>,
+    config: &TrainConfig,
+    out: &Path,
+    threads: usize,
+    observer: &dyn TrainObserver,
+) -> driftlab_engine::Result<ModelMeta> {
+    let data = tempfile::tempdir().expect("tempdir");
+    let write = |seqs: &[Sequence], sub: &str| {
+        driftlab::train::write_for_helper(&seqs.iter().collect::<Vec<_>>(), &data.path().join(sub)).expect("writes")
+    };
+    let request = TrainRequest {
+        sensor,
+        architecture: Architecture::for_sensor(sensor),
+        config: config.clone(),
+        train: write(train, "train"),
+        validation: write(validation, "val"),
+        gyro: gyro.map(Path::to_path_buf),
+        out: out.to_path_buf(),
+        threads: Some(threads),
+    };
+    helper::train(&request, observer)
 }
 
 /// The test's gyroscope: constant bias, and scale and misalignment of a few percent.
@@ -69,17 +95,13 @@ fn fit(truth: &[Vec3], x: &[Vec3]) -> (Matrix3<f64>, Vec3) {
 
 #[test]
 fn gyro_training_recovers_a_known_bias_and_misalignment() {
-    let _torch = torch_lock();
-    calib::set_threads(2);
     // Four short flights of one sensor: varied motion is what tells the sensor from the flight
     // (one 100 s flight leaves a third of the misalignment, learned as part of that flight).
     let train_seqs: Vec<Sequence> = (0..4).map(|k| flight(11 + 2 * k, 40.0)).collect();
     let errors = GYRO;
     let dir = tempfile::tempdir().expect("tempdir");
     let start = std::time::Instant::now();
-    let meta =
-        calib::train(Sensor::Gyro, &Architecture::gyro(), &train_seqs, &[], None, &quick_config(400), &dir.path().join("gyro"), &Quiet)
-            .expect("training");
+    let meta = train(Sensor::Gyro, &train_seqs, &[], None, &quick_config(400), &dir.path().join("gyro"), 2, &Quiet).expect("training");
     eprintln!(
         "trained {} epochs in {:.1} s, best epoch {}, loss {:.4}",
         meta.epochs,
@@ -114,23 +136,19 @@ fn weights_sha(dir: &std::path::Path) -> String {
 
 #[test]
 fn training_is_deterministic_for_a_seed() {
-    let _torch = torch_lock();
-    calib::set_threads(1);
     let seq = flight(21, 40.0);
     let config = TrainConfig { epochs: 4, window: 1024, validate_every: 2, train_span_s: 30.0, seed: 5, ..TrainConfig::default() };
-    let run = |config: &TrainConfig| {
+    let run = |config: &TrainConfig, threads: usize| {
         let dir = tempfile::tempdir().expect("tempdir");
-        calib::train(Sensor::Gyro, &Architecture::gyro(), std::slice::from_ref(&seq), &[], None, config, dir.path(), &Quiet)
-            .expect("train");
+        train(Sensor::Gyro, std::slice::from_ref(&seq), &[], None, config, dir.path(), threads, &Quiet).expect("train");
         weights_sha(dir.path())
     };
-    let a = run(&config);
-    assert_eq!(a, run(&config), "same seed, same weights");
-    assert_ne!(a, run(&TrainConfig { seed: 6, ..config.clone() }), "another seed, other weights");
+    let a = run(&config, 1);
+    assert_eq!(a, run(&config, 1), "same seed, same weights");
+    assert_ne!(a, run(&TrainConfig { seed: 6, ..config.clone() }, 1), "another seed, other weights");
     // With two intra-op threads as well: the same thread count splits sums the same way.
-    calib::set_threads(2);
-    let b = run(&config);
-    assert_eq!(b, run(&config), "same seed and two threads, same weights");
+    let b = run(&config, 2);
+    assert_eq!(b, run(&config, 2), "same seed and two threads, same weights");
 }
 
 /// Cancels after the second epoch.
@@ -146,27 +164,25 @@ impl TrainObserver for CancelAfter {
 
 #[test]
 fn accelerometer_on_calibrated_gyro_fills_nn_in_the_evaluation() {
-    let _torch = torch_lock();
-    calib::set_threads(2);
     let seq = flight(31, 40.0);
     let dir = tempfile::tempdir().expect("tempdir");
     let config = TrainConfig { epochs: 3, window: 2000, validate_every: 1, train_span_s: 30.0, ..TrainConfig::default() };
-    calib::train(Sensor::Gyro, &Architecture::gyro(), std::slice::from_ref(&seq), &[], None, &config, &dir.path().join("gyro"), &Quiet)
-        .expect("gyro");
-    let gyro = calib::SensorCalibrator::load(&dir.path().join("gyro"), Sensor::Gyro).expect("gyro model");
+    train(Sensor::Gyro, std::slice::from_ref(&seq), &[], None, &config, &dir.path().join("gyro"), 2, &Quiet).expect("gyro");
     let cancel = CancelAfter(Default::default());
-    let meta = calib::train(
+    let gyro_dir = dir.path().join("gyro");
+    let meta = train(
         Sensor::Acc,
-        &Architecture::acc(),
         std::slice::from_ref(&seq),
         &[],
-        Some(&gyro),
+        Some(&gyro_dir),
         &TrainConfig { epochs: 50, ..config },
         &dir.path().join("acc"),
+        2,
         &cancel,
     )
     .expect("acc");
-    assert!(meta.cancelled && meta.epochs == 2, "Ctrl-C stops after the epoch: {} epochs", meta.epochs);
+    // The helper hears the cancel during an epoch of its own pace: it stops at the next one.
+    assert!(meta.cancelled && meta.epochs < 50, "cancel stops after the epoch: {} epochs", meta.epochs);
     assert!(matches!(meta.gyro_input, calib::GyroInput::Calibrated { .. }));
     assert_eq!(meta.train.len(), 1);
     assert_eq!(meta.train[0].sha256.len(), 64);
@@ -188,8 +204,6 @@ fn accelerometer_on_calibrated_gyro_fills_nn_in_the_evaluation() {
 #[test]
 fn bundled_weights_calibrate_the_held_out_recording() {
     let Some(path) = driftlab_tests::euroc_sequence("V1_01_easy") else { return };
-    let _torch = torch_lock();
-    calib::set_threads(2);
     let calibrators = Calibrators::pretrained().expect("bundled weights");
     for c in [&calibrators.gyro, &calibrators.acc].into_iter().flatten() {
         let meta = c.meta().expect("native");
@@ -225,8 +239,6 @@ fn bundled_weights_calibrate_the_held_out_recording() {
 fn bundled_networks_mark_their_own_data_in_sample() {
     use driftlab_engine::provenance::InSample;
     let Some(dir) = driftlab_tests::euroc_dir() else { return };
-    let _torch = torch_lock();
-    calib::set_threads(2);
     let calibrators = Calibrators::pretrained().expect("bundled weights");
     let mut sequences = Vec::new();
     for name in ["V1_02_medium", "MH_01_easy", "V1_01_easy"] {
@@ -257,28 +269,16 @@ fn bundled_networks_mark_their_own_data_in_sample() {
 
 #[test]
 fn training_refuses_a_sequence_named_for_both_training_and_validation() {
-    let _torch = torch_lock();
     let seq = flight(41, 6.0);
     let out = tempfile::tempdir().expect("tmp");
     let config = quick_config(2);
-    let err = calib::train(
-        Sensor::Gyro,
-        &Architecture::gyro(),
-        std::slice::from_ref(&seq),
-        std::slice::from_ref(&seq),
-        None,
-        &config,
-        out.path(),
-        &Quiet,
-    )
-    .expect_err("refused");
+    let err = train(Sensor::Gyro, std::slice::from_ref(&seq), std::slice::from_ref(&seq), None, &config, out.path(), 1, &Quiet)
+        .expect_err("refused");
     assert!(err.to_string().contains("both training and validation"), "{err}");
 }
 
 #[test]
 fn bundled_synthetic_weights_calibrate_the_built_in_flights() {
-    let _torch = torch_lock();
-    calib::set_threads(2);
     let calibrators = Calibrators::pretrained_synthetic().expect("bundled weights for the synthetic flights");
     let defaults = SyntheticConfig::default_set();
     for c in [&calibrators.gyro, &calibrators.acc].into_iter().flatten() {
@@ -318,7 +318,6 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
     use driftlab::ui::jobs::Job;
     use driftlab::ui::workspace::evaluate_sequence;
 
-    let _torch = torch_lock();
     let backend = default_backend();
     assert_eq!(backend.status(), Ok(()), "this build has the calibrators");
     assert_eq!(backend.loaded().len(), 4, "the pretrained gyroscope and accelerometer networks, for recordings and for synthetic flights");
@@ -377,7 +376,6 @@ fn the_window_trains_an_accelerometer_calibrator_on_the_bundled_gyroscope() {
     use driftlab::ui::jobs::Job;
     use driftlab::ui::workspace::evaluate_sequence;
 
-    let _torch = torch_lock();
     let backend = default_backend();
     let bundled_gyro =
         Calibrators::pretrained_synthetic().expect("bundled").gyro.expect("a gyroscope network").weights_sha256().to_string();
@@ -399,4 +397,64 @@ fn the_window_trains_an_accelerometer_calibrator_on_the_bundled_gyroscope() {
     let mut prepared = Prepared::new(&seq).expect("aligns");
     backend.apply(&seq, &mut prepared).expect("applies");
     assert!(prepared.gyro.nn.is_some() && prepared.acc.nn.is_some());
+}
+
+/// A helper that dies during training, by a crash (SIGSEGV) or as the out-of-memory killer ends
+/// a process (SIGKILL), is an error that says so; the checkpoint it wrote stays.
+#[test]
+fn a_helper_that_dies_mid_training_is_a_clear_error_and_keeps_its_checkpoint() {
+    let real = helper::locate().expect("the helper is built (cargo build -p driftlab-torch)");
+    let seq = flight(51, 20.0);
+    for (signal, says) in [("SEGV", "crashed (SIGSEGV)"), ("KILL", "SIGKILL: out of memory?")] {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let out = dir.path().join("gyro");
+        // The real helper, killed by `signal` once it has written its first checkpoint; then the
+        // wrapper itself dies by the same signal, as the helper would have.
+        let script = dir.path().join("dying-helper");
+        std::fs::write(
+            &script,
+            format!(
+                "#!/bin/sh\n\"{}\" \"$@\" &\npid=$!\nwhile [ ! -f \"{}/model.json\" ]; do sleep 0.05; done\nkill -{signal} $pid\nwait $pid\nkill -{signal} $$\n",
+                real.display(),
+                out.display()
+            ),
+        )
+        .expect("script");
+        std::process::Command::new("chmod").arg("+x").arg(&script).status().expect("chmod");
+        let config = TrainConfig { epochs: 100_000, window: 1024, validate_every: 1, train_span_s: 15.0, ..TrainConfig::default() };
+        let data = tempfile::tempdir().expect("tempdir");
+        let request = TrainRequest {
+            sensor: Sensor::Gyro,
+            architecture: Architecture::gyro(),
+            config,
+            train: driftlab::train::write_for_helper(&[&seq], data.path()).expect("writes"),
+            validation: Vec::new(),
+            gyro: None,
+            out: out.clone(),
+            threads: Some(1),
+        };
+        let err = helper::train_with(&script, &request, &Quiet).expect_err("the helper died").to_string();
+        assert!(err.contains(says), "{signal}: {err}");
+        calib::SensorCalibrator::load(&out, Sensor::Gyro).expect("the checkpoint written before the crash loads");
+    }
+}
+
+/// `driftlab train` without the helper says what is missing and how to get it.
+#[test]
+fn training_without_the_helper_says_how_to_get_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let request = TrainRequest {
+        sensor: Sensor::Gyro,
+        architecture: Architecture::gyro(),
+        config: quick_config(1),
+        train: Vec::new(),
+        validation: Vec::new(),
+        gyro: None,
+        out: dir.path().join("gyro"),
+        threads: Some(1),
+    };
+    let err = helper::train_with(&dir.path().join("driftlab-torch"), &request, &Quiet).expect_err("no such program").to_string();
+    assert!(err.contains("could not start") && err.contains("driftlab-torch"), "{err}");
+    let located = helper::locate().expect("found beside the test binaries");
+    assert!(located.ends_with("driftlab-torch"), "{}", located.display());
 }

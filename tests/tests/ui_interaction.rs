@@ -480,7 +480,6 @@ fn teaching_sliders_regenerate_the_flight() {
 /// Teaching item 9: NN trained on another unit is worse than RAW under 0.01 rad/s of gyro bias;
 /// "Train NN for this unit" trains both networks on flights of the sliders' unit on a worker
 /// (Cancel before training leaves NN alone), and NN then beats RAW on the teaching flight.
-#[cfg(feature = "torch")]
 #[test]
 fn training_nn_for_the_sliders_unit_makes_it_beat_raw() {
     use driftlab::ui::views::teaching::{Retrain, TEACHING_NAME};

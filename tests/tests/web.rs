@@ -1,6 +1,8 @@
 //! The browser build end to end: `web/build.sh` builds `web/dist/`, a loopback HTTP server serves
 //! it, and headless Chromium (Debian's `chromium`, software WebGL2) loads the page, draws the app,
-//! opens a EuRoC zip dropped on the page, and a zip and an evaluation report through `?open=<url>`.
+//! opens a EuRoC zip dropped on the page, and a zip and an evaluation report through `?open=<url>`;
+//! NN from the bundled networks (pure Rust, in WebAssembly) in the signals and teaching views, and
+//! a model folder dropped as a zip replacing them, with the drift figures following.
 //!
 //! Chromium is driven through the DevTools protocol over a pipe, so the page runs in real time.
 //! The page publishes how far the app got as `data-*` attributes of `#driftlab-status`, which the
@@ -315,6 +317,49 @@ fn open_page(chromium: &Path, url: &str, screenshot: bool) -> (HashMap<String, S
     (status, png)
 }
 
+/// The calibrators' model folder `assets/calib/<set>` (`gyro/` and `acc/`) as the zip a user
+/// makes of it, entries under `folder/`.
+fn model_zip(set: &str, folder: &str, path: &Path) {
+    let assets = workspace_root().join("assets/calib").join(set);
+    let mut writer = zip::ZipWriter::new(std::fs::File::create(path).expect("create zip"));
+    for rel in ["gyro/model.json", "gyro/weights.safetensors", "acc/model.json", "acc/weights.safetensors"] {
+        writer.start_file(format!("{folder}/{rel}"), zip::write::SimpleFileOptions::default()).expect("zip entry");
+        writer.write_all(&std::fs::read(assets.join(rel)).expect("the bundled networks")).expect("zip write");
+    }
+    writer.finish().expect("zip finish");
+}
+
+/// `gyro:<sha>,acc:<sha>` of the networks in `assets/calib/<set>`, as the page shows them.
+fn weights_of(set: &str) -> String {
+    let assets = workspace_root().join("assets/calib").join(set);
+    let sha = |sensor: &str| {
+        let meta: Value = serde_json::from_slice(&std::fs::read(assets.join(sensor).join("model.json")).expect("metadata")).expect("JSON");
+        format!("{sensor}:{}", &meta["weights_sha256"].as_str().expect("the weights' checksum")[..12])
+    };
+    format!("{},{}", sha("gyro"), sha("acc"))
+}
+
+/// The page's `key` as a number.
+fn number(status: &HashMap<String, String>, key: &str) -> f64 {
+    status.get(key).and_then(|s| s.parse().ok()).unwrap_or_else(|| panic!("no number {key}: {status:?}"))
+}
+
+/// Waits until NN of the selected sequence is drawn and the app is idle (or an error shows).
+fn wait_for_nn(browser: &mut Browser) -> HashMap<String, String> {
+    browser.wait_for(Duration::from_secs(300), |s| {
+        let nn = s.get("nnDrawn").is_some_and(|d| d == "true") && s.get("busy").is_some_and(|b| b == "false");
+        nn || s.get("errors").is_some_and(|e| e != "0")
+    })
+}
+
+/// Keeps a screenshot where `DRIFTLAB_WEB_SHOTS` names a folder (to look at).
+fn keep_shot(png: &[u8], name: &str) {
+    if let Some(dir) = std::env::var_os("DRIFTLAB_WEB_SHOTS") {
+        std::fs::create_dir_all(&dir).expect("the screenshots folder");
+        std::fs::write(Path::new(&dir).join(name), png).expect("keep the screenshot");
+    }
+}
+
 fn fixtures() -> (tempfile::TempDir, String) {
     let dir = tempfile::tempdir().expect("a fixtures folder");
     let config = SyntheticConfig::default_set().remove(0);
@@ -340,9 +385,9 @@ fn count_near(image: &image::RgbaImage, target: [u8; 3], tolerance: i32) -> usiz
     image.pixels().filter(|p| (0..3).all(|c| (i32::from(p[c]) - i32::from(target[c])).abs() <= tolerance)).count()
 }
 
-/// RAW, PB and PGT each drawn in their colour (NN needs calibrators, which the browser has not).
+/// Every variant drawn in its colour: RAW, PB, PGT, and NN from the bundled networks.
 fn assert_signals_drawn(image: &image::RgbaImage, otherwise: &str) {
-    for v in [Variant::Raw, Variant::Pb, Variant::Pgt] {
+    for v in Variant::ALL {
         let n = count_near(image, driftlab_engine::style::variant_rgb_on(v, false), 12);
         assert!(n > 200, "{} drawn in {n} pixels only: {otherwise}", v.label());
     }
@@ -452,4 +497,143 @@ fn a_missing_file_is_reported_on_the_page() {
     let (status, _) = open_page(&chromium, &format!("http://{addr}/index.html?open=/fixtures/absent.zip"), false);
     assert_eq!(status.get("errors").map(String::as_str), Some("1"), "{status:?}");
     assert!(status.get("errorText").is_some_and(|t| t.contains("absent.zip") && t.contains("404")), "{status:?}");
+}
+
+#[test]
+fn the_web_app_draws_nn_from_the_bundled_networks() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let _guard = one_browser();
+    let mut browser = Browser::launch(&chromium);
+    browser.navigate(&format!("http://{addr}/index.html"));
+    let status = wait_for_nn(&mut browser);
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    // The synthetic flights get the synthetic set, by the engine's one rule (as on the desktop).
+    assert_eq!(status.get("nnWeights"), Some(&weights_of("synthetic")), "{status:?}");
+    assert!(status.get("nnSource").is_some_and(|s| s.contains("synthetic")), "{status:?}");
+    assert_eq!(status.get("nnMissing").map(String::as_str), Some(""), "{status:?}");
+    let (first_frame, ready, nn) = (number(&status, "firstFrameMs"), number(&status, "readyMs"), number(&status, "nnMs"));
+    eprintln!("after navigation: first frame {first_frame} ms, flights in the workspace {ready} ms, NN drawn {nn} ms");
+    // Loose: 3.9 s to 7.7 s on this 2-core machine, shared with builds (goal: under 1 s).
+    assert!(nn < 20_000.0, "NN took {nn} ms to appear");
+
+    std::thread::sleep(Duration::from_millis(1500));
+    let png = browser.screenshot();
+    keep_shot(&png, "web_nn_signals.png");
+    let image = image::load_from_memory(&png).expect("a PNG").to_rgba8();
+    let nn_pixels = count_near(&image, driftlab_engine::style::variant_rgb_on(Variant::Nn, false), 12);
+    eprintln!("NN drawn in {nn_pixels} pixels of the signals view");
+    assert_signals_drawn(&image, "the signals view lacks a variant");
+}
+
+#[test]
+fn a_model_folder_dropped_on_the_page_replaces_the_networks() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    // EuRoC's networks for the synthetic flights: not the bundled set they get, so NN changes.
+    let zip = fixture_dir.path().join("euroc_model.zip");
+    model_zip("", "euroc_model", &zip);
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let _guard = one_browser();
+    let mut browser = Browser::launch(&chromium);
+    browser.navigate(&format!("http://{addr}/index.html"));
+    let before = wait_for_nn(&mut browser);
+    assert_eq!(before.get("errors").map(String::as_str), Some("0"), "errors in the app: {before:?}");
+    std::thread::sleep(Duration::from_millis(1500));
+    let shot_before = browser.screenshot();
+
+    browser.drop_file(&zip);
+    let euroc = weights_of("");
+    let after = browser.wait_for(Duration::from_secs(300), |s| {
+        let done = s.get("nnWeights") == Some(&euroc) && s.get("busy").is_some_and(|b| b == "false");
+        done || s.get("errors").is_some_and(|e| e != "0")
+    });
+    assert_eq!(after.get("errors").map(String::as_str), Some("0"), "errors in the app: {after:?}");
+    assert_eq!(after.get("nnWeights"), Some(&euroc), "NN of the selected flight is not from the dropped networks: {after:?}");
+    assert_eq!(after.get("loadedWeights"), Some(&euroc), "the loaded networks are the dropped ones only: {after:?}");
+    assert!(after.get("nnSource").is_some_and(|s| s.contains("euroc_model.zip")), "{after:?}");
+    assert_eq!(after.get("sequences"), before.get("sequences"), "the same flights, evaluated again");
+    // The drift figures follow: other networks, other orientation and velocity errors.
+    for key in ["nnAoeDeg", "nnAveMS"] {
+        let (was, is) = (number(&before, key), number(&after, key));
+        eprintln!("{key}: {was} with the bundled networks, {is} with the dropped ones");
+        assert!((was - is).abs() > 1e-6 * was.abs().max(1e-9), "{key} did not change: {was}");
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    let shot_after = browser.screenshot();
+    keep_shot(&shot_after, "web_nn_signals_dropped_model.png");
+    let (a, b) =
+        (image::load_from_memory(&shot_before).expect("PNG").to_rgba8(), image::load_from_memory(&shot_after).expect("PNG").to_rgba8());
+    let changed = a.pixels().zip(b.pixels()).filter(|(p, q)| (0..3).any(|c| p[c].abs_diff(q[c]) > 24)).count();
+    eprintln!("{changed} pixels changed in the signals view");
+    assert!(changed > 500, "the signals view hardly changed ({changed} pixels)");
+    assert_signals_drawn(&b, "a variant vanished with the new networks");
+}
+
+#[test]
+fn a_torchscript_model_dropped_on_the_page_is_explained() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    let zip = fixture_dir.path().join("scripted.zip");
+    let mut writer = zip::ZipWriter::new(std::fs::File::create(&zip).expect("create zip"));
+    writer.start_file("scripted/gyro/model.pt", zip::write::SimpleFileOptions::default()).expect("zip entry");
+    writer.write_all(b"not really TorchScript").expect("zip write");
+    writer.finish().expect("zip finish");
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let _guard = one_browser();
+    let mut browser = Browser::launch(&chromium);
+    browser.navigate(&format!("http://{addr}/index.html"));
+    let status = wait_for_nn(&mut browser);
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    browser.drop_file(&zip);
+    let status = browser.wait_for(Duration::from_secs(60), |s| s.get("errors").is_some_and(|e| e != "0"));
+    assert_eq!(status.get("errors").map(String::as_str), Some("1"), "{status:?}");
+    let text = status.get("errorText").cloned().unwrap_or_default();
+    assert!(text.contains("scripted.zip") && text.contains("libtorch") && text.contains("desktop app"), "{text}");
+    // The bundled networks still serve.
+    assert_eq!(status.get("nnWeights"), Some(&weights_of("synthetic")), "{status:?}");
+}
+
+#[test]
+fn the_teaching_mode_draws_nn_in_the_browser() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let _guard = one_browser();
+    let mut browser = Browser::launch(&chromium);
+    browser.navigate(&format!("http://{addr}/index.html?view=teaching"));
+    let status = browser.wait_for(Duration::from_secs(300), |s| {
+        let teaching = s.get("selected").is_some_and(|n| n.starts_with("teaching"));
+        let nn = s.get("nnDrawn").is_some_and(|d| d == "true") && s.get("busy").is_some_and(|b| b == "false");
+        (teaching && nn) || s.get("errors").is_some_and(|e| e != "0")
+    });
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    assert_eq!(status.get("view").map(String::as_str), Some("teaching"), "{status:?}");
+    assert!(status.get("selected").is_some_and(|n| n.starts_with("teaching")), "{status:?}");
+    assert_eq!(status.get("nnWeights"), Some(&weights_of("synthetic")), "{status:?}");
+    std::thread::sleep(Duration::from_millis(1500));
+    let png = browser.screenshot();
+    keep_shot(&png, "web_nn_teaching.png");
+    let image = image::load_from_memory(&png).expect("a PNG").to_rgba8();
+    let nn_pixels = count_near(&image, driftlab_engine::style::variant_rgb_on(Variant::Nn, false), 12);
+    assert!(nn_pixels > 200, "NN drawn in {nn_pixels} pixels only in teaching mode");
+}
+
+#[test]
+fn the_calibrators_panel_opens_in_the_browser() {
+    let Some(chromium) = chromium() else { return };
+    let (fixture_dir, _) = fixtures();
+    let addr = serve(web_dist(), fixture_dir.path().to_path_buf());
+    let _guard = one_browser();
+    let mut browser = Browser::launch(&chromium);
+    browser.navigate(&format!("http://{addr}/index.html?view=calibrators"));
+    let status = browser.wait_until_ready(Duration::from_secs(300));
+    assert_eq!(status.get("errors").map(String::as_str), Some("0"), "errors in the app: {status:?}");
+    assert_eq!(status.get("view").map(String::as_str), Some("calibrators"), "{status:?}");
+    // Both bundled sets are loaded, and nothing has been drawn with NN in this view.
+    let loaded = status.get("loadedWeights").cloned().unwrap_or_default();
+    assert!(loaded.contains(&weights_of("")) && loaded.contains(&weights_of("synthetic")), "{status:?}");
+    std::thread::sleep(Duration::from_millis(1000));
+    keep_shot(&browser.screenshot(), "web_calibrators.png");
 }

@@ -243,7 +243,13 @@ impl DriftlabApp {
     pub fn poll_jobs(&mut self, now_s: f64) {
         let (files, errors) = inbox::take();
         self.messages.extend(errors.into_iter().map(|text| Message { level: Level::Error, text }));
-        self.open_files(files);
+        // Model folders (zips of one, loose model files) go to the calibrators, the rest opens.
+        let sorted = inbox::sort(files);
+        self.messages.extend(sorted.failed.into_iter().map(|text| Message { level: Level::Error, text }));
+        for model in sorted.models {
+            self.calibrators.start_load_files(&self.backend, model, self.repaint.clone());
+        }
+        self.open_files(sorted.open);
         if let Some(job) = self.job.as_mut() {
             if let Some(opened) = job.poll() {
                 self.job = None;
@@ -257,9 +263,17 @@ impl DriftlabApp {
             self.absorb(opened, true);
         }
         self.calibrators.poll();
-        let teaching_trained = std::mem::take(&mut self.teaching.nn_changed);
-        if (std::mem::take(&mut self.calibrators.reevaluate) || teaching_trained) && !self.workspace.is_empty() {
-            self.reevaluate();
+        self.messages.append(&mut self.calibrators.messages);
+        if std::mem::take(&mut self.teaching.nn_changed) {
+            self.calibrators.reevaluate = true;
+        }
+        // After the running load or evaluation, not instead of it: cancelling it would lose what
+        // it was opening, and sequences it evaluated before NN changed are evaluated again here.
+        if self.calibrators.reevaluate && self.job.is_none() {
+            self.calibrators.reevaluate = false;
+            if !self.workspace.is_empty() {
+                self.reevaluate();
+            }
         }
         if let Some(job) = self.rerun_job.as_mut() {
             if let Some(result) = job.poll() {
@@ -388,8 +402,23 @@ impl DriftlabApp {
     fn take_dropped_files(&mut self, ctx: &egui::Context) {
         let dropped: Vec<PathBuf> =
             ctx.input(|i| i.raw.dropped_files.iter().map(|f| f.path().to_path_buf()).filter(|p| !p.as_os_str().is_empty()).collect());
-        if !dropped.is_empty() {
-            self.open_paths(dropped);
+        // Model folders load into the calibrators (a zipped one through the inbox, as in the
+        // browser); sequences open.
+        let (models, data): (Vec<PathBuf>, Vec<PathBuf>) =
+            dropped.into_iter().partition(|p| inbox::is_model_folder(p) || inbox::is_model_zip(p));
+        for path in models {
+            if path.is_dir() {
+                self.calibrators.start_load(&self.backend, path, self.repaint.clone());
+            } else {
+                let name = path.file_name().map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned());
+                match std::fs::read(&path) {
+                    Ok(bytes) => inbox::push(inbox::FileBytes { name, bytes }),
+                    Err(e) => self.messages.push(Message { level: Level::Error, text: format!("{}: {e}", path.display()) }),
+                }
+            }
+        }
+        if !data.is_empty() {
+            self.open_paths(data);
         }
     }
 
@@ -403,7 +432,7 @@ impl DriftlabApp {
         painter.text(
             rect.center(),
             egui::Align2::CENTER_CENTER,
-            "Drop EuRoC folders or .zip files to open them",
+            "Drop EuRoC folders or .zip files to open them, or a model folder (.zip) to load its networks",
             egui::FontId::proportional(28.0),
             Color32::WHITE,
         );

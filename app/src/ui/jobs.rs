@@ -1,8 +1,8 @@
 //! Work off the UI thread: a [`Job`] handle with live progress, a cancel flag and the result.
 //!
 //! Natively a job runs on its own thread. A browser page has one thread, so there a job runs in
-//! steps ([`Job::stepped`]), one per frame from [`Job::poll`]: the page draws the progress bar
-//! and answers the cancel button between steps.
+//! steps ([`Job::stepped`]), as many as fit in [`STEP_BUDGET_MS`] per frame from [`Job::poll`]:
+//! the page draws the progress bar and answers the cancel button between frames.
 
 use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
@@ -18,6 +18,12 @@ fn spawn(name: &str, work: impl FnOnce() + Send + 'static) {
         eprintln!("could not start worker {name}: {e}");
     }
 }
+
+/// Milliseconds of a job's steps per frame on the web: a frame of software WebGL in headless
+/// Chromium costs about 0.2 s, so one step per frame spent most of the time drawing (NN of the
+/// first flight took 4 s); steps of at most about 50 ms keep the page answering within 0.15 s.
+#[cfg(target_arch = "wasm32")]
+pub const STEP_BUDGET_MS: f64 = 100.0;
 
 /// One step of a job: `Some` with the result when it is done.
 #[cfg(target_arch = "wasm32")]
@@ -147,17 +153,20 @@ impl<T: Send + 'static> Job<T> {
         job
     }
 
-    /// On the web: runs the next step, and hands on its result when it was the last.
+    /// On the web: runs steps for up to [`STEP_BUDGET_MS`], and hands on the result after the last.
     #[cfg(target_arch = "wasm32")]
     fn run_step(&mut self) {
-        if let Some((step, observer, tx)) = self.stepper.as_mut() {
-            match step(observer) {
-                Some(result) => {
-                    let _ = tx.send(result);
-                    self.stepper = None;
-                }
-                // Come back next frame for the next step.
-                None => observer.wake(),
+        let start = js_sys::Date::now();
+        while let Some((step, observer, tx)) = self.stepper.as_mut() {
+            if let Some(result) = step(observer) {
+                let _ = tx.send(result);
+                self.stepper = None;
+                return;
+            }
+            if js_sys::Date::now() - start >= STEP_BUDGET_MS || observer.cancelled() {
+                // Come back next frame for the next steps.
+                observer.wake();
+                return;
             }
         }
     }

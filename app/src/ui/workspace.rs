@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
+use driftlab_engine::calib::{Calibration, Calibrators};
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::dataset::{self, LoadOptions};
 use driftlab_engine::outliers::OutlierRule;
@@ -88,19 +89,35 @@ impl SequenceData {
 /// Prepares and evaluates one sequence with the figures' time series (the engine's whole
 /// evaluation, METHOD.md §6); `calibrators` may fill NN.
 pub fn evaluate_sequence(sequence: Sequence, calibrators: &dyn CalibratorBackend) -> Result<SequenceData, String> {
-    let options = EvalOptions { curves: true, densities: true };
-    let (prepared, evaluation) = match sequence.imu {
+    match sequence.imu {
         Some(_) => {
             let mut prepared = Prepared::new(&sequence).map_err(|e| e.to_string())?;
             if let Err(e) = calibrators.apply(&sequence, &mut prepared) {
                 return Err(format!("{}: calibrator: {e:#}", sequence.name));
             }
-            let evaluation = report::evaluate(&sequence, &prepared, &options);
-            (Some(prepared), evaluation)
+            Ok(evaluate_prepared(sequence, prepared))
         }
-        None => (None, report::evaluate_biases_only(&sequence, "no IMU data")),
-    };
-    Ok(SequenceData::new(sequence, prepared, evaluation))
+        None => Ok(evaluate_prepared_none(sequence)),
+    }
+}
+
+/// The evaluation with the figures' time series of a sequence whose NN is filled (or missing).
+fn evaluate_prepared(sequence: Sequence, prepared: Prepared) -> SequenceData {
+    let evaluation = report::evaluate(&sequence, &prepared, &EvalOptions { curves: true, densities: true });
+    SequenceData::new(sequence, Some(prepared), evaluation)
+}
+
+fn evaluate_prepared_none(sequence: Sequence) -> SequenceData {
+    let evaluation = report::evaluate_biases_only(&sequence, "no IMU data");
+    SequenceData::new(sequence, None, evaluation)
+}
+
+/// A sequence whose NN is being computed, a block of samples per step.
+struct Calibrating {
+    sequence: Sequence,
+    prepared: Prepared,
+    set: Arc<Calibrators>,
+    calibration: Calibration,
 }
 
 /// What a worker hands back: the sequences that were evaluated, and why others were not.
@@ -147,6 +164,7 @@ impl Source {
 pub struct Opening {
     sources: VecDeque<Source>,
     loaded: VecDeque<Sequence>,
+    calibrating: Option<Box<Calibrating>>,
     options: LoadOptions,
     calibrators: Arc<dyn CalibratorBackend>,
     done: u64,
@@ -156,7 +174,15 @@ pub struct Opening {
 impl Opening {
     /// The work of opening `sources`, NN from `calibrators`.
     pub fn new(sources: Vec<Source>, options: LoadOptions, calibrators: Arc<dyn CalibratorBackend>) -> Opening {
-        Opening { sources: sources.into(), loaded: VecDeque::new(), options, calibrators, done: 0, out: Opened::default() }
+        Opening {
+            sources: sources.into(),
+            loaded: VecDeque::new(),
+            calibrating: None,
+            options,
+            calibrators,
+            done: 0,
+            out: Opened::default(),
+        }
     }
 
     /// A job that opens `sources` with a progress bar and Cancel.
@@ -188,14 +214,51 @@ impl Opening {
             return Some(std::mem::take(&mut self.out));
         }
         // Every source not yet loaded counts as a load and one evaluation.
-        let remaining = self.loaded.len() as u64 + 2 * self.sources.len() as u64;
+        let remaining = self.loaded.len() as u64 + 2 * self.sources.len() as u64 + u64::from(self.calibrating.is_some());
         let stage = observer.stage(self.done, remaining.saturating_sub(1));
+        if let Some(mut c) = self.calibrating.take() {
+            // NN a block at a time: the browser draws, and Cancel is heard, between blocks.
+            stage.progress((c.calibration.fraction() * 100.0) as u64, 100, &format!("calibrating {} (NN)", c.sequence.name));
+            match c.calibration.step(&c.set, 0) {
+                Ok(false) => self.calibrating = Some(c),
+                Ok(true) => {
+                    self.done += 1;
+                    let Calibrating { sequence, mut prepared, set, calibration } = *c;
+                    match set.fill(&mut prepared, calibration.finish()) {
+                        Ok(()) => self.out.sequences.push(evaluate_prepared(sequence, prepared)),
+                        Err(e) => self.out.failed.push(format!("{}: calibrator: {e}", sequence.name)),
+                    }
+                }
+                Err(e) => {
+                    self.done += 1;
+                    self.out.failed.push(format!("{}: calibrator: {e}", c.sequence.name));
+                }
+            }
+            return None;
+        }
         self.done += 1;
         if let Some(sequence) = self.loaded.pop_front() {
             stage.progress(0, 1, &format!("evaluating {}", sequence.name));
-            match evaluate_sequence(sequence, self.calibrators.as_ref()) {
-                Ok(data) => self.out.sequences.push(data),
-                Err(e) => self.out.failed.push(e),
+            if sequence.imu.is_none() {
+                self.out.sequences.push(evaluate_prepared_none(sequence));
+                return None;
+            }
+            let mut prepared = match Prepared::new(&sequence) {
+                Ok(p) => p,
+                Err(e) => {
+                    self.out.failed.push(e.to_string());
+                    return None;
+                }
+            };
+            match self.calibrators.serving(&sequence) {
+                Ok(set) => match Calibration::new(&set, &prepared.aligned.gyro_raw, &prepared.aligned.acc_raw) {
+                    Ok(calibration) => self.calibrating = Some(Box::new(Calibrating { sequence, prepared, set, calibration })),
+                    Err(e) => self.out.failed.push(format!("{}: calibrator: {e}", sequence.name)),
+                },
+                Err(why) => {
+                    prepared.set_nn_missing(&why);
+                    self.out.sequences.push(evaluate_prepared(sequence, prepared));
+                }
             }
             return None;
         }

@@ -1,12 +1,10 @@
-//! Inference: the NN variant of a whole sequence at once, from driftlab's own weights or from a
-//! TorchScript module.
+//! Inference: the NN variant of a whole sequence, in pure Rust from driftlab's own weights, or
+//! through the `driftlab-torch` helper for a TorchScript module or `--engine torch`.
 
 use std::path::{Path, PathBuf};
 
-use tch::{CModule, Device, Kind, Tensor};
-
+use super::network::BLOCK;
 use super::weights::{self, GyroInput, LoadedNet, ModelMeta, META_FILE, WEIGHTS_FILE};
-use super::{imu_tensor, torch_err};
 use crate::dataset::Vec3;
 use crate::error::{Error, Result};
 use crate::provenance::Network;
@@ -15,13 +13,25 @@ use crate::signals::{Prepared, Sensor};
 /// File name of a TorchScript calibrator inside a sensor folder.
 pub const TORCHSCRIPT_FILE: &str = "model.pt";
 
+/// What runs driftlab's own networks.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Engine {
+    /// The pure-Rust forward pass ([`super::Net`]), in this process.
+    #[default]
+    Rust,
+    /// libtorch, in the `driftlab-torch` helper process (a reference; not in the browser).
+    Torch,
+}
+
 /// What computes a calibrated signal.
 #[derive(Debug)]
 enum Model {
-    /// driftlab's network with its weights and metadata.
+    /// driftlab's network, run in pure Rust.
     Native(Box<LoadedNet>),
-    /// A TorchScript module honouring the contract of [`super`].
-    TorchScript(CModule),
+    /// driftlab's network (its folder) or a TorchScript module (its file), run by libtorch in
+    /// the helper process.
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code, reason = "the browser has no helper process"))]
+    Helper { path: PathBuf, meta: Option<Box<ModelMeta>> },
 }
 
 /// One sensor's calibrator, loaded.
@@ -31,22 +41,37 @@ pub struct SensorCalibrator {
     source: PathBuf,
     model: Model,
     weights_sha256: String,
+    /// The bytes of `model.json` and `weights.safetensors` it was read from (driftlab's own).
+    files: Option<Box<(Vec<u8>, Vec<u8>)>>,
 }
 
 impl SensorCalibrator {
     /// Loads the calibrator of `sensor` from a sensor folder: driftlab's `model.json` with
-    /// `weights.safetensors`, or else a TorchScript `model.pt`.
+    /// `weights.safetensors`, or else a TorchScript `model.pt` (run by the helper).
     pub fn load(dir: &Path, sensor: Sensor) -> Result<SensorCalibrator> {
+        SensorCalibrator::load_with(dir, sensor, Engine::Rust)
+    }
+
+    /// As [`SensorCalibrator::load`], driftlab's own networks run by `engine`.
+    pub fn load_with(dir: &Path, sensor: Sensor, engine: Engine) -> Result<SensorCalibrator> {
         if dir.join(META_FILE).exists() || dir.join(WEIGHTS_FILE).exists() {
-            let loaded = weights::load_dir(dir)?;
-            let found = weights::sensor_of(&loaded.meta);
-            if found != sensor {
+            let (meta_path, weights_path) = (dir.join(META_FILE), dir.join(WEIGHTS_FILE));
+            let meta_bytes = std::fs::read(&meta_path).map_err(|e| Error::io(meta_path.display(), e))?;
+            let weights = std::fs::read(&weights_path).map_err(|e| Error::io(weights_path.display(), e))?;
+            let calibrator = SensorCalibrator::from_bytes(&dir.display().to_string(), &meta_bytes, &weights)?;
+            if calibrator.sensor != sensor {
                 return Err(Error::file(
-                    dir.join(META_FILE).display(),
-                    format!("a {} calibrator where a {} one belongs", found.key(), sensor.key()),
+                    meta_path.display(),
+                    format!("a {} calibrator where a {} one belongs", calibrator.sensor.key(), sensor.key()),
                 ));
             }
-            return Ok(SensorCalibrator::native(loaded, dir));
+            return match engine {
+                Engine::Rust => Ok(calibrator),
+                Engine::Torch => {
+                    let meta = calibrator.meta().cloned().map(Box::new);
+                    Ok(SensorCalibrator { model: Model::Helper { path: dir.to_path_buf(), meta }, ..calibrator })
+                }
+            };
         }
         let pt = dir.join(TORCHSCRIPT_FILE);
         if pt.exists() {
@@ -56,36 +81,31 @@ impl SensorCalibrator {
     }
 
     /// A calibrator from the bytes of `model.json` and `weights.safetensors` (`name` stands for
-    /// the folder in messages).
+    /// the folder in messages), run in pure Rust.
     pub fn from_bytes(name: &str, meta_json: &[u8], weights: &[u8]) -> Result<SensorCalibrator> {
         let meta = weights::parse_meta(&format!("{name}/{META_FILE}"), meta_json)?;
         let loaded = weights::load_net(meta, &format!("{name}/{WEIGHTS_FILE}"), weights)?;
-        Ok(SensorCalibrator::native(loaded, Path::new(name)))
-    }
-
-    fn native(loaded: LoadedNet, dir: &Path) -> SensorCalibrator {
-        SensorCalibrator {
+        Ok(SensorCalibrator {
             sensor: loaded.meta.architecture.sensor,
-            source: dir.to_path_buf(),
+            source: PathBuf::from(name),
             weights_sha256: loaded.meta.weights_sha256.clone(),
             model: Model::Native(Box::new(loaded)),
-        }
+            files: Some(Box::new((meta_json.to_vec(), weights.to_vec()))),
+        })
     }
 
-    /// Loads a TorchScript module (see the contract in [`super`]) as the calibrator of `sensor`,
-    /// checking it on a short input.
+    /// A TorchScript module (see the contract in [`super`]) as the calibrator of `sensor`, run by
+    /// the helper; checked now on a short input, so that a broken file is an error at load.
     pub fn torchscript(path: &Path, sensor: Sensor) -> Result<SensorCalibrator> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path.display(), e))?;
-        let mut module = CModule::load_data_on_device(&mut bytes.as_slice(), Device::Cpu)
-            .map_err(|e| Error::file(path.display(), format!("not a loadable TorchScript module: {}", first_line(&e.to_string()))))?;
-        module.set_eval();
         let calibrator = SensorCalibrator {
             sensor,
             source: path.to_path_buf(),
-            model: Model::TorchScript(module),
+            model: Model::Helper { path: path.to_path_buf(), meta: None },
             weights_sha256: weights::sha256_hex(&bytes),
+            files: None,
         };
-        calibrator.run(&Tensor::zeros([1, 8, 6], (Kind::Float, Device::Cpu)))?.size();
+        calibrator.run(&[[0.0; 6]; 8])?;
         Ok(calibrator)
     }
 
@@ -103,7 +123,15 @@ impl SensorCalibrator {
     pub fn meta(&self) -> Option<&ModelMeta> {
         match &self.model {
             Model::Native(n) => Some(&n.meta),
-            Model::TorchScript(_) => None,
+            Model::Helper { meta, .. } => meta.as_deref(),
+        }
+    }
+
+    /// What runs it: pure Rust, or libtorch in the helper.
+    pub fn engine(&self) -> Engine {
+        match self.model {
+            Model::Native(_) => Engine::Rust,
+            Model::Helper { .. } => Engine::Torch,
         }
     }
 
@@ -122,74 +150,52 @@ impl SensorCalibrator {
         }
     }
 
-    /// The calibrated signal `[1, n, 3]` of inputs `[1, n, 6]` (f32, `ã` then `ω`), in
-    /// evaluation mode and without gradients.
-    pub fn run(&self, inputs: &Tensor) -> Result<Tensor> {
-        let size = inputs.size();
-        if size.len() != 3 || size[0] != 1 || size[2] != 6 {
-            return Err(Error::Torch(format!("calibrator input of shape {size:?}, expected [1, n, 6]")));
-        }
-        let out = tch::no_grad(|| match &self.model {
-            Model::Native(n) => n.net.forward_t(inputs, false).f_to_kind(Kind::Float).map_err(torch_err),
-            Model::TorchScript(m) => m
-                .forward_ts(&[inputs])
-                .map_err(|e| Error::file(self.source.display(), format!("TorchScript forward failed: {}", first_line(&e.to_string())))),
-        })?;
-        if out.size() != [1, size[1], 3] {
+    /// Writes driftlab's own network to the sensor folder `dir` as it was read (`model.json`,
+    /// `weights.safetensors`, each atomically), so that a network trained on its output can sit
+    /// beside it. A TorchScript module cannot be written this way.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        let Some(files) = &self.files else {
             return Err(Error::file(
                 self.source.display(),
-                format!("output of shape {:?} for input {size:?}; the contract is [1, n, 3]", out.size()),
+                "a TorchScript module: only driftlab's own networks are saved as a model folder",
             ));
+        };
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
+        crate::report::write_atomic(&dir.join(META_FILE), &files.0)?;
+        crate::report::write_atomic(&dir.join(WEIGHTS_FILE), &files.1)?;
+        weights::readable(&dir.join(META_FILE))?;
+        weights::readable(&dir.join(WEIGHTS_FILE))
+    }
+
+    /// The calibrated signal of every row of `inputs` (`ã` then `ω`, f32, a whole recording).
+    pub fn run(&self, inputs: &[[f32; 6]]) -> Result<Vec<[f32; 3]>> {
+        let out = match &self.model {
+            Model::Native(n) => n.net.forward(inputs),
+            #[cfg(not(target_arch = "wasm32"))]
+            Model::Helper { path, .. } => super::helper::infer(path, self.sensor, inputs)?,
+            #[cfg(target_arch = "wasm32")]
+            Model::Helper { .. } => return Err(Error::Torch("libtorch does not run in the browser".into())),
+        };
+        self.checked(out, inputs.len())
+    }
+
+    /// Its output on the rows `range` only (pure Rust), or `None` where it runs in the helper.
+    fn run_range(&self, inputs: &[[f32; 6]], range: std::ops::Range<usize>) -> Option<Vec<[f32; 3]>> {
+        match &self.model {
+            Model::Native(n) => Some(n.net.forward_range(inputs, range)),
+            Model::Helper { .. } => None,
         }
-        let out = out.f_to_kind(Kind::Float).map_err(torch_err)?;
+    }
+
+    fn checked(&self, out: Vec<[f32; 3]>, n: usize) -> Result<Vec<[f32; 3]>> {
+        if out.len() != n {
+            return Err(Error::file(self.source.display(), format!("{} outputs for {n} inputs; the contract is one per input", out.len())));
+        }
+        if out.iter().flatten().any(|x| !x.is_finite()) {
+            return Err(Error::file(self.source.display(), "calibrator output holds NaN or infinite values"));
+        }
         Ok(out)
     }
-
-    /// Writes this calibrator to the sensor folder `dir`, atomically: `model.json` and
-    /// `weights.safetensors`, or its TorchScript `model.pt`. (A network trained on this one's
-    /// output must sit beside it, and libtorch modules cannot be copied in memory.)
-    pub fn save(&self, dir: &Path) -> Result<()> {
-        match &self.model {
-            Model::Native(n) => {
-                let weights_sha256 = weights::save_weights(&n.vs, dir)?;
-                weights::save_meta(&ModelMeta { weights_sha256, ..n.meta.clone() }, dir)
-            }
-            Model::TorchScript(module) => save_module(module, &dir.join(TORCHSCRIPT_FILE)),
-        }
-    }
-
-    /// Traces this calibrator (driftlab's own network only) into a TorchScript module at `path`
-    /// that honours the contract of [`super`], so that other tools can run it.
-    pub fn export_torchscript(&self, path: &Path) -> Result<()> {
-        let Model::Native(n) = &self.model else {
-            return Err(Error::file(self.source.display(), "already a TorchScript module"));
-        };
-        let example = Tensor::zeros([1, 1024, 6], (Kind::Float, Device::Cpu));
-        let module = tch::no_grad(|| {
-            CModule::create_by_tracing(&format!("driftlab_{}", self.sensor.key()), "forward", &[example], &mut |xs| {
-                vec![n.net.forward_t(&xs[0], false)]
-            })
-        })
-        .map_err(torch_err)?;
-        save_module(&module, path)
-    }
-}
-
-/// Writes a TorchScript module to `path` atomically (temporary file beside it, then rename).
-fn save_module(module: &CModule, path: &Path) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
-    let tmp = tempfile::Builder::new().prefix(".model-").suffix(".pt").tempfile_in(dir).map_err(|e| Error::io(dir.display(), e))?;
-    module.save(tmp.path()).map_err(|e| Error::file(tmp.path().display(), e.to_string()))?;
-    tmp.persist(path).map_err(|e| Error::io(path.display(), e.error))?;
-    Ok(())
-}
-
-fn first_line(s: &str) -> &str {
-    s.lines().next().unwrap_or(s)
 }
 
 /// Calibrated angular rate and specific force, each where its calibrator exists.
@@ -226,10 +232,15 @@ impl Calibrators {
     /// accelerometer network trained on calibrated angular rate finds the gyroscope network it
     /// was trained with.
     pub fn load(dir: &Path) -> Result<Calibrators> {
+        Calibrators::load_with(dir, Engine::Rust)
+    }
+
+    /// As [`Calibrators::load`], driftlab's own networks run by `engine`.
+    pub fn load_with(dir: &Path, engine: Engine) -> Result<Calibrators> {
         let sub = |sensor: Sensor| -> Result<Option<SensorCalibrator>> {
             let d = dir.join(sensor.key());
             if d.is_dir() {
-                SensorCalibrator::load(&d, sensor).map(Some)
+                SensorCalibrator::load_with(&d, sensor, engine).map(Some)
             } else {
                 Ok(None)
             }
@@ -237,6 +248,60 @@ impl Calibrators {
         let calibrators = Calibrators { gyro: sub(Sensor::Gyro)?, acc: sub(Sensor::Acc)? };
         if calibrators.gyro.is_none() && calibrators.acc.is_none() {
             return Err(Error::file(dir.display(), "holds neither gyro/ nor acc/: not a calibrator folder"));
+        }
+        calibrators.check()?;
+        Ok(calibrators)
+    }
+
+    /// The calibrators of a model folder given as files (a browser's picked folder, a zip's
+    /// entries): `(path, bytes)` with paths ending in `gyro/model.json`, `acc/weights.safetensors`
+    /// and so on. Loose `model.json` and `weights.safetensors` files with no folder are paired
+    /// by the checksum the metadata names, and their sensor is the one the metadata says.
+    pub fn from_files(name: &str, files: &[(String, Vec<u8>)]) -> Result<Calibrators> {
+        let is = |path: &str, file: &str| path == file || path.ends_with(&format!("/{file}"));
+        let metas: Vec<&(String, Vec<u8>)> = files.iter().filter(|(p, _)| is(p, META_FILE)).collect();
+        let weights: Vec<&(String, Vec<u8>)> = files.iter().filter(|(p, _)| is(p, WEIGHTS_FILE)).collect();
+        if metas.is_empty() {
+            let pt = files.iter().any(|(p, _)| is(p, TORCHSCRIPT_FILE));
+            return Err(Error::file(
+                name,
+                if pt {
+                    format!("{TORCHSCRIPT_FILE} is a TorchScript module, which needs libtorch: open it in the desktop app")
+                } else {
+                    format!("no {META_FILE}: not a calibrator folder (it holds gyro/ and acc/ with {META_FILE} and {WEIGHTS_FILE})")
+                },
+            ));
+        }
+        let mut calibrators = Calibrators::default();
+        for (meta_path, meta_bytes) in metas {
+            let meta = weights::parse_meta(&format!("{name}/{meta_path}"), meta_bytes)?;
+            let folder = meta_path.strip_suffix(META_FILE).unwrap_or("");
+            // The weights beside it, else any whose checksum the metadata names.
+            let beside = weights.iter().find(|(p, _)| p.strip_suffix(WEIGHTS_FILE) == Some(folder) && !folder.is_empty());
+            let found = beside.or_else(|| weights.iter().find(|(_, b)| weights::sha256_hex(b) == meta.weights_sha256));
+            let Some((weights_path, weights_bytes)) = found else {
+                return Err(Error::file(
+                    format!("{name}/{meta_path}"),
+                    format!("no {WEIGHTS_FILE} beside it or with the checksum it names"),
+                ));
+            };
+            let source = format!("{name}/{}", folder.trim_end_matches('/'));
+            let loaded = weights::load_net(meta, &format!("{name}/{weights_path}"), weights_bytes)?;
+            let calibrator = SensorCalibrator {
+                sensor: loaded.meta.architecture.sensor,
+                source: PathBuf::from(source.trim_end_matches('/')),
+                weights_sha256: loaded.meta.weights_sha256.clone(),
+                model: Model::Native(Box::new(loaded)),
+                files: Some(Box::new((meta_bytes.clone(), weights_bytes.clone()))),
+            };
+            let slot = match calibrator.sensor {
+                Sensor::Gyro => &mut calibrators.gyro,
+                Sensor::Acc => &mut calibrators.acc,
+            };
+            if slot.is_some() {
+                return Err(Error::file(name, format!("two {} calibrators", calibrator.sensor.key())));
+            }
+            *slot = Some(calibrator);
         }
         calibrators.check()?;
         Ok(calibrators)
@@ -293,36 +358,30 @@ impl Calibrators {
         Ok(())
     }
 
+    /// Whether the accelerometer network reads the gyroscope network's output.
+    fn acc_reads_calibrated_gyro(&self) -> bool {
+        self.gyro.is_some() && !matches!(self.acc.as_ref().and_then(|a| a.meta()).map(|m| &m.gyro_input), Some(GyroInput::Raw))
+    }
+
     /// Calibrated angular rate and specific force of whole recordings (`n` samples each; the
     /// networks are causal, so sample k depends on samples ≤ k only).
     pub fn calibrate(&self, gyro_raw: &[Vec3], acc_raw: &[Vec3]) -> Result<Calibrated> {
-        if gyro_raw.len() != acc_raw.len() {
-            return Err(Error::Torch(format!("{} gyroscope and {} accelerometer samples", gyro_raw.len(), acc_raw.len())));
-        }
-        let raw = imu_tensor(acc_raw, gyro_raw).unsqueeze(0);
-        let gyro = match &self.gyro {
-            Some(g) => Some(g.run(&raw)?),
-            None => None,
-        };
-        let acc = match &self.acc {
-            Some(a) => {
-                let input = match (&gyro, a.meta().map(|m| &m.gyro_input)) {
-                    (_, Some(GyroInput::Raw)) | (None, _) => raw.shallow_clone(),
-                    (Some(w), _) => Tensor::cat(&[raw.narrow(2, 0, 3), w.shallow_clone()], 2),
-                };
-                Some(a.run(&input)?)
-            }
-            None => None,
-        };
-        Ok((gyro.map(|t| to_vec3(&t)).transpose()?, acc.map(|t| to_vec3(&t)).transpose()?))
+        let mut calibration = Calibration::new(self, gyro_raw, acc_raw)?;
+        while !calibration.step(self, usize::MAX)? {}
+        Ok(calibration.finish())
     }
 
     /// Fills the NN variants of `prepared` (one value per interval, as RAW) with the
-    /// calibrators' outputs over the whole sequence. Runs on the calling thread with libtorch's
-    /// intra-op threads ([`super::set_threads`]): call it off a UI thread.
+    /// calibrators' outputs over the whole sequence. Runs on the calling thread: call it off a
+    /// UI thread, or step a [`Calibration`] instead.
     pub fn apply(&self, prepared: &mut Prepared) -> Result<()> {
+        let calibrated = self.calibrate(&prepared.aligned.gyro_raw, &prepared.aligned.acc_raw)?;
+        self.fill(prepared, calibrated)
+    }
+
+    /// Puts calibrated signals into `prepared`'s NN variants, with the networks' provenance.
+    pub fn fill(&self, prepared: &mut Prepared, (gyro, acc): Calibrated) -> Result<()> {
         let m = prepared.aligned.len() - 1;
-        let (gyro, acc) = self.calibrate(&prepared.aligned.gyro_raw, &prepared.aligned.acc_raw)?;
         for (calibrator, values) in [(&self.gyro, gyro), (&self.acc, acc)] {
             if let (Some(c), Some(mut v)) = (calibrator, values) {
                 v.truncate(m);
@@ -334,10 +393,93 @@ impl Calibrators {
     }
 }
 
-fn to_vec3(t: &Tensor) -> Result<Vec<Vec3>> {
-    let flat: Vec<f32> = Vec::<f32>::try_from(t.reshape([-1])).map_err(torch_err)?;
-    if flat.iter().any(|x| !x.is_finite()) {
-        return Err(Error::Torch("calibrator output holds NaN or infinite values".into()));
+/// A calibration under way, a block of samples per step, so that a browser's single thread
+/// keeps drawing and can cancel between steps. The gyroscope network runs first, as the
+/// accelerometer network may read its output.
+#[derive(Debug)]
+pub struct Calibration {
+    inputs: Vec<[f32; 6]>,
+    gyro: Option<Vec<[f32; 3]>>,
+    acc: Option<Vec<[f32; 3]>>,
+    /// Samples done of the network running now; the gyroscope's until its output is complete.
+    done: usize,
+    gyro_finished: bool,
+}
+
+impl Calibration {
+    /// Starts calibrating `n` samples with `calibrators` (the same must be passed to each step).
+    pub fn new(calibrators: &Calibrators, gyro_raw: &[Vec3], acc_raw: &[Vec3]) -> Result<Calibration> {
+        if gyro_raw.len() != acc_raw.len() {
+            return Err(Error::Torch(format!("{} gyroscope and {} accelerometer samples", gyro_raw.len(), acc_raw.len())));
+        }
+        if gyro_raw.is_empty() {
+            return Err(Error::Torch("no samples to calibrate".into()));
+        }
+        let inputs = acc_raw.iter().zip(gyro_raw).map(|(a, w)| [a.x, a.y, a.z, w.x, w.y, w.z].map(|x| x as f32)).collect();
+        Ok(Calibration {
+            inputs,
+            gyro: calibrators.gyro.as_ref().map(|_| Vec::new()),
+            acc: calibrators.acc.as_ref().map(|_| Vec::new()),
+            done: 0,
+            gyro_finished: calibrators.gyro.is_none(),
+        })
     }
-    Ok(flat.chunks_exact(3).map(|c| Vec3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]))).collect())
+
+    /// Share of the work done, 0 to 1.
+    pub fn fraction(&self) -> f64 {
+        let n = self.inputs.len() as f64;
+        let networks = usize::from(self.gyro.is_some()) + usize::from(self.acc.is_some());
+        let done = if self.gyro_finished { self.gyro.as_ref().map_or(0.0, |_| n) + self.done as f64 } else { self.done as f64 };
+        done / (networks.max(1) as f64 * n)
+    }
+
+    /// Runs about `samples` samples (at least one block) of the network due; `true` when all
+    /// is done. A network that runs in the helper runs whole in one step.
+    pub fn step(&mut self, calibrators: &Calibrators, samples: usize) -> Result<bool> {
+        let n = self.inputs.len();
+        let (calibrator, out) = if !self.gyro_finished {
+            (calibrators.gyro.as_ref(), self.gyro.as_mut())
+        } else {
+            (calibrators.acc.as_ref(), self.acc.as_mut())
+        };
+        let (Some(calibrator), Some(out)) = (calibrator, out) else { return Ok(true) };
+        let end = n.min(self.done.saturating_add(samples.max(BLOCK)));
+        if calibrator.engine() == Engine::Torch {
+            *out = calibrator.run(&self.inputs)?;
+            self.done = n;
+        }
+        // Blocks are independent (each reads its own history): on all cores where there are several.
+        let blocks: Vec<std::ops::Range<usize>> = (self.done..end).step_by(BLOCK).map(|s| s..(s + BLOCK).min(end)).collect();
+        #[cfg(feature = "parallel")]
+        let outputs: Vec<Vec<[f32; 3]>> = {
+            use rayon::prelude::*;
+            blocks.into_par_iter().map(|b| calibrator.run_range(&self.inputs, b).unwrap_or_default()).collect()
+        };
+        #[cfg(not(feature = "parallel"))]
+        let outputs: Vec<Vec<[f32; 3]>> = blocks.into_iter().map(|b| calibrator.run_range(&self.inputs, b).unwrap_or_default()).collect();
+        out.extend(outputs.into_iter().flatten());
+        self.done = self.done.max(end);
+        if self.done < n {
+            return Ok(false);
+        }
+        *out = calibrator.checked(std::mem::take(out), n)?;
+        if self.gyro_finished {
+            return Ok(true);
+        }
+        self.gyro_finished = true;
+        self.done = 0;
+        // The accelerometer network reads the calibrated angular rate in place of the raw one.
+        if let (Some(w), true) = (&self.gyro, calibrators.acc_reads_calibrated_gyro()) {
+            for (x, w) in self.inputs.iter_mut().zip(w) {
+                x[3..].copy_from_slice(w);
+            }
+        }
+        Ok(self.acc.is_none())
+    }
+
+    /// The calibrated signals, once [`Calibration::step`] said it is done.
+    pub fn finish(self) -> Calibrated {
+        let vec3 = |v: Vec<[f32; 3]>| v.into_iter().map(|c| Vec3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]))).collect();
+        (self.gyro.map(vec3), self.acc.map(vec3))
+    }
 }

@@ -1,17 +1,17 @@
 //! The calibrators' network (METHOD.md §5): a 1-D dilated causal convolutional network over a
 //! window of past IMU samples, with the sensor-specific output of DIG (gyroscope) or of Liu et
-//! al. (accelerometer).
+//! al. (accelerometer). [`Architecture`] describes it; [`Net`] runs it in pure Rust, the one
+//! forward pass of the desktop, the command line and the browser (libtorch trains it, in the
+//! `driftlab-torch` helper).
 
 use serde::{Deserialize, Serialize};
-use tch::nn::{self, ModuleT};
-use tch::{Kind, Tensor};
 
 use crate::signals::Sensor;
 
 /// Input channels of both networks, in this order: specific force `ã` (m/s²), then angular rate
 /// `ω` (rad/s). The accelerometer network reads the calibrated angular rate where a gyroscope
 /// calibrator exists (as Liu et al. do), the raw one otherwise.
-pub const INPUT_CHANNELS: i64 = 6;
+pub const INPUT_CHANNELS: usize = 6;
 
 /// The architecture of one calibrator: every field a hyperparameter, defaults the papers'.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -88,50 +88,168 @@ impl Architecture {
     }
 }
 
-/// A calibrator network with its parameters in a [`nn::VarStore`].
-///
-/// Variables (the names in the weights file): `input_mean`, `input_std` (6 each, fixed at
-/// training from the training set), `conv{i}.weight|bias`, `bn{i}.weight|bias|running_mean|
-/// running_var` for each dilated block, `head.weight|bias` (the 1×1
-/// convolution to 3 channels), `output_scale` (`σ`, fixed) and `matrix` (`C̃` or `Ĉ`, learned).
-#[derive(Debug)]
-pub struct CalibNet {
-    architecture: Architecture,
-    convs: Vec<nn::Conv1D>,
-    norms: Vec<nn::BatchNorm>,
-    head: nn::Conv1D,
-    input_mean: Tensor,
-    input_std: Tensor,
-    output_scale: Tensor,
-    matrix: Tensor,
+/// Epsilon of batch normalisation (libtorch's default, with which the networks were trained).
+const BATCH_NORM_EPS: f32 = 1e-5;
+
+/// One dilated causal convolution with its batch normalisation and GELU, or the 1×1 head.
+#[derive(Debug, Clone)]
+struct Layer {
+    c_in: usize,
+    c_out: usize,
+    kernel: usize,
+    dilation: usize,
+    /// `[kernel][c_in][c_out]`: tap `j` is a `c_in × c_out` matrix on the sample `j·dilation`
+    /// later than the tap-0 sample (libtorch stores `[c_out][c_in][kernel]`).
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+    /// Batch normalisation in evaluation mode as `x·scale + shift`, then GELU; `None` for the head.
+    norm: Option<(Vec<f32>, Vec<f32>)>,
 }
 
-impl CalibNet {
-    /// Creates the variables of `architecture` under `path`, freshly initialised (convolutions
-    /// as libtorch's default, `C̃ = 0.05·randn` for the gyroscope, `Ĉ = I` for the accelerometer).
-    pub fn new(path: &nn::Path, architecture: &Architecture) -> CalibNet {
-        let mut convs = Vec::new();
-        let mut norms = Vec::new();
+impl Layer {
+    /// Output rows of `input` (`rows × c_in`, time-major): `rows − (kernel − 1)·dilation` rows.
+    fn forward(&self, input: &[f32]) -> Vec<f32> {
+        let rows_in = input.len() / self.c_in;
+        let rows = rows_in - (self.kernel - 1) * self.dilation;
+        let mut out: Vec<f32> = Vec::with_capacity(rows * self.c_out);
+        for _ in 0..rows {
+            out.extend_from_slice(&self.bias);
+        }
+        // One accumulating matrix product per tap, straight on the shifted rows of the input:
+        // no im2col copy. One network on all of V1_01_easy, one core, same run: 75 ms so with
+        // matrixmultiply, 99 ms so and 132 ms with im2col with the `gemm` crate, 215 ms with
+        // candle's conv1d; libtorch takes about as long as this (both networks, one thread).
+        for j in 0..self.kernel {
+            let a = &input[j * self.dilation * self.c_in..];
+            let w = &self.weight[j * self.c_in * self.c_out..(j + 1) * self.c_in * self.c_out];
+            sgemm_acc(rows, self.c_in, self.c_out, a, w, &mut out);
+        }
+        if let Some((scale, shift)) = &self.norm {
+            for row in out.chunks_exact_mut(self.c_out) {
+                for ((x, s), t) in row.iter_mut().zip(scale).zip(shift) {
+                    *x = gelu(*x * s + t);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// `c += a·b` for row-major `a` (`m × k`, the first `m·k` values), `b` (`k × n`) and `c` (`m × n`),
+/// through ndarray's matrixmultiply kernels.
+fn sgemm_acc(m: usize, k: usize, n: usize, a: &[f32], b: &[f32], c: &mut [f32]) {
+    use ndarray::{ArrayView2, ArrayViewMut2};
+    let shape = "matrix sizes agree by construction";
+    let a = ArrayView2::from_shape((m, k), &a[..m * k]).expect(shape);
+    let b = ArrayView2::from_shape((k, n), &b[..k * n]).expect(shape);
+    let mut c = ArrayViewMut2::from_shape((m, n), &mut c[..m * n]).expect(shape);
+    ndarray::linalg::general_mat_mul(1.0, &a, &b, 1.0, &mut c);
+}
+
+/// GELU with the exact error function, as libtorch's `gelu("none")`.
+fn gelu(x: f32) -> f32 {
+    0.5 * x * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2))
+}
+
+/// The error function in f32: a rational approximation on [−4, 4] (Eigen's, error below 4·10⁻⁷;
+/// outside, ±1 in f32). Only multiplications and one division, so it vectorises: the libm
+/// `erff` cost 7 times as much as all of the network's matrix products.
+fn erf(x: f32) -> f32 {
+    let x = x.clamp(-4.0, 4.0);
+    let x2 = x * x;
+    let mut p = -2.726_142_3e-10_f32;
+    for c in [2.770_681_4e-8, -2.101_024e-6, -5.692_506_4e-5, -7.349_906e-4, -2.954_6e-3, -1.609_603_3e-2] {
+        p = p * x2 + c;
+    }
+    let mut q = -1.456_607_2e-5_f32;
+    for c in [-2.133_740_6e-4, -1.682_827e-3, -7.373_329e-3, -1.426_474e-2] {
+        q = q * x2 + c;
+    }
+    x * p / q
+}
+
+/// A calibrator network with its weights, run in pure Rust (f32, as trained).
+///
+/// Its variables, as libtorch names them in the weights file: `input_mean`, `input_std` (6
+/// each, fixed at training from the training set), `conv{i}.weight|bias`,
+/// `bn{i}.weight|bias|running_mean|running_var` for each dilated block, `head.weight|bias` (the
+/// 1×1 convolution to 3 channels), `output_scale` (`σ`, fixed) and `matrix` (`C̃` or `Ĉ`).
+#[derive(Debug, Clone)]
+pub struct Net {
+    architecture: Architecture,
+    input_mean: [f32; 6],
+    input_std: [f32; 6],
+    layers: Vec<Layer>,
+    head: Layer,
+    output_scale: [f32; 3],
+    /// Row-major `C̃` (gyroscope) or `Ĉ` (accelerometer).
+    matrix: [f32; 9],
+}
+
+/// What gives the f32 values of a variable of a given shape, or why not.
+pub(crate) type Variables<'a> = dyn FnMut(&str, &[usize]) -> std::result::Result<Vec<f32>, String> + 'a;
+
+/// Samples of output per block of the forward pass: big enough that the receptive field's
+/// overlap costs little (the last layer none, the others under 5 %), small enough that a block
+/// is one step of the browser's frame loop.
+pub const BLOCK: usize = 4096;
+
+impl Net {
+    /// Builds the network of `architecture` from its variables (`get(name, shape)` gives the
+    /// f32 values of a variable of that shape, or why not).
+    pub(crate) fn from_variables(architecture: &Architecture, get: &mut Variables<'_>) -> std::result::Result<Net, String> {
+        architecture.check()?;
+        let kernel = architecture.kernel as usize;
+        let mut layers = Vec::new();
         let mut c_in = INPUT_CHANNELS;
         for (i, (&c_out, &dilation)) in architecture.channels.iter().zip(&architecture.dilations).enumerate() {
-            let config = nn::ConvConfig { dilation, ..Default::default() };
-            convs.push(nn::conv1d(path / format!("conv{i}"), c_in, c_out, architecture.kernel, config));
-            let bn = nn::BatchNormConfig { momentum: architecture.batch_norm_momentum, ..Default::default() };
-            norms.push(nn::batch_norm1d(path / format!("bn{i}"), c_out, bn));
+            let c_out = c_out as usize;
+            let torch_weight = get(&format!("conv{i}.weight"), &[c_out, c_in, kernel])?;
+            let bias = get(&format!("conv{i}.bias"), &[c_out])?;
+            let gamma = get(&format!("bn{i}.weight"), &[c_out])?;
+            let beta = get(&format!("bn{i}.bias"), &[c_out])?;
+            let mean = get(&format!("bn{i}.running_mean"), &[c_out])?;
+            let var = get(&format!("bn{i}.running_var"), &[c_out])?;
+            let scale: Vec<f32> = gamma.iter().zip(&var).map(|(g, v)| g / (v + BATCH_NORM_EPS).sqrt()).collect();
+            let shift = beta.iter().zip(&mean).zip(&scale).map(|((b, m), s)| b - m * s).collect();
+            layers.push(Layer {
+                c_in,
+                c_out,
+                kernel,
+                dilation: dilation as usize,
+                weight: taps(&torch_weight, c_out, c_in, kernel),
+                bias,
+                norm: Some((scale, shift)),
+            });
             c_in = c_out;
         }
-        let head = nn::conv1d(path / "head", c_in, 3, 1, Default::default());
-        let input_mean = path.zeros_no_train("input_mean", &[INPUT_CHANNELS]);
-        let input_std = path.ones_no_train("input_std", &[INPUT_CHANNELS]);
-        let mut output_scale = path.zeros_no_train("output_scale", &[3]);
-        let scale = Tensor::from_slice(&architecture.output_scale.map(|s| s as f32)).to_device(path.device());
-        tch::no_grad(|| output_scale.copy_(&scale));
-        let init = match architecture.sensor {
-            Sensor::Gyro => Tensor::randn([3, 3], (Kind::Float, path.device())) * architecture.matrix_init_std,
-            Sensor::Acc => Tensor::eye(3, (Kind::Float, path.device())),
+        let head_weight = get("head.weight", &[3, c_in, 1])?;
+        let head = Layer {
+            c_in,
+            c_out: 3,
+            kernel: 1,
+            dilation: 1,
+            weight: taps(&head_weight, 3, c_in, 1),
+            bias: get("head.bias", &[3])?,
+            norm: None,
         };
-        let matrix = path.var_copy("matrix", &init);
-        CalibNet { architecture: architecture.clone(), convs, norms, head, input_mean, input_std, output_scale, matrix }
+        let array = |v: Vec<f32>| -> [f32; 6] { std::array::from_fn(|i| v[i]) };
+        let input_mean = array(get("input_mean", &[6])?);
+        let input_std = array(get("input_std", &[6])?);
+        if input_std.iter().any(|&s| s <= 0.0) {
+            return Err("input_std holds a value that is not positive".into());
+        }
+        let scale = get("output_scale", &[3])?;
+        let matrix = get("matrix", &[3, 3])?;
+        Ok(Net {
+            architecture: architecture.clone(),
+            input_mean,
+            input_std,
+            layers,
+            head,
+            output_scale: [scale[0], scale[1], scale[2]],
+            matrix: std::array::from_fn(|i| matrix[i]),
+        })
     }
 
     /// The architecture it was built with.
@@ -139,55 +257,153 @@ impl CalibNet {
         &self.architecture
     }
 
-    /// Sets the input normalisation (training-set mean and standard deviation per channel).
-    pub fn set_normalisation(&mut self, mean: &[f64; 6], std: &[f64; 6]) {
-        tch::no_grad(|| {
-            self.input_mean.copy_(&Tensor::from_slice(&mean.map(|x| x as f32)).to_device(self.input_mean.device()));
-            self.input_std.copy_(&Tensor::from_slice(&std.map(|x| x as f32)).to_device(self.input_std.device()));
-        });
-    }
-
-    /// The learned 3×3 matrix: `C̃` (gyroscope, `ω̂ = (I + C̃) ω̃ + …`) or `Ĉ` (accelerometer).
-    pub fn matrix(&self) -> &Tensor {
-        &self.matrix
-    }
-
-    /// Calibrated signal for every sample of `x` (`[batch, n, 6]`, float, raw units), with the
-    /// causal replication padding of the receptive field: `[batch, n, 3]`.
-    pub fn forward_t(&self, x: &Tensor, train: bool) -> Tensor {
-        self.forward_with_context(x, 0, train)
-    }
-
-    /// As [`CalibNet::forward_t`], but the first `context` samples of `x` are history only: the
-    /// output covers the `n − context` samples after them.
-    pub fn forward_with_context(&self, x: &Tensor, context: i64, train: bool) -> Tensor {
-        let rf = self.architecture.receptive_field();
-        let normalised = ((x - &self.input_mean) / &self.input_std).transpose(1, 2);
-        let pad = (rf - context).max(0);
-        let mut h = if pad > 0 { normalised.replication_pad1d([pad, 0]) } else { normalised };
-        for (conv, norm) in self.convs.iter().zip(&self.norms) {
-            h = norm.forward_t(&h.apply(conv), train).gelu("none").dropout(self.architecture.dropout, train);
+    /// The calibrated signal of the samples `range` of `inputs` (rows of `ã` then `ω`, raw
+    /// units, a whole recording oldest first). Each output depends on its own row and the
+    /// receptive field's rows before it, the first row replicated before the start (libtorch's
+    /// replication padding), so blocks computed apart equal the whole computed at once.
+    pub fn forward_range(&self, inputs: &[[f32; 6]], range: std::ops::Range<usize>) -> Vec<[f32; 3]> {
+        let rf = self.architecture.receptive_field() as usize;
+        let mut h: Vec<f32> = Vec::with_capacity((range.len() + rf) * INPUT_CHANNELS);
+        for k in range.start..range.end + rf {
+            let row = &inputs[k.saturating_sub(rf)];
+            h.extend((0..6).map(|c| (row[c] - self.input_mean[c]) / self.input_std[c]));
         }
-        let mut y = h.apply(&self.head).transpose(1, 2);
-        let mut x = x.shallow_clone();
-        // Without context no size enters the graph, so that a traced module takes any length.
-        if context > 0 {
-            let n = x.size()[1];
-            y = y.narrow(1, y.size()[1] - (n - context), n - context);
-            x = x.narrow(1, context, n - context);
+        for layer in &self.layers {
+            h = layer.forward(&h);
         }
-        match self.architecture.sensor {
-            // ω̂ = (I + C̃) ω̃ + diag(σ) y, with row vectors: ω̃ (I + C̃)ᵀ.
-            Sensor::Gyro => {
-                let w = x.narrow(2, 3, 3);
-                let gain = Tensor::eye(3, (Kind::Float, w.device())) + &self.matrix;
-                w.matmul(&gain.transpose(0, 1)) + y * &self.output_scale
+        let y = self.head.forward(&h);
+        let (s, m) = (&self.output_scale, &self.matrix);
+        y.chunks_exact(3)
+            .zip(&inputs[range])
+            .map(|(y, x)| match self.architecture.sensor {
+                // ω̂ = (I + C̃) ω̃ + diag(σ) y.
+                Sensor::Gyro => {
+                    std::array::from_fn(|r| x[3 + r] + m[3 * r] * x[3] + m[3 * r + 1] * x[4] + m[3 * r + 2] * x[5] + s[r] * y[r])
+                }
+                // â = Ĉ (ã − ε̂), ε̂ = diag(σ) y.
+                Sensor::Acc => {
+                    let e: [f32; 3] = std::array::from_fn(|c| x[c] - s[c] * y[c]);
+                    std::array::from_fn(|r| m[3 * r] * e[0] + m[3 * r + 1] * e[1] + m[3 * r + 2] * e[2])
+                }
+            })
+            .collect()
+    }
+
+    /// The calibrated signal of every sample of `inputs`, block by block.
+    pub fn forward(&self, inputs: &[[f32; 6]]) -> Vec<[f32; 3]> {
+        let mut out = Vec::with_capacity(inputs.len());
+        for start in (0..inputs.len()).step_by(BLOCK) {
+            out.extend(self.forward_range(inputs, start..(start + BLOCK).min(inputs.len())));
+        }
+        out
+    }
+}
+
+/// libtorch's `[c_out][c_in][kernel]` as `[kernel][c_in][c_out]`.
+fn taps(torch: &[f32], c_out: usize, c_in: usize, kernel: usize) -> Vec<f32> {
+    let mut w = vec![0.0; torch.len()];
+    for o in 0..c_out {
+        for i in 0..c_in {
+            for j in 0..kernel {
+                w[(j * c_in + i) * c_out + o] = torch[(o * c_in + i) * kernel + j];
             }
-            // â = Ĉ (ã − ε̂), ε̂ = diag(σ) y.
-            Sensor::Acc => {
-                let a = x.narrow(2, 0, 3);
-                (a - y * &self.output_scale).matmul(&self.matrix.transpose(0, 1))
+        }
+    }
+    w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn erf_matches_the_series() {
+        // erf by its Taylor series in f64, converging for |x| ≤ 4 with enough terms.
+        let reference = |x: f64| -> f64 {
+            let (mut term, mut sum) = (x, x);
+            for n in 1..200 {
+                term *= -x * x / n as f64;
+                sum += term / (2 * n + 1) as f64;
+            }
+            sum * 2.0 / std::f64::consts::PI.sqrt()
+        };
+        let mut worst = 0.0f64;
+        for i in -4000..=4000 {
+            let x = i as f64 / 1000.0;
+            worst = worst.max((f64::from(erf(x as f32)) - reference(x)).abs());
+        }
+        assert!(worst < 5e-7, "erf differs from the series by {worst}");
+        assert!((erf(9.0) - 1.0).abs() < 2e-7 && erf(9.0) == erf(4.0));
+        assert_eq!(erf(-9.0), -erf(9.0));
+    }
+
+    /// A direct evaluation of one output of a dilated causal network, sample by sample.
+    fn direct(net: &Net, inputs: &[[f32; 6]], k: usize) -> [f32; 3] {
+        let rf = net.architecture.receptive_field() as usize;
+        let mut rows: Vec<Vec<f32>> = (0..=rf)
+            .map(|i| {
+                let row = inputs[(k + i).saturating_sub(rf)];
+                (0..6).map(|c| (row[c] - net.input_mean[c]) / net.input_std[c]).collect()
+            })
+            .collect();
+        for layer in net.layers.iter().chain([&net.head]) {
+            let span = (layer.kernel - 1) * layer.dilation;
+            rows = (span..rows.len())
+                .map(|t| {
+                    (0..layer.c_out)
+                        .map(|o| {
+                            let mut acc = layer.bias[o];
+                            for j in 0..layer.kernel {
+                                for (i, x) in rows[t - span + j * layer.dilation].iter().enumerate() {
+                                    acc += x * layer.weight[(j * layer.c_in + i) * layer.c_out + o];
+                                }
+                            }
+                            match &layer.norm {
+                                Some((s, t)) => gelu(acc * s[o] + t[o]),
+                                None => acc,
+                            }
+                        })
+                        .collect()
+                })
+                .collect();
+        }
+        let y = &rows[0];
+        let x = inputs[k];
+        std::array::from_fn(|r| x[3 + r] + (0..3).map(|c| net.matrix[3 * r + c] * x[3 + c]).sum::<f32>() + net.output_scale[r] * y[r])
+    }
+
+    fn random_net(architecture: &Architecture) -> Net {
+        let mut state = 7u64;
+        let mut next = move || {
+            state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            ((state >> 40) as f32 / (1u64 << 24) as f32) - 0.5
+        };
+        Net::from_variables(architecture, &mut |name, shape| {
+            let n: usize = shape.iter().product();
+            Ok((0..n).map(|_| if name.ends_with("var") || name.ends_with("std") { 1.0 + next().abs() } else { next() }).collect())
+        })
+        .expect("build")
+    }
+
+    #[test]
+    fn blocks_equal_a_direct_evaluation_and_each_other() {
+        let architecture = Architecture { channels: vec![4, 5], dilations: vec![1, 3], kernel: 3, ..Architecture::gyro() };
+        let net = random_net(&architecture);
+        let inputs: Vec<[f32; 6]> = (0..50).map(|k| std::array::from_fn(|c| ((k * 7 + c * 3) % 11) as f32 * 0.1 - 0.4)).collect();
+        let whole = net.forward_range(&inputs, 0..inputs.len());
+        for k in [0, 1, 5, 13, 49] {
+            let d = direct(&net, &inputs, k);
+            for r in 0..3 {
+                assert!((whole[k][r] - d[r]).abs() < 1e-5, "sample {k}: {} vs {}", whole[k][r], d[r]);
             }
         }
+        let mut pieces = net.forward_range(&inputs, 0..7);
+        pieces.extend(net.forward_range(&inputs, 7..31));
+        pieces.extend(net.forward_range(&inputs, 31..50));
+        assert_eq!(pieces, whole, "blocks differ from the whole");
+        // Causal: changing the future changes nothing before it.
+        let mut later = inputs.clone();
+        later[40] = [9.0; 6];
+        assert_eq!(net.forward_range(&later, 0..40), whole[..40].to_vec());
     }
 }

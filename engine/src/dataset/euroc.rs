@@ -45,20 +45,42 @@ pub struct LoadOptions {
     /// The ground-truth topic of a ROS bag or MCAP file (PoseStamped, TransformStamped or
     /// Odometry); `None` takes the only one.
     pub pose_topic: Option<String>,
+    /// Names of the sequences to read; empty reads all. A sequence's name is known from its
+    /// folder, zip or recording name before reading, so the others are never read (only a zip's
+    /// directory is, to name what it holds); they are listed in [`Loaded::skipped`].
+    pub only: Vec<String>,
+}
+
+impl LoadOptions {
+    /// Whether the sequence named `name` is to be read.
+    fn wants(&self, name: &str) -> bool {
+        self.only.is_empty() || self.only.iter().any(|n| n == name)
+    }
 }
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        LoadOptions { velocity_half_window_s: 0.1, orientation_half_window_s: 0.2, prefer_poses: false, imu_topic: None, pose_topic: None }
+        LoadOptions {
+            velocity_half_window_s: 0.1,
+            orientation_half_window_s: 0.2,
+            prefer_poses: false,
+            imu_topic: None,
+            pose_topic: None,
+            only: Vec::new(),
+        }
     }
 }
 
 /// Loads everything under `path`: one sequence folder (holding `mav0/`), one EuRoC `.zip`, one
 /// ROS 1 `.bag` or MCAP `.mcap` file, or a folder of these. With many, a sequence that fails is returned beside those
-/// that loaded, so one bad recording does not hide the others.
+/// that loaded, so one bad recording does not hide the others. With [`LoadOptions::only`], the
+/// sequences it does not name are skipped unread.
 pub fn load(path: &Path, options: &LoadOptions, observer: &dyn Observer) -> Result<Loaded> {
-    let targets = discover(path)?;
     let mut loaded = Loaded::default();
+    let (targets, skipped): (Vec<Target>, Vec<Target>) = discover(path)?.into_iter().partition(|t| options.wants(&t.name()));
+    loaded.skipped = skipped.iter().map(Target::name).collect();
+    // Progress and the one-sequence rule count what is read: one asked-for sequence that fails
+    // is an error, as if its own folder had been given.
     let total = targets.len() as u64;
     for (i, target) in targets.into_iter().enumerate() {
         if observer.cancelled() {
@@ -96,6 +118,8 @@ pub struct Loaded {
     pub sequences: Vec<Sequence>,
     /// `(where, why)` for each sequence that could not be read.
     pub failed: Vec<(String, Error)>,
+    /// Names of the sequences found but not read because [`LoadOptions::only`] did not name them.
+    pub skipped: Vec<String>,
 }
 
 /// One sequence to read: a folder, a prefix inside a zip, or a ROS recording (`.bag`, `.mcap`).
@@ -141,8 +165,7 @@ fn read_recording(path: &Path, options: &LoadOptions, observer: &dyn Observer) -
         let len = file.metadata().map_err(|e| Error::io(&shown, e))?.len();
         super::mcap::scan(file, len, &mut collector, observer)?;
     }
-    let name = path.file_stem().map_or_else(|| "sequence".into(), |n| n.to_string_lossy().into_owned());
-    collector.finish(name, path.parent(), options)
+    collector.finish(stem_name(path), path.parent(), options)
 }
 
 #[cfg(target_arch = "wasm32")]
@@ -155,6 +178,14 @@ fn read_recording(path: &Path, _: &LoadOptions, _: &dyn Observer) -> Result<Sequ
 const BROWSER_RECORDINGS: &str = "ROS bags and MCAP files are read by the desktop app and the command line, not in the browser";
 
 impl Target {
+    /// The name the sequence will have once read ([`Source::name`]), known without reading it.
+    fn name(&self) -> String {
+        match self {
+            Target::Dir(dir) => folder_name(dir),
+            Target::Zip { path, prefix } => zip_sequence_name(path, prefix),
+            Target::Recording(path) => stem_name(path),
+        }
+    }
     fn display(&self) -> String {
         match self {
             Target::Dir(p) => p.display().to_string(),
@@ -243,13 +274,18 @@ fn mav0_prefixes<R: Read + Seek>(path: &Path, archive: &zip::ZipArchive<R>) -> R
 pub fn load_zip_bytes(name: &str, bytes: Vec<u8>, options: &LoadOptions) -> Result<Loaded> {
     let path = PathBuf::from(name);
     if is_recording(&path) {
-        return recording_bytes(&path, bytes, options).map(|seq| Loaded { sequences: vec![seq], failed: Vec::new() });
+        if !options.wants(&stem_name(&path)) {
+            return Ok(Loaded { skipped: vec![stem_name(&path)], ..Loaded::default() });
+        }
+        return recording_bytes(&path, bytes, options).map(|seq| Loaded { sequences: vec![seq], ..Loaded::default() });
     }
     let archive = zip::ZipArchive::new(Cursor::new(Arc::<[u8]>::from(bytes)))
         .map_err(|e| Error::file(name, format!("not a readable zip archive (truncated or corrupt?): {e}")))?;
-    let prefixes = mav0_prefixes(&path, &archive)?;
-    let total = prefixes.len();
     let mut loaded = Loaded::default();
+    let (prefixes, skipped): (Vec<String>, Vec<String>) =
+        mav0_prefixes(&path, &archive)?.into_iter().partition(|prefix| options.wants(&zip_sequence_name(&path, prefix)));
+    loaded.skipped = skipped.iter().map(|prefix| zip_sequence_name(&path, prefix)).collect();
+    let total = prefixes.len();
     for prefix in prefixes {
         let mut source = ZipSource { path: path.clone(), prefix, archive: archive.clone() };
         match read_sequence(&mut source, options) {
@@ -272,13 +308,33 @@ fn recording_bytes(path: &Path, bytes: Vec<u8>, options: &LoadOptions) -> Result
     let choice = super::ros::TopicChoice { imu: options.imu_topic.as_deref(), pose: options.pose_topic.as_deref() };
     let mut collector = super::ros::Collector::new(&shown, choice);
     super::mcap::scan(bytes.as_slice(), bytes.len() as u64, &mut collector, &crate::progress::Silent)?;
-    let name = path.file_stem().map_or_else(|| "sequence".into(), |n| n.to_string_lossy().into_owned());
-    collector.finish(name, None, options)
+    collector.finish(stem_name(path), None, options)
 }
 
 #[cfg(target_arch = "wasm32")]
 fn recording_bytes(path: &Path, _: Vec<u8>, _: &LoadOptions) -> Result<Sequence> {
     Err(Error::file(path.display(), BROWSER_RECORDINGS))
+}
+
+// A sequence's name, from where it lies alone: discovery names what it skips with these, and
+// reading names what it loads with the same ones, so that the two always agree.
+
+/// A sequence folder's name.
+fn folder_name(dir: &Path) -> String {
+    dir.file_name().map_or_else(|| "sequence".into(), |n| n.to_string_lossy().into_owned())
+}
+
+/// A file's name without its extension (a zip holding one sequence at its root, a recording).
+fn stem_name(path: &Path) -> String {
+    path.file_stem().map_or_else(|| "sequence".into(), |n| n.to_string_lossy().into_owned())
+}
+
+/// The folder holding `mav0/` inside a zip, or the zip's own name when `mav0/` is at its root.
+fn zip_sequence_name(path: &Path, prefix: &str) -> String {
+    match prefix.trim_end_matches('/').rsplit('/').next().filter(|s| !s.is_empty()) {
+        Some(name) => name.to_string(),
+        None => stem_name(path),
+    }
 }
 
 fn open_zip(path: &Path) -> Result<zip::ZipArchive<File>> {
@@ -304,7 +360,7 @@ struct DirSource {
 
 impl Source for DirSource {
     fn name(&self) -> String {
-        self.dir.file_name().map_or_else(|| "sequence".into(), |n| n.to_string_lossy().into_owned())
+        folder_name(&self.dir)
     }
     fn display(&self, rel: &str) -> String {
         self.dir.join(rel).display().to_string()
@@ -343,11 +399,7 @@ impl ZipSource<File> {
 
 impl<R: Read + Seek> Source for ZipSource<R> {
     fn name(&self) -> String {
-        let from_prefix = self.prefix.trim_end_matches('/').rsplit('/').next().filter(|s| !s.is_empty());
-        match from_prefix {
-            Some(name) => name.to_string(),
-            None => self.path.file_stem().map_or_else(|| "sequence".into(), |n| n.to_string_lossy().into_owned()),
-        }
+        zip_sequence_name(&self.path, &self.prefix)
     }
     fn display(&self, rel: &str) -> String {
         format!("{}!{}{rel}", self.path.display(), self.prefix)
@@ -404,7 +456,8 @@ pub(crate) struct ImuRange {
     declared: bool,
 }
 
-/// The limits where no `sensor.yaml` declares any (ROS recordings).
+/// The limits where no `sensor.yaml` declares any (ROS recordings, which the browser cannot read).
+#[cfg(not(target_arch = "wasm32"))]
 pub(crate) fn default_imu_range() -> ImuRange {
     ImuRange { gyro_rad_s: GYRO_RANGE_RAD_S, acc_m_s2: ACC_RANGE_M_S2, declared: false }
 }

@@ -1,6 +1,8 @@
-//! Calibrators: which networks are loaded (with their metadata), loading weights or TorchScript,
-//! and training with a live loss curve, progress and cancel.
+//! Calibrators: which networks are loaded (with their metadata), loading a model folder (a
+//! folder natively, a zip of one or its files anywhere), and training with a live loss curve,
+//! progress and cancel (natively: training needs libtorch, which the browser has not).
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -8,7 +10,9 @@ use driftlab_engine::{Sensor, Variant};
 use egui::{RichText, Ui};
 use egui_plot::{Legend, Plot, PlotPoint};
 
-use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest};
+use crate::ui::app::{Level, Message};
+use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest, NO_TRAINING_WEB};
+use crate::ui::inbox::{self, ModelFiles};
 use crate::ui::jobs::Job;
 use crate::ui::plot;
 use crate::ui::workspace::{SequenceData, Workspace};
@@ -31,8 +35,13 @@ pub struct CalibratorsView {
     pub training: Training,
     /// The last loading attempt: what it said.
     pub load_status: Option<String>,
-    /// A loading job (weights are read off the UI thread).
-    loading: Option<Job<anyhow::Result<CalibratorInfo>>>,
+    /// A loading job (weights are read off the UI thread), and what it loads.
+    loading: Option<(String, Job<anyhow::Result<CalibratorInfo>>)>,
+    /// Model folders waiting for the loading job, in the order they came: each replaces the
+    /// networks, so the last one wins, as if loaded one after the other.
+    queued: VecDeque<Queued>,
+    /// What loading did, for the app's messages bar (which the app drains).
+    pub messages: Vec<Message>,
     /// Training form: sensor, epochs, learning rate, sequences.
     pub request: TrainRequest,
     /// Set when NN changed and every sequence should be evaluated again.
@@ -45,25 +54,73 @@ impl Default for CalibratorsView {
             training: Training::Idle,
             load_status: None,
             loading: None,
+            queued: VecDeque::new(),
+            messages: Vec::new(),
             request: TrainRequest { sensor: Sensor::Gyro, sequences: Vec::new(), epochs: 100, learning_rate: 0.01 },
             reevaluate: false,
         }
     }
 }
 
+/// A model folder waiting to load, with the backend that loads it.
+struct Queued {
+    load: Load,
+    backend: Arc<dyn CalibratorBackend>,
+    repaint: Option<egui::Context>,
+}
+
+/// A model folder to load.
+enum Load {
+    /// A folder on disk (natively).
+    Path(PathBuf),
+    /// A folder given as files (a zip's entries, loose files).
+    Files(ModelFiles),
+}
+
+impl Load {
+    fn name(&self) -> String {
+        match self {
+            Load::Path(p) => p.display().to_string(),
+            Load::Files(f) => f.name.clone(),
+        }
+    }
+}
+
+/// Whether this is the browser build: no folders, no libtorch (so no training, no TorchScript).
+const WEB: bool = cfg!(target_arch = "wasm32");
+
+/// The button that loads a model folder from a zip or its files: the one way in a browser.
+pub const LOAD_ZIP: &str = "Load model folder (.zip)…";
+
 impl CalibratorsView {
-    /// Checks running jobs; call every frame.
+    /// Checks running jobs and starts queued loads; call every frame.
     pub fn poll(&mut self) {
-        if let Some(job) = self.loading.as_mut() {
+        if let Some((name, job)) = self.loading.as_mut() {
             if let Some(result) = job.poll() {
-                self.load_status = Some(match result {
+                let (status, message) = match result {
                     Ok(info) => {
                         self.reevaluate = true;
-                        format!("loaded {} ({})", info.name, info.source)
+                        let text = format!("loaded the networks of {name} ({} and any other it holds)", info.name);
+                        (text.clone(), Message { level: Level::Info, text: format!("{text}: NN of every sequence is evaluated again") })
                     }
-                    Err(e) => format!("{e:#}"),
-                });
+                    Err(e) => {
+                        let text = format!("{e:#}");
+                        (text.clone(), Message { level: Level::Error, text })
+                    }
+                };
+                self.load_status = Some(status);
+                self.messages.push(message);
                 self.loading = None;
+            } else if job.is_finished() {
+                let text = format!("loading {name}: the worker stopped without a result");
+                self.load_status = Some(text.clone());
+                self.messages.push(Message { level: Level::Error, text });
+                self.loading = None;
+            }
+        }
+        if self.loading.is_none() {
+            if let Some(next) = self.queued.pop_front() {
+                self.start(next);
             }
         }
         if let Training::Running(job) = &mut self.training {
@@ -81,16 +138,34 @@ impl CalibratorsView {
         }
     }
 
-    /// Whether a load or training job is running.
+    /// Whether a load or training job is running or waiting.
     pub fn busy(&self) -> bool {
-        self.loading.is_some() || matches!(self.training, Training::Running(_))
+        self.loading.is_some() || !self.queued.is_empty() || matches!(self.training, Training::Running(_))
     }
 
-    /// Starts loading `path` on a worker.
+    /// Loads the model folder at `path` (`gyro/`, `acc/`) on a worker, after those before it.
     pub fn start_load(&mut self, backend: &Arc<dyn CalibratorBackend>, path: PathBuf, repaint: Option<egui::Context>) {
-        let backend = backend.clone();
-        self.load_status = Some(format!("loading {}…", path.display()));
-        self.loading = Some(Job::start("load calibrator", repaint, move |_| backend.load(&path)));
+        self.queue(backend, Load::Path(path), repaint);
+    }
+
+    /// Loads a model folder given as files on a worker, after those before it.
+    pub fn start_load_files(&mut self, backend: &Arc<dyn CalibratorBackend>, model: ModelFiles, repaint: Option<egui::Context>) {
+        self.queue(backend, Load::Files(model), repaint);
+    }
+
+    fn queue(&mut self, backend: &Arc<dyn CalibratorBackend>, load: Load, repaint: Option<egui::Context>) {
+        self.queued.push_back(Queued { load, backend: backend.clone(), repaint });
+        self.poll();
+    }
+
+    fn start(&mut self, Queued { load, backend, repaint }: Queued) {
+        let name = load.name();
+        self.load_status = Some(format!("loading {name}…"));
+        let job = Job::start("load calibrator", repaint, move |_| match load {
+            Load::Path(path) => backend.load(&path),
+            Load::Files(model) => backend.load_files(&model.name, &model.files),
+        });
+        self.loading = Some((name, job));
     }
 
     /// Starts a training run on a worker.
@@ -112,6 +187,10 @@ impl CalibratorsView {
         ui.label(RichText::new("Calibrators").heading().strong());
         let status = backend.status();
         match &status {
+            Ok(()) if WEB => ui.label(
+                "The networks run in the browser (WebAssembly): the bundled ones, or a model folder you load. TorchScript modules \
+                 (model.pt) are native-only: they need libtorch, so open them in the desktop app.",
+            ),
             Ok(()) => ui.label("Calibrators are available in this build."),
             Err(why) => ui.label(RichText::new(why).color(ui.visuals().warn_fg_color)),
         };
@@ -156,11 +235,22 @@ impl CalibratorsView {
         ui.add_space(6.0);
         ui.horizontal(|ui| {
             let can = status.is_ok() && self.loading.is_none();
-            let r = ui.add_enabled(can, egui::Button::new("Load weights or TorchScript…"));
-            if r.clicked() {
-                if let Some(path) = crate::ui::export::pick_file("Calibrator weights", &["safetensors", "pt", "ts"]) {
-                    self.start_load(backend, path, Some(ui.ctx().clone()));
+            // Natively a folder (its model.pt too, through the helper); anywhere its zip or its
+            // files, which arrive through the inbox and come back here sorted (`inbox::sort`).
+            if !WEB {
+                let r = ui.add_enabled(can, egui::Button::new("Load model folder…"));
+                if r.on_hover_text("a folder holding gyro/ and acc/ (model.json + weights.safetensors, or model.pt)").clicked() {
+                    if let Some(path) = crate::ui::export::pick_folders("Calibrator model folder").into_iter().next() {
+                        self.start_load(backend, path, Some(ui.ctx().clone()));
+                    }
                 }
+            }
+            let r = ui.add_enabled(can, egui::Button::new(LOAD_ZIP)).on_hover_text(
+                "a zip of a model folder (<folder>/gyro/model.json, …), or its model.json and weights.safetensors files; \
+                 or drop them on the window",
+            );
+            if r.clicked() {
+                inbox::pick("Calibrator model folder", &["zip", "json", "safetensors"]);
             }
             if self.loading.is_some() {
                 ui.spinner();
@@ -208,9 +298,13 @@ impl CalibratorsView {
         });
         ui.horizontal(|ui| {
             let running = matches!(self.training, Training::Running(_));
-            let can_start = status.is_ok() && !running && !self.request.sequences.is_empty();
+            let can_start = status.is_ok() && !WEB && !running && !self.request.sequences.is_empty();
             let start = ui.add_enabled(can_start, egui::Button::new("Start training"));
-            let start = if status.is_err() { start.on_disabled_hover_text("needs the calibrators (feature `torch`)") } else { start };
+            let start = match &status {
+                _ if WEB => start.on_disabled_hover_text(NO_TRAINING_WEB),
+                Err(why) => start.on_disabled_hover_text(why.as_str()),
+                Ok(()) => start.on_disabled_hover_text("choose the sequences to train on"),
+            };
             if start.clicked() {
                 self.start_training(backend, ws, Some(ui.ctx().clone()));
             }
@@ -220,6 +314,9 @@ impl CalibratorsView {
                 }
             }
         });
+        if WEB {
+            ui.label(RichText::new(NO_TRAINING_WEB).color(ui.visuals().warn_fg_color));
+        }
         let curve: Vec<PlotPoint> = match &self.training {
             Training::Running(job) => {
                 let p = job.progress();

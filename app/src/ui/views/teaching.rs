@@ -480,6 +480,9 @@ impl TeachingView {
     fn retrain_ui(&mut self, ui: &mut Ui) {
         ui.label(RichText::new("Calibration for this unit").strong());
         let status = self.backend.as_ref().map_or_else(|| Err("the calibrators are not ready yet".to_string()), |b| b.status());
+        // The browser runs the networks but cannot train them: say so before the click.
+        let status =
+            if cfg!(target_arch = "wasm32") { status.and(Err(crate::ui::calibrators::NO_TRAINING_WEB.to_string())) } else { status };
         let running = matches!(self.retrain, Retrain::Running(_));
         ui.horizontal(|ui| {
             let button = ui.add_enabled(status.is_ok() && !running, egui::Button::new("Train NN for this unit"));

@@ -1,47 +1,8 @@
 //! The calibrators' losses (METHOD.md §5): DIG's orientation-increment loss for the gyroscope
 //! and Liu et al.'s mean–variance loss for the accelerometer, on batched tensors.
 
-use serde::{Deserialize, Serialize};
+use driftlab_engine::calib::{GyroLoss, MeanVarianceLoss};
 use tch::{Kind, Reduction, Tensor};
-
-/// Hyperparameters of DIG's gyroscope loss.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct GyroLoss {
-    /// Samples per orientation increment of the first term: 16.
-    pub increment: i64,
-    /// Huber threshold `δ` on each component of `r = Log(Ω̂ᵀ X)`, rad: 0.005.
-    pub huber_delta: f64,
-    /// Weight of the second term, increments of `2 × increment` samples: ½.
-    pub long_weight: f64,
-    /// Factor on the whole loss: 10⁶ (DIG's implementation). With Adam it only sets how strong
-    /// the weight decay is relative to the data term.
-    pub scale: f64,
-}
-
-impl Default for GyroLoss {
-    fn default() -> Self {
-        GyroLoss { increment: 16, huber_delta: 0.005, long_weight: 0.5, scale: 1e6 }
-    }
-}
-
-/// Hyperparameters of the mean–variance loss `L = Σ_j (λ1 ‖L1_j‖² + λ2 ‖L2_j‖₁)`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MeanVarianceLoss {
-    /// `t`, samples per segment, inside which bias and noise level are taken as constant:
-    /// 50 (0.25 s at 200 Hz; our choice, the paper gives none: measured against 200 and 800,
-    /// see the README).
-    pub segment: i64,
-    /// `λ1`, weight of the squared mean error: 1 (our choice).
-    pub lambda_mean: f64,
-    /// `λ2`, weight of the error variance: 1 (our choice).
-    pub lambda_variance: f64,
-}
-
-impl Default for MeanVarianceLoss {
-    fn default() -> Self {
-        MeanVarianceLoss { segment: 50, lambda_mean: 1.0, lambda_variance: 1.0 }
-    }
-}
 
 /// `[x]×`: skew-symmetric matrices `[..., 3, 3]` of vectors `[..., 3]`.
 fn skew(v: &Tensor) -> Tensor {
@@ -96,45 +57,40 @@ fn pair_products(m: &Tensor, dim: i64) -> Tensor {
     m.slice(dim, 0, None, 2).matmul(&m.slice(dim, 1, None, 2))
 }
 
-impl GyroLoss {
-    /// The loss of calibrated angular rates `w_hat` (`[batch, L, 3]`, rad/s) with intervals
-    /// `dt_s` (`[batch, L]`) against ground-truth increments `truth` (`[batch, L/16, 3, 3]`,
-    /// `X_j = R_{16j}ᵀ R_{16(j+1)}`): `scale · (mean Huber(Log(Ω̂ᵀ X)) + ½ mean Huber(…32…))`.
-    /// `L` must be a multiple of `2 × increment`; computed in f64.
-    pub fn loss(&self, w_hat: &Tensor, dt_s: &Tensor, truth: &Tensor) -> Tensor {
-        let w = w_hat.to_kind(Kind::Double);
-        let (batch, len) = (w.size()[0], w.size()[1]);
-        let blocks = len / self.increment;
-        let mut omega = so3_exp(&(w * dt_s.to_kind(Kind::Double).unsqueeze(-1))).reshape([batch, blocks, self.increment, 3, 3]);
-        while omega.size()[2] > 1 {
-            omega = pair_products(&omega, 2);
-        }
-        let omega = omega.squeeze_dim(2);
-        let x = truth.to_kind(Kind::Double);
-        let short = self.huber(&omega, &x);
-        let long = self.huber(&pair_products(&omega, 1), &pair_products(&x, 1));
-        (short + long * self.long_weight) * self.scale
+/// DIG's loss: the loss of calibrated angular rates `w_hat` (`[batch, L, 3]`, rad/s) with intervals
+/// `dt_s` (`[batch, L]`) against ground-truth increments `truth` (`[batch, L/16, 3, 3]`,
+/// `X_j = R_{16j}ᵀ R_{16(j+1)}`): `scale · (mean Huber(Log(Ω̂ᵀ X)) + ½ mean Huber(…32…))`.
+/// `L` must be a multiple of `2 × increment`; computed in f64.
+pub fn gyro_loss(config: &GyroLoss, w_hat: &Tensor, dt_s: &Tensor, truth: &Tensor) -> Tensor {
+    let w = w_hat.to_kind(Kind::Double);
+    let (batch, len) = (w.size()[0], w.size()[1]);
+    let blocks = len / config.increment;
+    let mut omega = so3_exp(&(w * dt_s.to_kind(Kind::Double).unsqueeze(-1))).reshape([batch, blocks, config.increment, 3, 3]);
+    while omega.size()[2] > 1 {
+        omega = pair_products(&omega, 2);
     }
-
-    fn huber(&self, omega: &Tensor, x: &Tensor) -> Tensor {
+    let omega = omega.squeeze_dim(2);
+    let x = truth.to_kind(Kind::Double);
+    let huber = |omega: &Tensor, x: &Tensor| {
         let r = so3_log(&omega.transpose(-2, -1).matmul(x));
-        r.huber_loss(&r.zeros_like(), Reduction::Mean, self.huber_delta)
-    }
+        r.huber_loss(&r.zeros_like(), Reduction::Mean, config.huber_delta)
+    };
+    let short = huber(&omega, &x);
+    let long = huber(&pair_products(&omega, 1), &pair_products(&x, 1));
+    (short + long * config.long_weight) * config.scale
 }
 
-impl MeanVarianceLoss {
-    /// `Σ_j (λ1 ‖L1_j‖² + λ2 ‖L2_j‖₁)` over the segments of `t` samples of every batch element,
-    /// with `L1_j = mean(â − a)` and `L2_j = mean((â − a − L1_j)²)` per axis; `a_hat`, `a` are
-    /// `[batch, L, 3]`; a tail shorter than `t` is left out. Computed in f64.
-    pub fn loss(&self, a_hat: &Tensor, a: &Tensor) -> Tensor {
-        let e = a_hat.to_kind(Kind::Double) - a.to_kind(Kind::Double);
-        let (batch, len) = (e.size()[0], e.size()[1]);
-        let m = len / self.segment;
-        let e = e.narrow(1, 0, m * self.segment).reshape([batch, m, self.segment, 3]);
-        let l1 = e.mean_dim(2, true, Kind::Double);
-        let l2 = (e - &l1).square().mean_dim(2, false, Kind::Double);
-        l1.squeeze_dim(2).square().sum(Kind::Double) * self.lambda_mean + l2.sum(Kind::Double) * self.lambda_variance
-    }
+/// The mean–variance loss `Σ_j (λ1 ‖L1_j‖² + λ2 ‖L2_j‖₁)` over the segments of `t` samples of every batch element,
+/// with `L1_j = mean(â − a)` and `L2_j = mean((â − a − L1_j)²)` per axis; `a_hat`, `a` are
+/// `[batch, L, 3]`; a tail shorter than `t` is left out. Computed in f64.
+pub fn mean_variance_loss(config: &MeanVarianceLoss, a_hat: &Tensor, a: &Tensor) -> Tensor {
+    let e = a_hat.to_kind(Kind::Double) - a.to_kind(Kind::Double);
+    let (batch, len) = (e.size()[0], e.size()[1]);
+    let m = len / config.segment;
+    let e = e.narrow(1, 0, m * config.segment).reshape([batch, m, config.segment, 3]);
+    let l1 = e.mean_dim(2, true, Kind::Double);
+    let l2 = (e - &l1).square().mean_dim(2, false, Kind::Double);
+    l1.squeeze_dim(2).square().sum(Kind::Double) * config.lambda_mean + l2.sum(Kind::Double) * config.lambda_variance
 }
 
 #[cfg(test)]
@@ -153,12 +109,12 @@ mod tests {
         // λ1 = 0.5, λ2 = 3: L = 0.5·(4 + 4) + 3·(1 + 0) = 7.
         let a_hat = t(&[1.0, 0.0, 0.0, 3.0, 0.0, 0.0, -2.0, 0.0, 0.0, -2.0, 0.0, 0.0], &[1, 4, 3]);
         let a = a_hat.zeros_like();
-        let loss = MeanVarianceLoss { segment: 2, lambda_mean: 0.5, lambda_variance: 3.0 }.loss(&a_hat, &a);
+        let loss = mean_variance_loss(&MeanVarianceLoss { segment: 2, lambda_mean: 0.5, lambda_variance: 3.0 }, &a_hat, &a);
         assert!((loss.double_value(&[]) - 7.0).abs() < 1e-12, "{loss}");
         // A fifth sample (a tail shorter than t) is left out; an offset truth shifts L1 only.
         let a_hat5 = t(&[1.0, 1.0, 0.0, 3.0, 1.0, 0.0, -2.0, 1.0, 0.0, -2.0, 1.0, 0.0, 9.0, 9.0, 9.0], &[1, 5, 3]);
         let truth = t(&[0.0, 1.0, 0.0].repeat(5), &[1, 5, 3]);
-        let loss = MeanVarianceLoss { segment: 2, lambda_mean: 0.5, lambda_variance: 3.0 }.loss(&a_hat5, &truth);
+        let loss = mean_variance_loss(&MeanVarianceLoss { segment: 2, lambda_mean: 0.5, lambda_variance: 3.0 }, &a_hat5, &truth);
         assert!((loss.double_value(&[]) - 7.0).abs() < 1e-12, "{loss}");
     }
 
@@ -168,7 +124,7 @@ mod tests {
         let r = so3_exp(&phi);
         let back = so3_log(&r);
         assert!((back - &phi).abs().max().double_value(&[]) < 1e-12);
-        let v = crate::Vec3::new(0.3, -0.5, 0.8);
+        let v = driftlab_engine::Vec3::new(0.3, -0.5, 0.8);
         let engine = nalgebra::Rotation3::new(v);
         for i in 0..3 {
             for j in 0..3 {
@@ -187,13 +143,13 @@ mod tests {
         let dt = Tensor::full([1, len], 0.01, (Kind::Double, tch::Device::Cpu));
         let w_hat = Tensor::from_slice(&[0.0, 0.0, 0.3]).reshape([1, 1, 3]).expand([1, len, 3], false).contiguous();
         let x = so3_exp(&Tensor::from_slice(&[0.0, 0.0, 0.016]).reshape([1, 1, 3])).expand([1, 2, 3, 3], false).contiguous();
-        let loss = GyroLoss { scale: 1.0, ..GyroLoss::default() }.loss(&w_hat, &dt, &x);
+        let loss = gyro_loss(&GyroLoss { scale: 1.0, ..GyroLoss::default() }, &w_hat, &dt, &x);
         let d = 0.005;
         let want = d * (0.032 - d / 2.0) / 3.0 + 0.5 * d * (0.064 - d / 2.0) / 3.0;
         assert!((loss.double_value(&[]) - want).abs() < 1e-12, "{} vs {want}", loss.double_value(&[]));
         // Inside δ the loss is quadratic: an error of 0.002 rad per block gives ½·0.002²/3.
         let w_hat = Tensor::from_slice(&[0.0, 0.0, 0.1 + 0.002 / 0.16]).reshape([1, 1, 3]).expand([1, len, 3], false).contiguous();
-        let loss = GyroLoss { scale: 1.0, long_weight: 0.0, ..GyroLoss::default() }.loss(&w_hat, &dt, &x);
+        let loss = gyro_loss(&GyroLoss { scale: 1.0, long_weight: 0.0, ..GyroLoss::default() }, &w_hat, &dt, &x);
         assert!((loss.double_value(&[]) - 0.5 * 0.002f64.powi(2) / 3.0).abs() < 1e-12);
     }
 }

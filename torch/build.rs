@@ -2,10 +2,6 @@
 
 fn main() {
     println!("cargo:rerun-if-env-changed=LIBTORCH");
-    let wasm = std::env::var("CARGO_CFG_TARGET_ARCH").is_ok_and(|a| a == "wasm32");
-    if wasm || std::env::var_os("CARGO_FEATURE_TORCH").is_none() {
-        return;
-    }
     if let Some(dir) = std::env::var_os("LIBTORCH") {
         let dir = std::path::PathBuf::from(dir);
         let dir = if dir.is_absolute() { dir } else { std::env::current_dir().map(|d| d.join(&dir)).unwrap_or(dir) };

@@ -3,151 +3,22 @@
 //! Gaussian noise and a random constant bias added to the inputs, the best checkpoint (lowest
 //! validation loss) written atomically whenever it improves.
 
-use std::f64::consts::PI;
 use std::ops::Range;
 use std::path::Path;
 use std::time::Instant;
 
+use driftlab_engine::calib::weights::{save_meta, span_sha256, DataSpan, GyroInput, ModelMeta, FORMAT, VERSION};
+use driftlab_engine::calib::{Architecture, EpochReport, SensorCalibrator, TrainConfig, TrainObserver};
+use driftlab_engine::{Error, Prepared, Result, Sensor, Sequence};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use tch::nn::{self, OptimizerConfig, VarStore};
 use tch::{Device, Kind, Tensor};
 
-use super::inference::SensorCalibrator;
-use super::losses::{GyroLoss, MeanVarianceLoss};
-use super::network::{Architecture, CalibNet};
-use super::weights::{save_meta, save_weights, span_sha256, DataSpan, GyroInput, ModelMeta, FORMAT, VERSION};
-use super::{imu_tensor, torch_err};
-use crate::dataset::Sequence;
-use crate::error::{Error, Result};
-use crate::progress::CancelFlag;
-use crate::signals::{Prepared, Sensor};
-
-/// Optimiser, schedule, augmentation and loss hyperparameters; defaults are DIG's where the
-/// papers give a value.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrainConfig {
-    /// Epochs (one optimiser step each): DIG trains 1800.
-    pub epochs: usize,
-    /// Adam's initial learning rate: 0.01.
-    pub learning_rate: f64,
-    /// Adam's (L2) weight decay: 0.1.
-    pub weight_decay: f64,
-    /// Lowest learning rate of the cosine annealing: 10⁻³ (DIG's implementation).
-    pub min_learning_rate: f64,
-    /// Epochs until the first warm restart: 600 (DIG's implementation).
-    pub restart_period: usize,
-    /// Factor on the period after each restart: 2 (DIG's implementation).
-    pub restart_factor: usize,
-    /// Samples per training window: 16000 (DIG's 32 × 500), shortened to the shortest training
-    /// span where needed and rounded down to whole loss segments.
-    pub window: usize,
-    /// Default split: the first this many seconds of each training sequence train, the rest
-    /// validates (both papers: 90 s).
-    pub train_span_s: f64,
-    /// Validate (and maybe checkpoint) every this many epochs, and after the last.
-    pub validate_every: usize,
-    /// Standard deviation of the white noise added to the specific-force inputs, m/s²
-    /// (augmentation; our choice: 0.01, about the ADIS16448's noise per sample at 200 Hz).
-    pub acc_noise_std: f64,
-    /// Standard deviation of the white noise added to the angular-rate inputs, rad/s
-    /// (augmentation; our choice: 0.002, about the ADIS16448's noise per sample at 200 Hz).
-    pub gyro_noise_std: f64,
-    /// Standard deviation of the constant bias added to each window's specific force, m/s²
-    /// (augmentation; our choice: 0.01).
-    pub acc_bias_std: f64,
-    /// Standard deviation of the constant bias added to each window's angular rate, rad/s
-    /// (augmentation; our choice: 0.001).
-    pub gyro_bias_std: f64,
-    /// Seed of the initialisation, the windows and the augmentation.
-    pub seed: u64,
-    /// The gyroscope loss.
-    pub gyro_loss: GyroLoss,
-    /// The accelerometer loss.
-    pub acc_loss: MeanVarianceLoss,
-}
-
-impl Default for TrainConfig {
-    fn default() -> Self {
-        TrainConfig {
-            epochs: 1800,
-            learning_rate: 0.01,
-            weight_decay: 0.1,
-            min_learning_rate: 1e-3,
-            restart_period: 600,
-            restart_factor: 2,
-            window: 16000,
-            train_span_s: 90.0,
-            validate_every: 10,
-            acc_noise_std: 0.01,
-            gyro_noise_std: 0.002,
-            acc_bias_std: 0.01,
-            gyro_bias_std: 0.001,
-            seed: 0,
-            gyro_loss: GyroLoss::default(),
-            acc_loss: MeanVarianceLoss::default(),
-        }
-    }
-}
-
-impl TrainConfig {
-    /// Learning rate of epoch `epoch` (0-based): cosine annealing with warm restarts.
-    pub fn learning_rate_at(&self, epoch: usize) -> f64 {
-        let (mut t, mut period) = (epoch, self.restart_period.max(1));
-        while t >= period {
-            t -= period;
-            period *= self.restart_factor.max(1);
-        }
-        self.min_learning_rate + (self.learning_rate - self.min_learning_rate) * (1.0 + (PI * t as f64 / period as f64).cos()) / 2.0
-    }
-
-    /// Samples a window (and any validation span) is rounded down to a multiple of.
-    fn granule(&self, sensor: Sensor) -> usize {
-        match sensor {
-            Sensor::Gyro => 2 * self.gyro_loss.increment.max(1) as usize,
-            Sensor::Acc => self.acc_loss.segment.max(1) as usize,
-        }
-    }
-}
-
-/// How one epoch went, for progress bars.
-#[derive(Debug, Clone, PartialEq)]
-pub struct EpochReport {
-    /// 1-based epoch.
-    pub epoch: usize,
-    /// Epochs planned.
-    pub epochs: usize,
-    /// Learning rate used.
-    pub learning_rate: f64,
-    /// Loss of this epoch's training batch.
-    pub train_loss: f64,
-    /// Validation loss, on epochs that validated.
-    pub validation_loss: Option<f64>,
-    /// Loss of the kept checkpoint so far (validation loss; training loss without validation).
-    pub best_loss: f64,
-    /// Epoch of the kept checkpoint.
-    pub best_epoch: usize,
-    /// Seconds since training started.
-    pub elapsed_s: f64,
-}
-
-/// Watches training: told about each epoch, asked whether to stop (then the best checkpoint
-/// stays, and the metadata records the cancellation).
-pub trait TrainObserver {
-    /// An epoch finished.
-    fn epoch(&self, _report: &EpochReport) {}
-    /// Whether to stop after the current epoch.
-    fn cancelled(&self) -> bool {
-        false
-    }
-}
-
-impl TrainObserver for CancelFlag {
-    fn cancelled(&self) -> bool {
-        self.is_cancelled()
-    }
-}
+use crate::losses::{gyro_loss, mean_variance_loss};
+use crate::net::CalibNet;
+use crate::weights::save_weights;
+use crate::{imu_tensor, torch_err};
 
 /// One prepared sequence as tensors on the training device.
 struct SeqTensors {
@@ -179,7 +50,7 @@ fn rotations_tensor(p: &Prepared) -> Tensor {
     Tensor::from_slice(&flat).reshape([p.aligned.len() as i64, 3, 3])
 }
 
-fn vec3_tensor(values: &[crate::Vec3]) -> Tensor {
+fn vec3_tensor(values: &[driftlab_engine::Vec3]) -> Tensor {
     let flat: Vec<f32> = values.iter().flat_map(|v| [v.x as f32, v.y as f32, v.z as f32]).collect();
     Tensor::from_slice(&flat).reshape([values.len() as i64, 3])
 }
@@ -187,7 +58,11 @@ fn vec3_tensor(values: &[crate::Vec3]) -> Tensor {
 fn seq_tensors(p: &Prepared, gyro: Option<&SensorCalibrator>, device: Device) -> Result<SeqTensors> {
     let mut inputs = imu_tensor(&p.aligned.acc_raw, &p.aligned.gyro_raw);
     if let Some(g) = gyro {
-        let w_hat = g.run(&inputs.unsqueeze(0))?.squeeze_dim(0);
+        // The angular rate the accelerometer network will read at inference: the engine's.
+        let rows: Vec<[f32; 6]> =
+            p.aligned.acc_raw.iter().zip(&p.aligned.gyro_raw).map(|(a, w)| [a.x, a.y, a.z, w.x, w.y, w.z].map(|x| x as f32)).collect();
+        let w_hat: Vec<f32> = g.run(&rows)?.into_iter().flatten().collect();
+        let w_hat = Tensor::from_slice(&w_hat).reshape([rows.len() as i64, 3]);
         inputs = Tensor::cat(&[inputs.narrow(1, 0, 3), w_hat], 1);
     }
     Ok(SeqTensors {
@@ -238,12 +113,12 @@ fn window_loss(
                 let m = r.size()[0];
                 truths.push(r.narrow(0, 0, m - 1).transpose(-2, -1).matmul(&r.narrow(0, 1, m - 1)));
             }
-            config.gyro_loss.loss(out, &Tensor::stack(&dts, 0), &Tensor::stack(&truths, 0))
+            gyro_loss(&config.gyro_loss, out, &Tensor::stack(&dts, 0), &Tensor::stack(&truths, 0))
         }
         Sensor::Acc => {
             let targets: Vec<Tensor> =
                 spans.iter().zip(starts).map(|(span, &s)| data[span.seq].pgt_acc.narrow(0, s as i64, len as i64)).collect();
-            config.acc_loss.loss(out, &Tensor::stack(&targets, 0))
+            mean_variance_loss(&config.acc_loss, out, &Tensor::stack(&targets, 0))
         }
     }
 }
@@ -332,7 +207,7 @@ fn data_span(seq: &Sequence, p: &Prepared, range: &Range<usize>) -> DataSpan {
 /// writes the best checkpoint to `out_dir` (`weights.safetensors`, `model.json`) whenever it
 /// improves. The accelerometer network reads the angular rate `gyro` calibrates, if given.
 /// Uses CUDA where libtorch sees a device, the CPU otherwise; libtorch's thread count is the
-/// caller's to set ([`super::set_threads`]). The same seed and thread count give the same
+/// caller's to set ([`crate::set_threads`]). The same seed and thread count give the same
 /// weights on the CPU.
 #[allow(clippy::too_many_arguments, reason = "each is one of the paper's inputs to training")]
 pub fn train(

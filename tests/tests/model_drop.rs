@@ -1,0 +1,99 @@
+//! A calibrator model folder dropped on the desktop window: a folder (`gyro/`, `acc/`) loads
+//! through the backend's `load`, a zip of one through `load_files` as in the browser, and every
+//! loaded sequence is evaluated again with the new networks. (The browser's drops: `web.rs`.)
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use driftlab::ui::app::{DriftlabApp, Level};
+use driftlab::ui::state::{Settings, ViewKind};
+use driftlab_engine::dataset::synthetic::SyntheticConfig;
+use egui_kittest::Harness;
+
+/// A file dropped from a file manager: a path (natively the app reads it itself).
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+fn assets() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/calib")
+}
+
+/// `gyro:<12 hex>` (and `acc:`) of the networks NN of `app`'s first sequence came from.
+fn nn_weights(app: &DriftlabApp) -> Vec<String> {
+    app.workspace.entries[0].evaluation.nn_networks.iter().map(|(s, n)| format!("{}:{}", s.key(), &n.weights_sha256[..12])).collect()
+}
+
+/// `gyro:<12 hex>` (and `acc:`) of `assets/calib/<set>`.
+fn weights_of(set: &str) -> Vec<String> {
+    ["gyro", "acc"]
+        .iter()
+        .map(|s| {
+            let meta: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(assets().join(set).join(s).join("model.json")).expect("metadata")).expect("JSON");
+            format!("{s}:{}", &meta["weights_sha256"].as_str().expect("checksum")[..12])
+        })
+        .collect()
+}
+
+/// Drops `path` on the window and draws until the load and the evaluation after it are done.
+fn drop_and_settle(h: &mut Harness<'static, DriftlabApp>, path: &Path) {
+    h.input_mut().dropped_files.push(Arc::new(Dropped(path.to_path_buf())));
+    let start = Instant::now();
+    h.run_steps(2);
+    while (h.state().busy() || h.state().calibrators.reevaluate) && start.elapsed() < Duration::from_secs(600) {
+        h.state_mut().wait_idle(Duration::from_secs(600));
+        std::thread::sleep(Duration::from_millis(20));
+        h.run_steps(1);
+    }
+}
+
+#[test]
+fn a_model_folder_or_its_zip_dropped_on_the_window_replaces_the_networks() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        std::env::set_var("XDG_RUNTIME_DIR", dir);
+    }
+    let mut app = DriftlabApp::new(Settings { view: ViewKind::Signals, ..Settings::default() });
+    app.open_synthetic(vec![SyntheticConfig { duration_s: 30.0, ..SyntheticConfig::adis16448(1) }]);
+    app.wait_idle(Duration::from_secs(600));
+    assert_eq!(nn_weights(&app), weights_of("synthetic"), "the synthetic flight gets the synthetic set");
+    let mut h = Harness::builder()
+        .with_size(egui::Vec2::new(1280.0, 800.0))
+        .with_context_setup(driftlab::ui::fonts::install)
+        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app);
+
+    // EuRoC's folder: loaded by path, then NN of the flight is its.
+    drop_and_settle(&mut h, &assets());
+    let errors: Vec<_> = h.state().messages.iter().filter(|m| m.level == Level::Error).collect();
+    assert!(errors.is_empty(), "{errors:?}");
+    assert_eq!(h.state().backend.loaded().len(), 2, "the dropped pair serves every sequence");
+    assert_eq!(nn_weights(h.state()), weights_of(""), "the flight was evaluated again with the dropped networks");
+
+    // The synthetic set again, as a zip (entries under a folder, as a user zips one).
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let zip_path = dir.path().join("synthetic_model.zip");
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&zip_path).expect("create zip"));
+    for rel in ["gyro/model.json", "gyro/weights.safetensors", "acc/model.json", "acc/weights.safetensors"] {
+        zip.start_file(format!("synthetic_model/{rel}"), zip::write::SimpleFileOptions::default()).expect("zip entry");
+        zip.write_all(&std::fs::read(assets().join("synthetic").join(rel)).expect("bundled networks")).expect("zip write");
+    }
+    zip.finish().expect("zip finish");
+    drop_and_settle(&mut h, &zip_path);
+    let errors: Vec<_> = h.state().messages.iter().filter(|m| m.level == Level::Error).collect();
+    assert!(errors.is_empty(), "{errors:?}");
+    assert_eq!(nn_weights(h.state()), weights_of("synthetic"), "the zipped networks serve now");
+    assert!(h.state().backend.loaded().iter().all(|c| c.source.contains("synthetic_model.zip")), "{:?}", h.state().backend.loaded());
+    assert_eq!(h.state().workspace.entries.len(), 1, "a model is not a sequence");
+}
