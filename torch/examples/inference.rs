@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use driftlab_engine::calib::weights::META_FILE;
-use driftlab_engine::calib::Calibrators;
+use driftlab_engine::calib::{imu_rows, Calibrators};
 use driftlab_engine::dataset::synthetic::{generate, SyntheticConfig};
 use driftlab_engine::dataset::{load_sequence, LoadOptions};
 use driftlab_engine::Prepared;
@@ -50,8 +50,7 @@ fn main() -> driftlab_engine::Result<()> {
     let gyro = weights::load_dir(&nets.join("gyro"))?;
     let acc = weights::load_dir(&nets.join("acc"))?;
     assert!(nets.join("acc").join(META_FILE).is_file());
-    let rows: Vec<[f32; 6]> =
-        p.aligned.acc_raw.iter().zip(&p.aligned.gyro_raw).map(|(a, w)| [a.x, a.y, a.z, w.x, w.y, w.z].map(|x| x as f32)).collect();
+    let rows: Vec<[f32; 6]> = imu_rows(&p.aligned.acc_raw, &p.aligned.gyro_raw);
     let x = rows_tensor(&rows);
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     for t in [1, threads] {

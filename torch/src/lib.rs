@@ -18,7 +18,7 @@ pub mod weights;
 
 pub use train::train;
 
-use driftlab_engine::{Error, Vec3};
+use driftlab_engine::Error;
 use tch::Tensor;
 
 /// Sets the number of threads libtorch uses inside an operation (process-wide).
@@ -31,13 +31,7 @@ pub fn cuda_available() -> bool {
     tch::Cuda::is_available()
 }
 
-/// The inputs of both networks: `[n, 6]` f32 rows of `ã`, then `ω`.
-pub fn imu_tensor(acc: &[Vec3], gyro: &[Vec3]) -> Tensor {
-    let flat: Vec<f32> = acc.iter().zip(gyro).flat_map(|(a, w)| [a.x, a.y, a.z, w.x, w.y, w.z].map(|x| x as f32)).collect();
-    Tensor::from_slice(&flat).reshape([acc.len().min(gyro.len()) as i64, 6])
-}
-
-/// Rows of `ã` then `ω` as libtorch's `[1, n, 6]`.
+/// Rows of `ã` then `ω` ([`driftlab_engine::calib::imu_rows`]) as libtorch's `[1, n, 6]`.
 pub fn rows_tensor(rows: &[[f32; 6]]) -> Tensor {
     let flat: Vec<f32> = rows.iter().flatten().copied().collect();
     Tensor::from_slice(&flat).reshape([1, rows.len() as i64, 6])

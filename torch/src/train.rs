@@ -8,7 +8,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use driftlab_engine::calib::weights::{save_meta, span_sha256, DataSpan, GyroInput, ModelMeta, FORMAT, VERSION};
-use driftlab_engine::calib::{Architecture, EpochReport, SensorCalibrator, TrainConfig, TrainObserver};
+use driftlab_engine::calib::{imu_rows, Architecture, EpochReport, SensorCalibrator, TrainConfig, TrainObserver};
 use driftlab_engine::{Error, Prepared, Result, Sensor, Sequence};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -18,7 +18,7 @@ use tch::{Device, Kind, Tensor};
 use crate::losses::{gyro_loss, mean_variance_loss};
 use crate::net::CalibNet;
 use crate::weights::save_weights;
-use crate::{imu_tensor, torch_err};
+use crate::{rows_tensor, torch_err};
 
 /// One prepared sequence as tensors on the training device.
 struct SeqTensors {
@@ -56,11 +56,10 @@ fn vec3_tensor(values: &[driftlab_engine::Vec3]) -> Tensor {
 }
 
 fn seq_tensors(p: &Prepared, gyro: Option<&SensorCalibrator>, device: Device) -> Result<SeqTensors> {
-    let mut inputs = imu_tensor(&p.aligned.acc_raw, &p.aligned.gyro_raw);
+    let rows = imu_rows(&p.aligned.acc_raw, &p.aligned.gyro_raw);
+    let mut inputs = rows_tensor(&rows).squeeze_dim(0);
     if let Some(g) = gyro {
         // The angular rate the accelerometer network will read at inference: the engine's.
-        let rows: Vec<[f32; 6]> =
-            p.aligned.acc_raw.iter().zip(&p.aligned.gyro_raw).map(|(a, w)| [a.x, a.y, a.z, w.x, w.y, w.z].map(|x| x as f32)).collect();
         let w_hat: Vec<f32> = g.run(&rows)?.into_iter().flatten().collect();
         let w_hat = Tensor::from_slice(&w_hat).reshape([rows.len() as i64, 3]);
         inputs = Tensor::cat(&[inputs.narrow(1, 0, 3), w_hat], 1);

@@ -3,9 +3,9 @@
 //! libtorch reference of inference and for tracing into TorchScript). Reading for inference is
 //! the engine's ([`driftlab_engine::calib::weights`]), with the same checks.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use driftlab_engine::calib::weights::{parse_meta, readable, sha256_hex, ModelMeta, META_FILE, WEIGHTS_FILE};
+use driftlab_engine::calib::weights::{parse_meta, read_dir, readable, sha256_hex, ModelMeta, META_FILE, WEIGHTS_FILE};
 use driftlab_engine::{Error, Result};
 use tch::nn::VarStore;
 use tch::{Device, Kind, Tensor};
@@ -65,11 +65,9 @@ pub fn load_net(meta: ModelMeta, path: &str, weights: &[u8]) -> Result<LoadedNet
 
 /// Loads a model folder (`dir/model.json` and `dir/weights.safetensors`).
 pub fn load_dir(dir: &Path) -> Result<LoadedNet> {
-    let (meta_path, weights_path): (PathBuf, PathBuf) = (dir.join(META_FILE), dir.join(WEIGHTS_FILE));
-    let meta_bytes = std::fs::read(&meta_path).map_err(|e| Error::io(meta_path.display(), e))?;
-    let meta = parse_meta(&meta_path.display().to_string(), &meta_bytes)?;
-    let weights = std::fs::read(&weights_path).map_err(|e| Error::io(weights_path.display(), e))?;
-    load_net(meta, &weights_path.display().to_string(), &weights)
+    let (meta_bytes, weights) = read_dir(dir)?;
+    let meta = parse_meta(&dir.join(META_FILE).display().to_string(), &meta_bytes)?;
+    load_net(meta, &dir.join(WEIGHTS_FILE).display().to_string(), &weights)
 }
 
 #[cfg(test)]

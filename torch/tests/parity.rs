@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use driftlab_engine::calib::{Calibrators, Engine, SensorCalibrator};
+use driftlab_engine::calib::{imu_rows, Calibrators, Engine, SensorCalibrator};
 use driftlab_engine::dataset::synthetic::{generate, SyntheticConfig};
 use driftlab_engine::dataset::{load_sequence, LoadOptions};
 use driftlab_engine::{Prepared, Sensor, Sequence};
@@ -26,16 +26,12 @@ fn euroc_sequence(name: &str) -> Option<Sequence> {
     Some(load_sequence(&dir, &LoadOptions::default()).expect("loads"))
 }
 
-/// The rows the networks read: the aligned raw IMU, then for the accelerometer network the
-/// gyroscope network's output in place of the raw angular rate.
-fn rows(p: &Prepared) -> Vec<[f32; 6]> {
-    p.aligned.acc_raw.iter().zip(&p.aligned.gyro_raw).map(|(a, w)| [a.x, a.y, a.z, w.x, w.y, w.z].map(|x| x as f32)).collect()
-}
-
 /// Largest difference per sensor between the pure-Rust and libtorch outputs of `dir`'s networks.
 fn parity(dir: &Path, seq: &Sequence) -> [f64; 2] {
     let prepared = Prepared::new(seq).expect("prepares");
-    let inputs = rows(&prepared);
+    // The aligned raw IMU; for the accelerometer network, the gyroscope network's output in
+    // place of the raw angular rate.
+    let inputs = imu_rows(&prepared.aligned.acc_raw, &prepared.aligned.gyro_raw);
     let mut worst = [0.0; 2];
     let rust_gyro = SensorCalibrator::load(&dir.join("gyro"), Sensor::Gyro).expect("loads").run(&inputs).expect("runs");
     let acc_inputs: Vec<[f32; 6]> = inputs.iter().zip(&rust_gyro).map(|(x, w)| [x[0], x[1], x[2], w[0], w[1], w[2]]).collect();

@@ -133,6 +133,17 @@ fn failure(status: std::process::ExitStatus, stderr: &str) -> Error {
     Error::Torch(format!("the {HELPER} process failed ({status}){}", if tail.is_empty() { String::new() } else { format!(":\n{tail}") }))
 }
 
+/// Waits for the helper; an error with what it said unless it succeeded.
+fn finish(child: &mut Child, stderr: std::thread::JoinHandle<String>) -> Result<()> {
+    let status = child.wait().map_err(|e| Error::Torch(format!("waiting for {HELPER}: {e}")))?;
+    let stderr = stderr.join().unwrap_or_default();
+    if status.success() {
+        Ok(())
+    } else {
+        Err(failure(status, &stderr))
+    }
+}
+
 fn read_stderr(child: &mut Child) -> std::thread::JoinHandle<String> {
     let mut stderr = child.stderr.take();
     std::thread::spawn(move || {
@@ -157,11 +168,7 @@ pub fn infer(model: &Path, sensor: Sensor, inputs: &[[f32; 6]]) -> Result<Vec<[f
         s.read_to_end(&mut out).map_err(|e| Error::Torch(format!("reading the {HELPER} output: {e}")))?;
     }
     let _ = writer.join();
-    let status = child.wait().map_err(|e| Error::Torch(format!("waiting for {HELPER}: {e}")))?;
-    let stderr = stderr.join().unwrap_or_default();
-    if !status.success() {
-        return Err(failure(status, &stderr));
-    }
+    finish(&mut child, stderr)?;
     let values: Vec<f32> = out.chunks_exact(4).map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]])).collect();
     Ok(values.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
@@ -171,11 +178,7 @@ pub fn export_torchscript(sensor_dir: &Path, out: &Path) -> Result<()> {
     let mut child = spawn(&["export-torchscript".as_ref(), sensor_dir.as_os_str(), out.as_os_str()])?;
     let stderr = read_stderr(&mut child);
     drop(child.stdin.take());
-    let status = child.wait().map_err(|e| Error::Torch(format!("waiting for {HELPER}: {e}")))?;
-    if !status.success() {
-        return Err(failure(status, &stderr.join().unwrap_or_default()));
-    }
-    Ok(())
+    finish(&mut child, stderr)
 }
 
 /// Trains in the helper as `request` says, telling `observer` of each epoch and cancelling
@@ -224,11 +227,7 @@ pub fn train_with(program: &Path, request: &TrainRequest, observer: &dyn TrainOb
     }
     drop(stdin);
     let _ = reader.join();
-    let status = child.wait().map_err(|e| Error::Torch(format!("waiting for {HELPER}: {e}")))?;
-    let stderr = stderr.join().unwrap_or_default();
-    if !status.success() {
-        return Err(failure(status, &stderr));
-    }
+    finish(&mut child, stderr)?;
     if let Some(e) = protocol_error {
         return Err(Error::Torch(e));
     }

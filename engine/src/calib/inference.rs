@@ -55,13 +55,11 @@ impl SensorCalibrator {
     /// As [`SensorCalibrator::load`], driftlab's own networks run by `engine`.
     pub fn load_with(dir: &Path, sensor: Sensor, engine: Engine) -> Result<SensorCalibrator> {
         if dir.join(META_FILE).exists() || dir.join(WEIGHTS_FILE).exists() {
-            let (meta_path, weights_path) = (dir.join(META_FILE), dir.join(WEIGHTS_FILE));
-            let meta_bytes = std::fs::read(&meta_path).map_err(|e| Error::io(meta_path.display(), e))?;
-            let weights = std::fs::read(&weights_path).map_err(|e| Error::io(weights_path.display(), e))?;
+            let (meta_bytes, weights) = weights::read_dir(dir)?;
             let calibrator = SensorCalibrator::from_bytes(&dir.display().to_string(), &meta_bytes, &weights)?;
             if calibrator.sensor != sensor {
                 return Err(Error::file(
-                    meta_path.display(),
+                    dir.join(META_FILE).display(),
                     format!("a {} calibrator where a {} one belongs", calibrator.sensor.key(), sensor.key()),
                 ));
             }
@@ -85,13 +83,18 @@ impl SensorCalibrator {
     pub fn from_bytes(name: &str, meta_json: &[u8], weights: &[u8]) -> Result<SensorCalibrator> {
         let meta = weights::parse_meta(&format!("{name}/{META_FILE}"), meta_json)?;
         let loaded = weights::load_net(meta, &format!("{name}/{WEIGHTS_FILE}"), weights)?;
-        Ok(SensorCalibrator {
+        Ok(SensorCalibrator::native(PathBuf::from(name), loaded, meta_json, weights))
+    }
+
+    /// driftlab's own network, run in pure Rust, with the bytes it was read from.
+    fn native(source: PathBuf, loaded: LoadedNet, meta_json: &[u8], weights: &[u8]) -> SensorCalibrator {
+        SensorCalibrator {
             sensor: loaded.meta.architecture.sensor,
-            source: PathBuf::from(name),
+            source,
             weights_sha256: loaded.meta.weights_sha256.clone(),
             model: Model::Native(Box::new(loaded)),
             files: Some(Box::new((meta_json.to_vec(), weights.to_vec()))),
-        })
+        }
     }
 
     /// A TorchScript module (see the contract in [`super`]) as the calibrator of `sensor`, run by
@@ -198,6 +201,11 @@ impl SensorCalibrator {
     }
 }
 
+/// The rows both networks read, f32 as they were trained: specific force `ã`, then angular rate `ω`.
+pub fn imu_rows(acc: &[Vec3], gyro: &[Vec3]) -> Vec<[f32; 6]> {
+    acc.iter().zip(gyro).map(|(a, w)| [a.x, a.y, a.z, w.x, w.y, w.z].map(|x| x as f32)).collect()
+}
+
 /// Calibrated angular rate and specific force, each where its calibrator exists.
 pub type Calibrated = (Option<Vec<Vec3>>, Option<Vec<Vec3>>);
 
@@ -287,13 +295,7 @@ impl Calibrators {
             };
             let source = format!("{name}/{}", folder.trim_end_matches('/'));
             let loaded = weights::load_net(meta, &format!("{name}/{weights_path}"), weights_bytes)?;
-            let calibrator = SensorCalibrator {
-                sensor: loaded.meta.architecture.sensor,
-                source: PathBuf::from(source.trim_end_matches('/')),
-                weights_sha256: loaded.meta.weights_sha256.clone(),
-                model: Model::Native(Box::new(loaded)),
-                files: Some(Box::new((meta_bytes.clone(), weights_bytes.clone()))),
-            };
+            let calibrator = SensorCalibrator::native(PathBuf::from(source.trim_end_matches('/')), loaded, meta_bytes, weights_bytes);
             let slot = match calibrator.sensor {
                 Sensor::Gyro => &mut calibrators.gyro,
                 Sensor::Acc => &mut calibrators.acc,
@@ -415,9 +417,8 @@ impl Calibration {
         if gyro_raw.is_empty() {
             return Err(Error::Torch("no samples to calibrate".into()));
         }
-        let inputs = acc_raw.iter().zip(gyro_raw).map(|(a, w)| [a.x, a.y, a.z, w.x, w.y, w.z].map(|x| x as f32)).collect();
         Ok(Calibration {
-            inputs,
+            inputs: imu_rows(acc_raw, gyro_raw),
             gyro: calibrators.gyro.as_ref().map(|_| Vec::new()),
             acc: calibrators.acc.as_ref().map(|_| Vec::new()),
             done: 0,

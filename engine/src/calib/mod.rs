@@ -38,6 +38,6 @@ pub mod network;
 pub mod weights;
 
 pub use config::{EpochReport, GyroLoss, MeanVarianceLoss, TrainConfig, TrainObserver};
-pub use inference::{Calibrated, Calibration, Calibrators, Engine, SensorCalibrator, TORCHSCRIPT_FILE};
+pub use inference::{imu_rows, Calibrated, Calibration, Calibrators, Engine, SensorCalibrator, TORCHSCRIPT_FILE};
 pub use network::{Architecture, Net};
 pub use weights::{GyroInput, ModelMeta};

@@ -158,11 +158,8 @@ pub fn load_net(meta: ModelMeta, path: &str, weights: &[u8]) -> Result<LoadedNet
     Ok(LoadedNet { net, meta })
 }
 
-/// Loads a model folder (`dir/model.json` and `dir/weights.safetensors`).
-pub fn load_dir(dir: &Path) -> Result<LoadedNet> {
-    let (meta_path, weights_path): (PathBuf, PathBuf) = (dir.join(META_FILE), dir.join(WEIGHTS_FILE));
-    let meta_bytes = std::fs::read(&meta_path).map_err(|e| Error::io(meta_path.display(), e))?;
-    let meta = parse_meta(&meta_path.display().to_string(), &meta_bytes)?;
-    let weights = std::fs::read(&weights_path).map_err(|e| Error::io(weights_path.display(), e))?;
-    load_net(meta, &weights_path.display().to_string(), &weights)
+/// The bytes of a model folder's `model.json` and `weights.safetensors`.
+pub fn read_dir(dir: &Path) -> Result<(Vec<u8>, Vec<u8>)> {
+    let read = |path: PathBuf| std::fs::read(&path).map_err(|e| Error::io(path.display(), e));
+    Ok((read(dir.join(META_FILE))?, read(dir.join(WEIGHTS_FILE))?))
 }
