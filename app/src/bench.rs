@@ -59,6 +59,7 @@ pub fn run(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize
             ms(t),
             peak
         );
+        static_fits(heap, &seq, repeat)?;
         crate::figures::bench(path)?;
     }
     println!("{:>10} {:>10} {:>12} {:>12} {:>14} {:>12}", "minutes", "samples", "generate ms", "evaluate ms", "µs per sample", "peak MiB");
@@ -72,6 +73,34 @@ pub fn run(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize
         length *= 2.0;
     }
     allan(heap, repeat)
+}
+
+/// Fitting the static calibrators (bias and affine, both sensors) on the whole recording,
+/// preparing it included, against the goal of 50 ms for V1_02_medium's 40 s: the fit is one pass
+/// of centred moments over the samples, so its floor is reading 2 × 6 doubles per sample.
+fn static_fits(heap: &PeakAlloc, seq: &Sequence, repeat: usize) -> Result<()> {
+    use driftlab_engine::calib::static_fit::{self, StaticKind};
+    let (t_prepare, _, _) = measure(heap, repeat, || Ok(Prepared::new(seq)?))?;
+    for kind in [StaticKind::Bias, StaticKind::Affine] {
+        for sensor in driftlab_engine::Sensor::ALL {
+            if let Err(e) = static_fit::train(kind, sensor, std::slice::from_ref(seq), &[], 1e9) {
+                println!("fit {} {} on {}: {e}", kind.key(), sensor.key(), seq.name);
+                continue;
+            }
+            let (t, peak, meta) = measure(heap, repeat, || Ok(static_fit::train(kind, sensor, std::slice::from_ref(seq), &[], 1e9)?))?;
+            println!(
+                "fit {} {} on {} ({} samples): {:.1} ms, of which preparing the sequence {:.1} ms; peak heap {:.1} MiB",
+                kind.key(),
+                sensor.key(),
+                seq.name,
+                meta.fit.samples,
+                ms(t),
+                ms(t_prepare),
+                peak
+            );
+        }
+    }
+    Ok(())
 }
 
 /// The Allan deviation of a 1-hour flight (issue 11's benchmark): every τ of 3 variants × 6

@@ -144,9 +144,14 @@ struct EvalArgs {
 /// ADIS16448, or the synthetic flights' simulated unit), none for any other IMU.
 #[derive(clap::Args)]
 pub struct NnArgs {
-    /// Fill NN with the calibrators of this folder (DIR/gyro/, DIR/acc/; see `driftlab train`) for every sequence.
-    #[arg(long, conflicts_with = "no_calib")]
-    pub(crate) calib: Option<PathBuf>,
+    /// Calibrators of this folder (DIR/gyro/, DIR/acc/: networks, static fits or seed ensembles;
+    /// see `driftlab train`) for every sequence, named NAME (else the folder's name). Repeatable:
+    /// each is compared with the others, and the first (or --nn's) fills NN.
+    #[arg(long, value_name = "[NAME=]DIR", conflicts_with = "no_calib")]
+    pub(crate) calib: Vec<String>,
+    /// Which of the --calib calibrators fills NN (by default the first).
+    #[arg(long, value_name = "NAME", requires = "calib")]
+    pub(crate) nn: Option<String>,
     /// Leave NN empty.
     #[arg(long)]
     pub(crate) no_calib: bool,
@@ -167,7 +172,36 @@ pub(crate) enum EngineArg {
 impl NnArgs {
     /// The bundled networks, the engine being Rust.
     pub(crate) fn bundled() -> NnArgs {
-        NnArgs { calib: None, no_calib: false, engine: EngineArg::Rust }
+        NnArgs { calib: Vec::new(), nn: None, no_calib: false, engine: EngineArg::Rust }
+    }
+
+    /// The `--calib` folders with their names: `NAME=DIR`, or `DIR` named by its last component.
+    pub(crate) fn named(&self) -> Result<Vec<(String, PathBuf)>> {
+        let mut out: Vec<(String, PathBuf)> = Vec::new();
+        for spec in &self.calib {
+            let (name, dir) = match spec.split_once('=') {
+                // A path may hold '='; a name is what precedes the first one, when it looks like a name.
+                Some((name, dir)) if !name.is_empty() && !name.contains(['/', '\\']) => (name.to_string(), PathBuf::from(dir)),
+                _ => {
+                    let dir = PathBuf::from(spec);
+                    let name = dir.file_name().map_or_else(|| spec.clone(), |n| n.to_string_lossy().to_string());
+                    (name, dir)
+                }
+            };
+            if out.iter().any(|(n, _)| *n == name) {
+                bail!("two calibrators named {name}: name them apart with --calib NAME=DIR");
+            }
+            out.push((name, dir));
+        }
+        if let Some(nn) = &self.nn {
+            if !out.iter().any(|(n, _)| n == nn) {
+                bail!(
+                    "--nn {nn} names none of the --calib calibrators ({})",
+                    out.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>().join(", ")
+                );
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -395,14 +429,19 @@ pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut 
         EngineArg::Rust => Engine::Rust,
         EngineArg::Torch => Engine::Torch,
     };
-    let given = match (&nn.calib, nn.no_calib) {
-        (Some(dir), _) => Some(Calibrators::load_with(dir, engine).with_context(|| format!("loading calibrators from {}", dir.display()))?),
-        _ => None,
-    };
-    if engine == Engine::Torch && given.is_none() && !nn.no_calib {
+    let mut given = Vec::new();
+    for (name, dir) in nn.named()? {
+        given.push((name, Calibrators::load_with(&dir, engine).with_context(|| format!("loading calibrators from {}", dir.display()))?));
+    }
+    // The one that fills NN first: it runs first, as NN's in the comparison too.
+    if let Some(i) = nn.nn.as_ref().and_then(|want| given.iter().position(|(n, _)| n == want)) {
+        let chosen = given.remove(i);
+        given.insert(0, chosen);
+    }
+    if engine == Engine::Torch && given.is_empty() && !nn.no_calib {
         bail!("--engine torch runs the networks of a folder: give it with --calib (the bundled ones are assets/calib and assets/calib/synthetic)");
     }
-    let bundled_on = given.is_none() && !nn.no_calib;
+    let bundled_on = given.is_empty() && !nn.no_calib;
     // Each bundled set is read on first need, so that a run whose sequences need none pays nothing.
     let (euroc, synthetic) = (std::cell::OnceCell::new(), std::cell::OnceCell::new());
     let no_calib = nn.no_calib;
@@ -411,8 +450,11 @@ pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut 
             prepared.set_nn_missing("--no-calib");
             return Ok(());
         }
-        if let Some(c) = &given {
-            return c.apply(prepared);
+        if !given.is_empty() {
+            for (i, (name, c)) in given.iter().enumerate() {
+                c.apply_named(name, prepared, i == 0)?;
+            }
+            return Ok(());
         }
         if bundled_on {
             let set = bundled_set_for(seq).and_then(|set| {

@@ -6,7 +6,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use driftlab_engine::calib::helper::{self, SequenceRef, TrainRequest};
-use driftlab_engine::calib::{Architecture, Calibrators, Engine, EpochReport, TrainConfig, TrainObserver};
+use driftlab_engine::calib::static_fit::{self, StaticKind};
+use driftlab_engine::calib::{
+    Architecture, Calibrators, Engine, EpochReport, NetInit, SensorCalibrator, TrainConfig, TrainObserver, SEED_PREFIX,
+};
 use driftlab_engine::progress::CancelFlag;
 use driftlab_engine::{Sensor, Sequence};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -22,6 +25,28 @@ pub enum SensorArg {
     Acc,
 }
 
+/// What kind of calibrator to train.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModelArg {
+    /// driftlab's network (gyroscope: DIG; accelerometer: Liu et al.), in the libtorch helper.
+    Net,
+    /// A constant bias `x̂ = x̃ + b`, by least squares against PGT (pure Rust, milliseconds).
+    Bias,
+    /// An affine calibration `x̂ = A x̃ + b`: scale, misalignment and bias (pure Rust).
+    Affine,
+}
+
+/// Where a network starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum InitArg {
+    /// The papers' initialisation (gyroscope C̃ = 0.05·randn, accelerometer Ĉ = I).
+    Identity,
+    /// The constant-bias fit on the same training spans: the network learns the residual.
+    Bias,
+    /// The affine fit on the same training spans: the network learns the residual.
+    Affine,
+}
+
 /// Arguments of `driftlab train`.
 #[derive(clap::Args)]
 pub struct TrainArgs {
@@ -30,6 +55,16 @@ pub struct TrainArgs {
     /// Which calibrator to train.
     #[arg(long, value_enum)]
     sensor: SensorArg,
+    /// What kind: a network, or a static calibration (the baselines a network must beat).
+    #[arg(long, value_enum, default_value_t = ModelArg::Net)]
+    model: ModelArg,
+    /// Train one network per seed (`0-4`, `0,3,7`) into OUT/SENSOR/seedN/: NN is then their
+    /// ensemble's mean, and every metric carries the spread over seeds.
+    #[arg(long, value_name = "SEEDS", conflicts_with = "seed")]
+    seeds: Option<String>,
+    /// Where the network starts.
+    #[arg(long, value_enum, default_value_t = InitArg::Identity)]
+    init: InitArg,
     /// Training sequences, comma-separated (their first --train-span seconds train, the rest validate, unless --val is given).
     #[arg(long, value_delimiter = ',', required = true)]
     train: Vec<String>,
@@ -42,9 +77,9 @@ pub struct TrainArgs {
     /// libtorch threads of the helper (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
-    /// Seed of initialisation, windows and augmentation: the same seed and threads give the same weights.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    /// Seed of initialisation, windows and augmentation: the same seed and threads give the same weights (default 0).
+    #[arg(long)]
+    seed: Option<u64>,
     /// Calibrator folder: writes OUT/gyro/ or OUT/acc/. The accelerometer network reads OUT/gyro/'s output where it exists.
     #[arg(long)]
     out: PathBuf,
@@ -124,6 +159,35 @@ pub fn write_for_helper(sequences: &[&Sequence], dir: &Path) -> Result<Vec<Seque
         .collect()
 }
 
+/// The seeds of `--seeds`: `0-4`, `0,3,7`, or both (`0-2,9`).
+pub fn parse_seeds(spec: &str) -> Result<Vec<u64>> {
+    let mut seeds = Vec::new();
+    for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let range = match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b): (u64, u64) = (a.trim().parse()?, b.trim().parse()?);
+                if b < a || b - a >= 1000 {
+                    bail!("--seeds {part}: a range from low to high, at most 1000 seeds");
+                }
+                a..=b
+            }
+            None => {
+                let s: u64 = part.parse().with_context(|| format!("--seeds {part}: not a seed"))?;
+                s..=s
+            }
+        };
+        for s in range {
+            if !seeds.contains(&s) {
+                seeds.push(s);
+            }
+        }
+    }
+    if seeds.is_empty() {
+        bail!("--seeds {spec:?} names no seed");
+    }
+    Ok(seeds)
+}
+
 /// Runs `driftlab train`.
 pub fn main(args: &TrainArgs) -> Result<()> {
     let sensor = match args.sensor {
@@ -138,13 +202,34 @@ pub fn main(args: &TrainArgs) -> Result<()> {
             bail!("{} has no IMU data: it cannot train or validate a calibrator", s.name);
         }
     }
+    let train_span_s = args.train_span.unwrap_or(TrainConfig::default().train_span_s);
+    let kind = match args.model {
+        ModelArg::Net => None,
+        ModelArg::Bias => Some(StaticKind::Bias),
+        ModelArg::Affine => Some(StaticKind::Affine),
+    };
+    if let Some(kind) = kind {
+        if args.seeds.is_some() || args.seed.is_some() || args.init != InitArg::Identity {
+            bail!("--model {} is a least-squares fit: it has no seed and no initialisation", kind.key());
+        }
+        return fit_static(kind, sensor, &train, &val, train_span_s, &args.out);
+    }
+    let seeds = match &args.seeds {
+        Some(spec) => parse_seeds(spec)?,
+        None => vec![args.seed.unwrap_or(0)],
+    };
+    let ensemble = args.seeds.is_some();
     let defaults = TrainConfig::default();
     let mut config = TrainConfig {
         epochs: args.epochs.unwrap_or(defaults.epochs),
-        seed: args.seed,
         window: args.window.unwrap_or(defaults.window),
-        train_span_s: args.train_span.unwrap_or(defaults.train_span_s),
+        train_span_s,
         validate_every: args.validate_every.unwrap_or(defaults.validate_every),
+        init: match args.init {
+            InitArg::Identity => NetInit::Identity,
+            InitArg::Bias => NetInit::Bias,
+            InitArg::Affine => NetInit::Affine,
+        },
         ..defaults
     };
     if let Some(t) = args.segment {
@@ -156,33 +241,10 @@ pub fn main(args: &TrainArgs) -> Result<()> {
     if let Some(l) = args.lambda_variance {
         config.acc_loss.lambda_variance = l;
     }
-    let gyro_dir = args.out.join(Sensor::Gyro.key());
-    let gyro = if sensor == Sensor::Acc && !args.raw_gyro && gyro_dir.is_dir() {
-        eprintln!("the accelerometer network reads the angular rate calibrated by {}", gyro_dir.display());
-        Some(gyro_dir)
-    } else {
-        None
-    };
-    let out = args.out.join(sensor.key());
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    eprintln!(
-        "training the {} calibrator on {} ({} epochs, {threads} libtorch threads) into {}",
-        sensor.key(),
-        args.train.join(", "),
-        config.epochs,
-        out.display()
-    );
     let tmp = tempfile::tempdir().context("a temporary folder for the training data")?;
-    let request = TrainRequest {
-        sensor,
-        architecture: Architecture::for_sensor(sensor),
-        config: config.clone(),
-        train: write_for_helper(&train.iter().collect::<Vec<_>>(), &tmp.path().join("train"))?,
-        validation: write_for_helper(&val.iter().collect::<Vec<_>>(), &tmp.path().join("val"))?,
-        gyro,
-        out: out.clone(),
-        threads: Some(threads),
-    };
+    let train_refs = write_for_helper(&train.iter().collect::<Vec<_>>(), &tmp.path().join("train"))?;
+    let val_refs = write_for_helper(&val.iter().collect::<Vec<_>>(), &tmp.path().join("val"))?;
 
     let cancel = CancelFlag::default();
     let flag = cancel.clone();
@@ -191,33 +253,117 @@ pub fn main(args: &TrainArgs) -> Result<()> {
         if flag.is_cancelled() {
             std::process::exit(130);
         }
-        eprintln!("\ncancelling after this epoch; the best checkpoint stays");
+        eprintln!("\ncancelling after this epoch; the best checkpoints stay");
         flag.cancel();
     });
-    let bar = ProgressBar::new(config.epochs as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed_precise} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(format!("train {}", sensor.key()));
-    let progress = Progress { bar, cancel };
-    let result = helper::train(&request, &progress);
-    progress.bar.finish_and_clear();
-    let meta = result.with_context(|| format!("training the {} calibrator", sensor.key()))?;
-    let val = meta.final_validation_loss.map_or("no validation data".to_string(), |v| format!("final validation loss {v:.5}"));
+    let gyro_dir = args.out.join(Sensor::Gyro.key());
+    let sensor_dir = args.out.join(sensor.key());
+    for (i, &seed) in seeds.iter().enumerate() {
+        let out = if ensemble { sensor_dir.join(format!("{SEED_PREFIX}{seed}")) } else { sensor_dir.clone() };
+        // Accelerometer seed k reads gyroscope seed k where the gyroscope is an ensemble too.
+        let gyro_of_seed = gyro_dir.join(format!("{SEED_PREFIX}{seed}"));
+        let gyro = if sensor == Sensor::Acc && !args.raw_gyro && gyro_dir.is_dir() {
+            let dir = if ensemble && gyro_of_seed.is_dir() { gyro_of_seed } else { gyro_dir.clone() };
+            eprintln!("the accelerometer network reads the angular rate calibrated by {}", dir.display());
+            Some(dir)
+        } else {
+            None
+        };
+        eprintln!(
+            "training the {} calibrator{} on {} ({} epochs, seed {seed}, start {}, {threads} libtorch threads) into {}",
+            sensor.key(),
+            if ensemble { format!(", seed {} of {}", i + 1, seeds.len()) } else { String::new() },
+            args.train.join(", "),
+            config.epochs,
+            config.init.key(),
+            out.display()
+        );
+        let request = TrainRequest {
+            sensor,
+            architecture: Architecture::for_sensor(sensor),
+            config: TrainConfig { seed, ..config.clone() },
+            train: train_refs.clone(),
+            validation: val_refs.clone(),
+            gyro,
+            out: out.clone(),
+            threads: Some(threads),
+        };
+        let bar = ProgressBar::new(config.epochs as u64);
+        bar.set_style(
+            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed_precise} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(if ensemble {
+            format!("train {} seed {seed} ({}/{})", sensor.key(), i + 1, seeds.len())
+        } else {
+            format!("train {}", sensor.key())
+        });
+        let progress = Progress { bar, cancel: cancel.clone() };
+        let result = helper::train(&request, &progress);
+        progress.bar.finish_and_clear();
+        let meta = result.with_context(|| format!("training the {} calibrator (seed {seed})", sensor.key()))?;
+        let val = meta.final_validation_loss.map_or("no validation data".to_string(), |v| format!("final validation loss {v:.5}"));
+        println!(
+            "{}: {} epochs in {:.0} s ({:.3} s/epoch), window {} samples; final training loss {:.5}, {val}; kept epoch {} (loss {:.5}){}",
+            out.display(),
+            meta.epochs,
+            meta.training_time_s,
+            meta.training_time_s / meta.epochs.max(1) as f64,
+            meta.training.window,
+            meta.final_train_loss,
+            meta.best_epoch,
+            meta.best_loss,
+            if meta.cancelled { "; cancelled" } else { "" }
+        );
+        if cancel.is_cancelled() {
+            if ensemble && i + 1 < seeds.len() {
+                eprintln!("cancelled: {} of {} seeds trained; the ensemble holds those", i + 1, seeds.len());
+            }
+            break;
+        }
+    }
+    if ensemble {
+        let loaded = SensorCalibrator::load(&sensor_dir, sensor).with_context(|| format!("reading back {}", sensor_dir.display()))?;
+        println!(
+            "{}: an ensemble of {} seeds ({:?}); NN is the mean of their outputs",
+            sensor_dir.display(),
+            loaded.members().len(),
+            loaded.seeds()
+        );
+    }
+    Ok(())
+}
+
+/// `driftlab train --model bias|affine`: the least-squares fit, in this process, written as
+/// `OUT/SENSOR/model.json`.
+fn fit_static(kind: StaticKind, sensor: Sensor, train: &[Sequence], val: &[Sequence], train_span_s: f64, out: &Path) -> Result<()> {
+    let meta = static_fit::train(kind, sensor, train, val, train_span_s)?;
+    let dir = out.join(sensor.key());
+    let fitted = SensorCalibrator::fitted(dir.clone(), meta)?;
+    fitted.save(&dir).with_context(|| format!("writing {}", dir.display()))?;
+    let Some(m) = fitted.static_meta() else { bail!("not a static calibrator") };
+    let f = |v: &[f64; 3]| v.iter().map(|x| format!("{x:.4e}")).collect::<Vec<_>>().join(", ");
     println!(
-        "{}: {} epochs in {:.0} s ({:.3} s/epoch), window {} samples; final training loss {:.5}, {val}; kept epoch {} (loss {:.5}){}",
-        out.display(),
-        meta.epochs,
-        meta.training_time_s,
-        meta.training_time_s / meta.epochs.max(1) as f64,
-        meta.training.window,
-        meta.final_train_loss,
-        meta.best_epoch,
-        meta.best_loss,
-        if meta.cancelled { "; cancelled" } else { "" }
+        "{}: {} fit of the {} on {} intervals in {:.1} ms; offset b [{}] {}; condition number {:.3e}; RMS of the error on training spans [{}] → [{}]{}",
+        dir.display(),
+        kind.key(),
+        sensor.key(),
+        m.fit.samples,
+        m.training_time_s * 1e3,
+        f(&m.offset),
+        sensor.unit(),
+        m.fit.condition_number,
+        f(&m.fit.rms_before),
+        f(&m.fit.rms_after),
+        match (m.fit.validation_rms_before, m.fit.validation_rms_after) {
+            (Some(b), Some(a)) => format!(", on validation spans [{}] → [{}]", f(&b), f(&a)),
+            _ => String::new(),
+        }
     );
+    if kind == StaticKind::Affine {
+        println!("  A = {:?}", m.matrix);
+    }
     Ok(())
 }
 

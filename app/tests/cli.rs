@@ -369,3 +369,99 @@ fn train_without_the_helper_says_how_to_build_it() {
         .expect("runs");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+/// Static calibrators from the command line: fitted in this process, saved as model folders,
+/// compared side by side with `--calib NAME=DIR`, the first filling NN, in-sample marked.
+#[test]
+fn static_calibrators_train_and_compare_side_by_side() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let dir = |name: &str| tmp.path().join(name).to_str().expect("utf-8").to_string();
+    for (model, out) in [("bias", dir("bias")), ("affine", dir("affine"))] {
+        for sensor in ["gyro", "acc"] {
+            let o = driftlab(&[
+                "train",
+                "--synthetic-seed",
+                "11",
+                "--sensor",
+                sensor,
+                "--model",
+                model,
+                "--train",
+                "synthetic_11",
+                "--out",
+                &out,
+            ]);
+            assert!(o.status.success(), "{model} {sensor}: {}", String::from_utf8_lossy(&o.stderr));
+            let meta: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(tmp.path().join(model).join(sensor).join("model.json")).expect("written"))
+                    .expect("JSON");
+            assert_eq!(meta["kind"], model);
+            assert_eq!(meta["train"][0]["sequence"], "synthetic_11");
+            assert_eq!(meta["train"][0]["sha256"].as_str().expect("checksum").len(), 64);
+        }
+    }
+    // A seed or a start means nothing to a least-squares fit.
+    let o = driftlab(&[
+        "train",
+        "--synthetic-seed",
+        "11",
+        "--sensor",
+        "gyro",
+        "--model",
+        "bias",
+        "--train",
+        "synthetic_11",
+        "--seeds",
+        "0-4",
+        "--out",
+        &dir("x"),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no seed"));
+
+    let (bias, affine) = (format!("b={}", dir("bias")), dir("affine"));
+    let o = driftlab(&[
+        "eval",
+        "--synthetic-seed",
+        "11",
+        "--synthetic-seed",
+        "12",
+        "--calib",
+        &bias,
+        "--calib",
+        &affine,
+        "--nn",
+        "affine",
+        "--json",
+        "-",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&o.stdout).expect("valid JSON");
+    let names: Vec<&str> =
+        report["calibrators"].as_array().expect("calibrators").iter().map(|c| c["name"].as_str().expect("name")).collect();
+    assert_eq!(names, ["affine", "b"], "the one that fills NN first, then the others in order");
+    assert_eq!(report["calibrators"][1]["kind"]["gyro"], "bias");
+    assert_eq!(report["calibrators"][0]["sha256"]["acc"].as_str().expect("sha").len(), 64);
+    for seq in report["sequences"].as_array().expect("sequences") {
+        let held_out = seq["name"] == "synthetic_12";
+        for name in ["affine", "b"] {
+            let c = &seq["calibrated"][name];
+            for key in ["aoe_deg", "ave", "ate_60s"] {
+                assert!(c[key].is_number(), "{name} {key}: {c}");
+            }
+            assert_eq!(c["gyro"]["mean"].as_array().expect("mean").len(), 3);
+            assert_eq!(c["bias_removed"]["acc"].as_array().expect("removed").len(), 3);
+            assert_eq!(c["in_sample"]["gyro"].is_null(), held_out, "{name} on {}: {}", seq["name"], c["in_sample"]);
+        }
+        // NN is the affine calibrator's output, to the digit.
+        assert_eq!(seq["orientation"]["aoe_deg"]["nn"], seq["calibrated"]["affine"]["aoe_deg"]);
+        assert_eq!(seq["velocity"]["ave"]["nn"], seq["calibrated"]["affine"]["ave"]);
+        assert_eq!(seq["position"]["ate_60s"]["nn/nn"], seq["calibrated"]["affine"]["ate_60s"]);
+    }
+    let o = driftlab(&["eval", "--synthetic-seed", "12", "--calib", &bias, "--calib", &affine, "--markdown", "-"]);
+    assert!(o.status.success());
+    let md = String::from_utf8_lossy(&o.stdout);
+    assert!(md.contains("### Calibrators compared") && md.contains("| synthetic_12 | b | gyro bias, acc bias |"), "{md}");
+    let o = driftlab(&["eval", "--synthetic-seed", "12", "--calib", &bias, "--calib", &format!("b={}", dir("affine")), "--json", "-"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("two calibrators named b"));
+}

@@ -17,6 +17,95 @@ use crate::signals::{Sensor, Variant};
 
 /// The paper's numbers and claims, as transcribed (`assets/paper/liu2022.json`).
 pub const LIU2022_JSON: &str = include_str!("../../assets/paper/liu2022.json");
+/// Published calibrators on EuRoC, with their sources (`assets/paper/anchors.json`).
+pub const ANCHORS_JSON: &str = include_str!("../../assets/paper/anchors.json");
+
+/// Published orientation errors of calibrators (raw, a static `A·ω + b`, DIG, Debias_IMU,
+/// AirIMU, the seed paper), as reference rows: trained on the paper's full split against other
+/// ground truth, so beside this run, not targets for it.
+#[derive(Debug, Clone, Deserialize)]
+pub struct Anchors {
+    pub what: String,
+    pub caveat: String,
+    pub metric: String,
+    pub rows: Vec<AnchorRow>,
+    pub sources: BTreeMap<String, String>,
+}
+
+/// One published method's AOE per sequence.
+#[derive(Debug, Clone, Deserialize)]
+pub struct AnchorRow {
+    pub method: String,
+    /// `none`, `affine` or `net`.
+    pub kind: String,
+    /// A key of [`Anchors::sources`].
+    pub source: String,
+    pub aoe_deg: BTreeMap<String, f64>,
+    #[serde(default)]
+    pub note: Option<String>,
+}
+
+impl Anchors {
+    /// The built-in rows.
+    pub fn published() -> Anchors {
+        serde_json::from_str(ANCHORS_JSON).expect("assets/paper/anchors.json is valid (a unit test parses it)")
+    }
+
+    /// The published rows, then this run's RAW, NN, PB and every compared calibrator, AOE on each
+    /// of `sequences` (the paper's test sequences), in-sample values marked.
+    pub fn table(&self, report: &Report, sequences: &[String]) -> Table {
+        let mut rows: Vec<Vec<Cell>> = self
+            .rows
+            .iter()
+            .map(|r| {
+                let mut row = vec![Cell::Text(r.method.clone()), Cell::Text(r.kind.clone()), Cell::Text(r.source.clone())];
+                row.extend(sequences.iter().map(|s| Cell::Number(r.aoe_deg.get(s).copied())));
+                row
+            })
+            .collect();
+        let of = |name: &str| report.sequences.iter().find(|e| e.name == name && e.unavailable.is_none());
+        for v in Variant::MEASURED {
+            if sequences.iter().all(|s| of(s).and_then(|e| e.orientation.aoe_deg.get(v)).is_none()) {
+                continue;
+            }
+            let mut row = vec![Cell::Text(format!("{} (this run)", v.label())), Cell::Text(String::new()), Cell::Text("this run".into())];
+            row.extend(sequences.iter().map(|s| {
+                let e = of(s);
+                let value = e.and_then(|e| e.orientation.aoe_deg.get(v)).map_or("—".to_string(), |x| format_number(*x));
+                let mark = e.is_some_and(|e| v == Variant::Nn && e.nn_in_sample.gyro.is_some());
+                Cell::Text(if mark { format!("{value}{}", crate::report::IN_SAMPLE_MARK) } else { value })
+            }));
+            rows.push(row);
+        }
+        for info in &report.calibrators {
+            let mut row = vec![
+                Cell::Text(format!("{} (this run)", info.name)),
+                Cell::Text(info.kind.get(&Sensor::Gyro).cloned().unwrap_or_default()),
+                Cell::Text("this run".into()),
+            ];
+            row.extend(sequences.iter().map(|s| {
+                let c = of(s).and_then(|e| e.calibrated.get(&info.name));
+                let value = c.and_then(|c| c.aoe_deg.as_ref()).map_or("—".to_string(), |m| m.display());
+                let mark = c.is_some_and(|c| c.in_sample.gyro.is_some());
+                Cell::Text(if mark { format!("{value}{}", crate::report::IN_SAMPLE_MARK) } else { value })
+            }));
+            rows.push(row);
+        }
+        Table {
+            name: "anchors".into(),
+            title: "Published calibrators beside this run (AOE)".into(),
+            caption: format!(
+                "{}. {} Sources: {}. This run's ensembles show the median [min–max] over seeds; {}: in-sample. — : not published, or not loaded with IMU data here",
+                self.metric,
+                self.caveat,
+                self.sources.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join("; "),
+                crate::report::IN_SAMPLE_MARK
+            ),
+            header: ["method", "kind", "source"].into_iter().map(String::from).chain(sequences.iter().map(|s| format!("{s} [°]"))).collect(),
+            rows,
+        }
+    }
+}
 
 /// Where the numbers come from.
 #[derive(Debug, Clone, Deserialize)]
@@ -278,6 +367,7 @@ impl Paper {
             scope: scope_words,
             claims,
             in_sample: in_sample_note(report),
+            anchors: Anchors::published().table(report, &self.test_sequences),
         }
     }
 
@@ -1093,6 +1183,8 @@ pub struct Reproduction {
     pub claims: Vec<ClaimResult>,
     /// The footnote on in-sample NN, if any sequence has it.
     pub in_sample: Option<String>,
+    /// Published calibrators' orientation errors beside this run's ([`Anchors`]).
+    pub anchors: Table,
 }
 
 impl Reproduction {
@@ -1123,6 +1215,7 @@ impl Reproduction {
                 s.push_str(&t.to_markdown());
             }
         }
+        s.push_str(&self.anchors.to_markdown());
         let _ = writeln!(s, "## The paper's claims on this run\n\nChecked on {}.\n", self.scope);
         for c in &self.claims {
             let _ = writeln!(s, "- {} **{}**: “{}”", c.outcome.short(), c.id, c.text);
@@ -1184,6 +1277,7 @@ impl Reproduction {
                 s.push_str(&latex_unicode(&t.to_latex().replace("\\begin{table}[t]", "\\begin{table}[!htbp]\\small")));
             }
         }
+        s.push_str(&self.anchors.to_latex().replace("\\begin{table}[t]", "\\begin{table}[!htbp]\\small"));
         s.push_str("\\clearpage\n");
         let _ =
             writeln!(s, "\\subsection*{{The paper's claims on this run}}\nChecked on {}.\n\\begin{{itemize}}", latex_escape(&self.scope));
@@ -1236,109 +1330,4 @@ fn dash(s: &str) -> &str {
     }
 }
 
-/// `s` as LaTeX text: the special characters escaped and every non-ASCII character as a macro
-/// ([`latex_unicode`]), so that pdflatex reads it without Unicode declarations.
-pub fn latex_escape(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for ch in s.chars() {
-        match ch {
-            '\\' => out.push_str("\\textbackslash{}"),
-            '_' | '%' | '&' | '#' | '$' | '{' | '}' => {
-                out.push('\\');
-                out.push(ch);
-            }
-            '^' => out.push_str("\\^{}"),
-            '~' => out.push_str("\\~{}"),
-            '<' => out.push_str("\\ensuremath{<}"),
-            '>' => out.push_str("\\ensuremath{>}"),
-            '|' => out.push_str("\\ensuremath{|}"),
-            _ => out.push(ch),
-        }
-    }
-    latex_unicode(&out)
-}
-
-/// `s` (LaTeX already) with every non-ASCII character replaced by a LaTeX macro (a combining
-/// circumflex hats the character before it); one without a mapping shows as `[U+XXXX]`.
-pub fn latex_unicode(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    let mut chars = s.chars().peekable();
-    while let Some(ch) = chars.next() {
-        let base = match unicode_macro(ch) {
-            Some(m) => m.to_string(),
-            None if ch.is_ascii() => ch.to_string(),
-            None => format!("[U+{:04X}]", u32::from(ch)),
-        };
-        if chars.peek() == Some(&'\u{302}') {
-            chars.next();
-            let _ = write!(out, "\\ensuremath{{\\hat{{{base}}}}}");
-        } else {
-            out.push_str(&base);
-        }
-    }
-    out
-}
-
-fn unicode_macro(ch: char) -> Option<&'static str> {
-    if ch.is_ascii() {
-        return None;
-    }
-    Some(match ch {
-        '²' => "\\ensuremath{^2}",
-        '³' => "\\ensuremath{^3}",
-        '⁴' => "\\ensuremath{^4}",
-        '¹' => "\\ensuremath{^1}",
-        '⁰' => "\\ensuremath{^0}",
-        '⁻' => "\\ensuremath{^-}",
-        'ᵀ' => "\\ensuremath{^\\top}",
-        '‖' => "\\ensuremath{\\|}",
-        '−' => "\\ensuremath{-}",
-        '—' => "---",
-        '–' => "--",
-        '°' => "\\ensuremath{^\\circ}",
-        '×' => "\\ensuremath{\\times}",
-        '·' => "\\ensuremath{\\cdot}",
-        '≤' => "\\ensuremath{\\le}",
-        '≥' => "\\ensuremath{\\ge}",
-        '≈' => "\\ensuremath{\\approx}",
-        '±' => "\\ensuremath{\\pm}",
-        '→' => "\\ensuremath{\\rightarrow}",
-        '√' => "\\ensuremath{\\surd}",
-        '∞' => "\\ensuremath{\\infty}",
-        'Σ' => "\\ensuremath{\\Sigma}",
-        '…' => "\\ldots{}",
-        '“' => "``",
-        '”' => "''",
-        '‘' => "`",
-        '’' => "'",
-        '†' => "\\dag{}",
-        '✔' => "\\ensuremath{\\checkmark}",
-        '✘' => "\\ensuremath{\\times}",
-        'µ' | 'μ' => "\\ensuremath{\\mu}",
-        'α' => "\\ensuremath{\\alpha}",
-        'β' => "\\ensuremath{\\beta}",
-        'γ' => "\\ensuremath{\\gamma}",
-        'δ' => "\\ensuremath{\\delta}",
-        'Δ' => "\\ensuremath{\\Delta}",
-        'ε' => "\\ensuremath{\\varepsilon}",
-        'θ' => "\\ensuremath{\\theta}",
-        'λ' => "\\ensuremath{\\lambda}",
-        'π' => "\\ensuremath{\\pi}",
-        'σ' => "\\ensuremath{\\sigma}",
-        'τ' => "\\ensuremath{\\tau}",
-        'χ' => "\\ensuremath{\\chi}",
-        'ω' => "\\ensuremath{\\omega}",
-        'Ω' => "\\ensuremath{\\Omega}",
-        'á' => "\\'a",
-        'é' => "\\'e",
-        'í' => "\\'{\\i}",
-        'ó' => "\\'o",
-        'ú' => "\\'u",
-        'ü' => "\\\"u",
-        'ö' => "\\\"o",
-        'ä' => "\\\"a",
-        'ñ' => "\\~n",
-        '\u{a0}' => "~",
-        _ => return None,
-    })
-}
+pub use crate::report::latex::{latex_escape, latex_unicode};

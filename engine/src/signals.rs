@@ -147,6 +147,29 @@ pub struct Prepared {
     pub missing: BTreeMap<(Sensor, Variant), String>,
     /// The network behind each sensor's NN, where a calibrator filled it.
     pub nn_networks: BTreeMap<Sensor, crate::provenance::Network>,
+    /// Every calibrator run on this sequence for the comparison, NN's among them, in order.
+    pub calibrated: Vec<CalibratedSignals>,
+}
+
+/// One sensor's calibrated signal, `None` where the calibrator has no model for it.
+pub type SensorPair = (Option<Vec<Vec3>>, Option<Vec<Vec3>>);
+
+/// What one named calibrator made of a sequence: its signals (one value per interval, as RAW;
+/// gyroscope then accelerometer) and, for an ensemble, each seed's.
+#[derive(Debug, Clone)]
+pub struct CalibratedSignals {
+    /// The name the user gave it (`--calib NAME=DIR`), or its folder's.
+    pub name: String,
+    /// `net`, `bias`, `affine` or `torchscript` per sensor it calibrates.
+    pub kinds: BTreeMap<Sensor, String>,
+    /// Training seeds of an ensemble (empty for one calibrator).
+    pub seeds: Vec<u64>,
+    /// What each sensor's model saw: for the in-sample marks.
+    pub networks: BTreeMap<Sensor, crate::provenance::Network>,
+    /// Its output (an ensemble's mean).
+    pub signals: SensorPair,
+    /// Each seed's output, in the order of `seeds`.
+    pub per_seed: Vec<SensorPair>,
 }
 
 /// Why NN is absent until a calibrator runs.
@@ -185,7 +208,7 @@ impl Prepared {
                 missing.insert((sensor, Variant::Pb), "the ground truth has no provided biases (odometry carries none)".to_string());
             }
         }
-        Prepared { aligned, gyro, acc, missing, nn_networks: BTreeMap::new() }
+        Prepared { aligned, gyro, acc, missing, nn_networks: BTreeMap::new(), calibrated: Vec::new() }
     }
 
     /// One sensor's variants.

@@ -28,6 +28,7 @@ fn blank(name: &str) -> Evaluation {
         biases: Default::default(),
         nn_in_sample: Default::default(),
         nn_networks: BTreeMap::new(),
+        calibrated: BTreeMap::new(),
         warnings: Vec::new(),
         curves: None,
     }

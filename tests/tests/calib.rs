@@ -458,3 +458,163 @@ fn training_without_the_helper_says_how_to_get_it() {
     let located = helper::locate().expect("found beside the test binaries");
     assert!(located.ends_with("driftlab-torch"), "{}", located.display());
 }
+
+/// A synthetic flight with a known affine error on both sensors, a constant bias and white noise.
+fn affine_flight(seed: u64, motion: f64) -> (Sequence, SensorErrors, SensorErrors) {
+    let acc = SensorErrors {
+        scale: [0.02, -0.015, 0.01],
+        misalignment: [[0.0, 0.01, -0.008], [0.006, 0.0, 0.012], [-0.01, 0.007, 0.0]],
+        bias: [0.08, -0.12, 0.05],
+        bias_random_walk: 0.0,
+        noise_density: 2.0e-3,
+    };
+    let config = SyntheticConfig { duration_s: 120.0, motion, gyro: GYRO, acc, ..SyntheticConfig::adis16448(seed) };
+    (generate(&config), GYRO, acc)
+}
+
+#[test]
+fn affine_fit_recovers_a_known_affine_error_to_the_noise_level() {
+    use driftlab_engine::calib::static_fit::{self, StaticKind};
+    let (seq, gyro, acc) = affine_flight(21, 1.0);
+    let prepared = Prepared::new(&seq).expect("prepare");
+    for (sensor, errors) in [(Sensor::Gyro, gyro), (Sensor::Acc, acc)] {
+        let meta = static_fit::train(StaticKind::Affine, sensor, std::slice::from_ref(&seq), &[], 1e9).expect("fits");
+        let (a, b) = meta.affine();
+        let want_a = errors.gain().try_inverse().expect("invertible");
+        let want_b = -(want_a * Vec3::from(errors.bias));
+        // The noise level: standard errors of least squares of the raw signal on [u, 1], σ √((Σ δu δuᵀ)⁻¹)_jj
+        // per entry of the sensor's matrix (and A = G⁻¹ moves with it), its bias through the mean of u.
+        let u = &prepared.sensor(sensor).pgt;
+        let n = u.len() as f64;
+        let mean = u.iter().sum::<Vec3>() / n;
+        let cov = u.iter().map(|x| (x - mean) * (x - mean).transpose()).sum::<Matrix3<f64>>();
+        let sigma = errors.noise_density * seq_rate(&seq).sqrt();
+        let inv = cov.try_inverse().expect("excited");
+        let se_a = (0..3).map(|j| sigma * inv[(j, j)].sqrt()).fold(0.0, f64::max);
+        let se_b = se_a * mean.amax() + sigma / n.sqrt();
+        let (da, db) = ((a - want_a).amax(), (b - want_b).amax());
+        eprintln!(
+            "{sensor:?}: A off by {da:.2e} (standard error {se_a:.2e}), b off by {db:.2e} ({se_b:.2e}); κ {:.3e}",
+            meta.fit.condition_number
+        );
+        assert!(da < 5.0 * se_a, "{sensor:?}: A off by {da:.2e}, 5 standard errors are {:.2e}", 5.0 * se_a);
+        assert!(db < 5.0 * se_b, "{sensor:?}: b off by {db:.2e}, 5 standard errors are {:.2e}", 5.0 * se_b);
+        assert!(meta.validation.is_empty() && meta.train[0].samples == [0, seq.imu.as_ref().expect("imu").timestamp_ns.len()]);
+    }
+}
+
+/// The IMU rate of a synthetic flight, Hz.
+fn seq_rate(seq: &Sequence) -> f64 {
+    seq.synthetic.as_ref().map_or(200.0, |c| c.rate_hz)
+}
+
+#[test]
+fn a_still_recording_refuses_affine_and_fits_a_bias() {
+    use driftlab_engine::calib::static_fit::{self, StaticKind};
+    let (still, gyro, _) = affine_flight(22, 0.0);
+    for sensor in Sensor::ALL {
+        let err = static_fit::train(StaticKind::Affine, sensor, std::slice::from_ref(&still), &[], 1e9).expect_err("refused").to_string();
+        assert!(err.contains("refused") && err.contains("Condition number") && err.contains("fit `bias` instead"), "{sensor:?}: {err}");
+    }
+    let meta = static_fit::train(StaticKind::Bias, Sensor::Gyro, std::slice::from_ref(&still), &[], 1e9).expect("a bias fits");
+    // Still, the raw angular rate is the bias and noise alone: the fit is minus the bias.
+    for k in 0..3 {
+        assert!((meta.offset[k] + gyro.bias[k]).abs() < 1e-4, "axis {k}: {} against {}", meta.offset[k], -gyro.bias[k]);
+    }
+}
+
+#[test]
+fn static_calibrators_are_marked_in_sample_and_serve_nn_like_a_network() {
+    use driftlab_engine::calib::static_fit::{self, StaticKind};
+    use driftlab_engine::calib::SensorCalibrator;
+    use driftlab_engine::provenance::InSample;
+    let (seen, _, _) = affine_flight(23, 1.0);
+    let (unseen, _, _) = affine_flight(24, 1.0);
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (sensor, kind) in [(Sensor::Gyro, StaticKind::Affine), (Sensor::Acc, StaticKind::Bias)] {
+        // The default split: the first 90 s of the 120 s flight train, the rest validates.
+        let meta = static_fit::train(kind, sensor, std::slice::from_ref(&seen), &[], 90.0).expect("fits");
+        assert_eq!(meta.validation.len(), 1);
+        let sub = dir.path().join(sensor.key());
+        SensorCalibrator::fitted(sub.clone(), meta).expect("fitted").save(&sub).expect("saved");
+    }
+    let calibrators = Calibrators::load(dir.path()).expect("a static folder loads like a network's");
+    assert_eq!(calibrators.gyro.as_ref().map(|c| c.kind().key()), Some("affine"));
+    let mut sequences = Vec::new();
+    let mut calibrate = |_: &Sequence, p: &mut Prepared| calibrators.apply_named("static", p, true);
+    let report = Report::evaluate(&[seen.clone(), unseen.clone()], &EvalOptions::default(), &mut calibrate, &Silent).expect("evaluates");
+    for e in &report.sequences {
+        let c = &e.calibrated["static"];
+        let want = (e.name == seen.name).then_some(InSample::Train);
+        assert_eq!(c.in_sample.gyro, want, "{}", e.name);
+        assert_eq!(c.in_sample.acc, want, "{}", e.name);
+        assert_eq!(e.nn_in_sample, c.in_sample, "NN is this calibrator, marked the same");
+        assert_eq!(e.orientation.aoe_deg.nn, Some(c.aoe_deg.as_ref().expect("aoe").central()));
+        sequences.push(e.name.clone());
+    }
+    assert_eq!(sequences, [seen.name, unseen.name]);
+    // Held out, the static fit removes what the raw signal carries.
+    let held = &report.sequences[1];
+    assert!(held.orientation.aoe_deg.nn.expect("nn") < 0.2 * held.orientation.aoe_deg.raw.expect("raw"));
+}
+
+#[test]
+fn an_ensemble_of_seeds_reports_each_seed_as_its_own_run_would() {
+    use driftlab_engine::calib::SensorCalibrator;
+    use driftlab_engine::report::Metric;
+    let flights: Vec<Sequence> = (0..2).map(|k| flight(31 + k, 40.0)).collect();
+    let dir = tempfile::tempdir().expect("tempdir");
+    let ensemble = dir.path().join("ensemble");
+    for seed in [3, 4] {
+        let config = TrainConfig { seed, ..quick_config(30) };
+        let gyro_dir = ensemble.join("gyro").join(format!("seed{seed}"));
+        train(Sensor::Gyro, &flights, &[], None, &config, &gyro_dir, 1, &Quiet).expect("gyro");
+        // Accelerometer seed k reads gyroscope seed k.
+        train(Sensor::Acc, &flights, &[], Some(&gyro_dir), &config, &ensemble.join("acc").join(format!("seed{seed}")), 1, &Quiet)
+            .expect("acc");
+        let single = dir.path().join(format!("single{seed}"));
+        for sensor in Sensor::ALL {
+            let member = ensemble.join(sensor.key()).join(format!("seed{seed}"));
+            SensorCalibrator::load(&member, sensor).expect("member").save(&single.join(sensor.key())).expect("copied");
+        }
+    }
+    let all = Calibrators::load(&ensemble).expect("an ensemble folder loads");
+    assert_eq!(all.seeds(), [3, 4]);
+    let singles: Vec<Calibrators> = [3, 4].map(|s| Calibrators::load(&dir.path().join(format!("single{s}"))).expect("single")).into();
+    let test = flight(40, 60.0);
+    let mut calibrate = |_: &Sequence, p: &mut Prepared| {
+        all.apply_named("ensemble", p, true)?;
+        for (k, c) in singles.iter().enumerate() {
+            c.apply_named(&format!("seed{}", k + 3), p, false)?;
+        }
+        Ok(())
+    };
+    let report = Report::evaluate(std::slice::from_ref(&test), &EvalOptions::default(), &mut calibrate, &Silent).expect("evaluates");
+    let e = &report.sequences[0];
+    let ens = &e.calibrated["ensemble"];
+    let one = |name: &str, f: &dyn Fn(&driftlab_engine::report::CalibratedReport) -> Option<Metric>| match f(&e.calibrated[name]) {
+        Some(Metric::One(x)) => x,
+        other => panic!("{name}: {other:?}"),
+    };
+    let metrics: [(&str, &dyn Fn(&driftlab_engine::report::CalibratedReport) -> Option<Metric>); 4] = [
+        ("aoe", &|c| c.aoe_deg.clone()),
+        ("ave", &|c| c.ave.clone()),
+        ("ate", &|c| c.ate_60s.clone()),
+        ("gyro mean z", &|c| c.gyro.as_ref().map(|g| g.mean[2].clone())),
+    ];
+    for (what, f) in metrics {
+        let Some(Metric::Seeds(spread)) = f(ens) else { panic!("{what}: an ensemble carries its spread") };
+        assert_eq!(spread.per_seed, [one("seed3", f), one("seed4", f)], "{what}: each seed as its own run");
+        assert_eq!(spread.min, spread.per_seed.iter().copied().fold(f64::INFINITY, f64::min));
+        assert_eq!(spread.max, spread.per_seed.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+        assert_eq!(spread.median, (spread.per_seed[0] + spread.per_seed[1]) / 2.0);
+    }
+    // NN is the ensemble's mean output.
+    assert_eq!(
+        e.orientation.aoe_deg.nn,
+        ens.aoe_deg.as_ref().map(|m| match m {
+            Metric::Seeds(s) => s.ensemble,
+            Metric::One(x) => *x,
+        })
+    );
+}

@@ -68,6 +68,31 @@ impl CalibNet {
         });
     }
 
+    /// Starts from a static calibration `x̂ = A x̃ + b`: the matrix from `A` (`C̃ = A − I`, or
+    /// `Ĉ = A`) and the head's bias so that `σ y = b` (gyroscope) or `σ y = −A⁻¹ b`
+    /// (accelerometer, whose `ε̂` is subtracted before `Ĉ`), the head's weights zero: the network
+    /// outputs the static fit until it learns what the fit leaves.
+    pub fn init_from_static(&mut self, a: &[[f64; 3]; 3], b: &[f64; 3]) -> std::result::Result<(), String> {
+        let m = nalgebra::Matrix3::from_fn(|i, j| a[i][j]);
+        let b = nalgebra::Vector3::from(*b);
+        let (matrix, offset) = match self.architecture.sensor {
+            Sensor::Gyro => (m - nalgebra::Matrix3::identity(), b),
+            Sensor::Acc => (m, -(m.try_inverse().ok_or("the static fit's matrix is singular")? * b)),
+        };
+        let scale = self.architecture.output_scale;
+        let flat: Vec<f32> = (0..3).flat_map(|i| (0..3).map(move |j| matrix[(i, j)] as f32)).collect();
+        let head_bias: Vec<f32> = (0..3).map(|k| (offset[k] / scale[k]) as f32).collect();
+        let device = self.matrix.device();
+        tch::no_grad(|| {
+            self.matrix.copy_(&Tensor::from_slice(&flat).reshape([3, 3]).to_device(device));
+            let _ = self.head.ws.zero_();
+            if let Some(bs) = self.head.bs.as_mut() {
+                bs.copy_(&Tensor::from_slice(&head_bias).to_device(device));
+            }
+        });
+        Ok(())
+    }
+
     /// The learned 3×3 matrix: `C̃` (gyroscope, `ω̂ = (I + C̃) ω̃ + …`) or `Ĉ` (accelerometer).
     pub fn matrix(&self) -> &Tensor {
         &self.matrix

@@ -3,11 +3,13 @@
 //! Gaussian noise and a random constant bias added to the inputs, the best checkpoint (lowest
 //! validation loss) written atomically whenever it improves.
 
-use std::ops::Range;
 use std::path::Path;
 use std::time::Instant;
 
-use driftlab_engine::calib::weights::{save_meta, span_sha256, DataSpan, GyroInput, ModelMeta, FORMAT, VERSION};
+use driftlab_engine::calib::split::{data_span, split, Span};
+use driftlab_engine::calib::static_fit::{self, StaticKind};
+use driftlab_engine::calib::weights::{save_meta, GyroInput, ModelMeta, FORMAT, VERSION};
+use driftlab_engine::calib::NetInit;
 use driftlab_engine::calib::{imu_rows, Architecture, EpochReport, SensorCalibrator, TrainConfig, TrainObserver};
 use driftlab_engine::{Error, Prepared, Result, Sensor, Sequence};
 use rand::{Rng, SeedableRng};
@@ -30,18 +32,6 @@ struct SeqTensors {
     rotations: Tensor,
     /// `[n − 1, 3]` f32: PGT acceleration.
     pgt_acc: Tensor,
-}
-
-/// A stretch of a sequence: samples `range`, intervals `range.start .. range.end − 1`.
-struct Span {
-    seq: usize,
-    range: Range<usize>,
-}
-
-impl Span {
-    fn intervals(&self) -> usize {
-        self.range.len().saturating_sub(1)
-    }
 }
 
 fn rotations_tensor(p: &Prepared) -> Tensor {
@@ -167,40 +157,6 @@ fn validation_loss(sensor: Sensor, config: &TrainConfig, net: &CalibNet, data: &
     (count > 0).then(|| total / count as f64)
 }
 
-/// Splits sequences into training and validation spans: `validation` sequences whole when given,
-/// else the first `train_span_s` of each training sequence to train and the rest to validate.
-fn split(prepared: &[Prepared], n_train: usize, config: &TrainConfig) -> (Vec<Span>, Vec<Span>) {
-    let mut train = Vec::new();
-    let mut val = Vec::new();
-    let explicit = prepared.len() > n_train;
-    for (i, p) in prepared.iter().enumerate() {
-        let n = p.aligned.len();
-        if i >= n_train {
-            val.push(Span { seq: i, range: 0..n });
-        } else if explicit {
-            train.push(Span { seq: i, range: 0..n });
-        } else {
-            let cut = p.aligned.time_s.partition_point(|&t| t < config.train_span_s).clamp(2, n);
-            train.push(Span { seq: i, range: 0..cut });
-            if n - cut > 1 {
-                val.push(Span { seq: i, range: cut - 1..n });
-            }
-        }
-    }
-    (train, val)
-}
-
-fn data_span(seq: &Sequence, p: &Prepared, range: &Range<usize>) -> DataSpan {
-    let a = &p.aligned;
-    DataSpan {
-        sequence: seq.name.clone(),
-        source: seq.source.clone(),
-        samples: [range.start, range.end],
-        time_s: [a.time_s[range.start], a.time_s[range.end - 1]],
-        sha256: span_sha256(&a.time_s, &a.gyro_raw, &a.acc_raw, &a.truth, range.clone()),
-    }
-}
-
 /// Trains the calibrator of `sensor` on `train` (validating on `validation`, or on what follows
 /// the first [`TrainConfig::train_span_s`] of each training sequence when that is empty) and
 /// writes the best checkpoint to `out_dir` (`weights.safetensors`, `model.json`) whenever it
@@ -246,7 +202,7 @@ pub fn train(
     let prepared = sequences.iter().map(|s| Prepared::new(s)).collect::<Result<Vec<_>>>()?;
     let device = Device::cuda_if_available();
     let data = prepared.iter().map(|p| seq_tensors(p, gyro, device)).collect::<Result<Vec<_>>>()?;
-    let (train_spans, val_spans) = split(&prepared, train.len(), config);
+    let (train_spans, val_spans) = split(&prepared, train.len(), config.train_span_s);
 
     let granule = config.granule(sensor);
     let shortest = train_spans.iter().map(Span::intervals).min().unwrap_or(0);
@@ -265,6 +221,14 @@ pub fn train(
     let mut net = CalibNet::new(&vs.root(), architecture);
     let (mean, std) = normalisation(&data, &train_spans);
     net.set_normalisation(&mean, &std);
+    if config.init != NetInit::Identity {
+        let kind = if config.init == NetInit::Bias { StaticKind::Bias } else { StaticKind::Affine };
+        let fit = static_fit::fit(kind, &static_fit::span_data(&prepared, &train_spans, sensor))
+            .map_err(|why| Error::file(out_dir.display(), format!("starting from the {} fit: {why}", kind.key())))?;
+        let (a, b, _) = fit;
+        net.init_from_static(&std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)])), &b.into())
+            .map_err(|why| Error::file(out_dir.display(), why))?;
+    }
     let mut opt = nn::Adam { wd: config.weight_decay, ..Default::default() }.build(&vs, config.learning_rate).map_err(torch_err)?;
 
     let noise = Tensor::from_slice(&[

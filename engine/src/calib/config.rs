@@ -90,6 +90,34 @@ pub struct TrainConfig {
     pub gyro_loss: GyroLoss,
     /// The accelerometer loss.
     pub acc_loss: MeanVarianceLoss,
+    /// Where the network starts: DIG's (and Liu et al.'s) initialisation, or the static fit on
+    /// the same training spans, so that it learns only what the static calibration leaves.
+    #[serde(default)]
+    pub init: NetInit,
+}
+
+/// A network's starting point.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NetInit {
+    /// `C̃ = 0.05·randn` (gyroscope) or `Ĉ = I` (accelerometer), the convolutions libtorch's.
+    #[default]
+    Identity,
+    /// The matrix and the output offset from the constant-bias fit, the head's weights zero.
+    Bias,
+    /// The matrix and the output offset from the affine least-squares fit, the head's weights zero.
+    Affine,
+}
+
+impl NetInit {
+    /// `identity`, `bias` or `affine`.
+    pub fn key(self) -> &'static str {
+        match self {
+            NetInit::Identity => "identity",
+            NetInit::Bias => "bias",
+            NetInit::Affine => "affine",
+        }
+    }
 }
 
 impl Default for TrainConfig {
@@ -111,6 +139,7 @@ impl Default for TrainConfig {
             seed: 0,
             gyro_loss: GyroLoss::default(),
             acc_loss: MeanVarianceLoss::default(),
+            init: NetInit::Identity,
         }
     }
 }

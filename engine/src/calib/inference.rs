@@ -4,10 +4,11 @@
 use std::path::{Path, PathBuf};
 
 use super::network::BLOCK;
+use super::static_fit::{StaticKind, StaticMeta};
 use super::weights::{self, GyroInput, LoadedNet, ModelMeta, META_FILE, WEIGHTS_FILE};
 use crate::dataset::Vec3;
 use crate::error::{Error, Result};
-use crate::provenance::Network;
+use crate::provenance::{DataSpan, Network};
 use crate::signals::{Prepared, Sensor};
 
 /// File name of a TorchScript calibrator inside a sensor folder.
@@ -28,6 +29,10 @@ pub enum Engine {
 enum Model {
     /// driftlab's network, run in pure Rust.
     Native(Box<LoadedNet>),
+    /// A static calibration, `x̂ = A x̃ + b` (METHOD.md §5.1).
+    Static(Box<StaticMeta>),
+    /// Networks of several training seeds: the mean of their outputs.
+    Ensemble(Vec<SensorCalibrator>),
     /// driftlab's network (its folder) or a TorchScript module (its file), run by libtorch in
     /// the helper process.
     #[cfg_attr(target_arch = "wasm32", allow(dead_code, reason = "the browser has no helper process"))]
@@ -41,8 +46,49 @@ pub struct SensorCalibrator {
     source: PathBuf,
     model: Model,
     weights_sha256: String,
-    /// The bytes of `model.json` and `weights.safetensors` it was read from (driftlab's own).
-    files: Option<Box<(Vec<u8>, Vec<u8>)>>,
+    /// The files it was read from, by name (`model.json`, `weights.safetensors`): what
+    /// [`SensorCalibrator::save`] writes back. Empty for TorchScript and ensembles.
+    files: Vec<(&'static str, Vec<u8>)>,
+}
+
+/// Prefix of the member folders of an ensemble (`seed0/`, `seed1/`, …) inside a sensor folder.
+pub const SEED_PREFIX: &str = "seed";
+
+/// What kind of calibrator, as reports name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CalibratorKind {
+    /// driftlab's network (DIG or Liu et al.).
+    Net,
+    /// A constant bias.
+    Bias,
+    /// `A x̃ + b`.
+    Affine,
+    /// A TorchScript module.
+    Torchscript,
+}
+
+impl CalibratorKind {
+    /// `net`, `bias`, `affine` or `torchscript`.
+    pub fn key(self) -> &'static str {
+        match self {
+            CalibratorKind::Net => "net",
+            CalibratorKind::Bias => "bias",
+            CalibratorKind::Affine => "affine",
+            CalibratorKind::Torchscript => "torchscript",
+        }
+    }
+}
+
+/// The `kind` a `model.json` declares: `None` for driftlab's networks, which carry none.
+fn declared_kind(path: &str, bytes: &[u8]) -> Result<Option<StaticKind>> {
+    let value: serde_json::Value = serde_json::from_slice(bytes).map_err(|e| Error::file(path, format!("not valid JSON: {e}")))?;
+    match value.get("kind").and_then(|k| k.as_str()) {
+        None | Some("net") => Ok(None),
+        Some("bias") => Ok(Some(StaticKind::Bias)),
+        Some("affine") => Ok(Some(StaticKind::Affine)),
+        Some(other) => Err(Error::file(path, format!("kind {other:?}: this build knows net, bias and affine"))),
+    }
 }
 
 impl SensorCalibrator {
@@ -54,6 +100,14 @@ impl SensorCalibrator {
 
     /// As [`SensorCalibrator::load`], driftlab's own networks run by `engine`.
     pub fn load_with(dir: &Path, sensor: Sensor, engine: Engine) -> Result<SensorCalibrator> {
+        let meta_path = dir.join(META_FILE);
+        if meta_path.exists() {
+            let bytes = std::fs::read(&meta_path).map_err(|e| Error::io(meta_path.display(), e))?;
+            if declared_kind(&meta_path.display().to_string(), &bytes)?.is_some() {
+                let calibrator = SensorCalibrator::from_static_bytes(&dir.display().to_string(), &bytes)?;
+                return calibrator.expect_sensor(sensor);
+            }
+        }
         if dir.join(META_FILE).exists() || dir.join(WEIGHTS_FILE).exists() {
             let (meta_bytes, weights) = weights::read_dir(dir)?;
             let calibrator = SensorCalibrator::from_bytes(&dir.display().to_string(), &meta_bytes, &weights)?;
@@ -75,7 +129,136 @@ impl SensorCalibrator {
         if pt.exists() {
             return SensorCalibrator::torchscript(&pt, sensor);
         }
-        Err(Error::file(dir.display(), format!("no {META_FILE} + {WEIGHTS_FILE} and no {TORCHSCRIPT_FILE}: not a calibrator folder")))
+        let members = seed_folders(dir)?;
+        if !members.is_empty() {
+            let members = members.iter().map(|d| SensorCalibrator::load_with(d, sensor, engine)).collect::<Result<Vec<_>>>()?;
+            return SensorCalibrator::ensemble(dir.to_path_buf(), members);
+        }
+        Err(Error::file(
+            dir.display(),
+            format!("no {META_FILE} + {WEIGHTS_FILE}, no {TORCHSCRIPT_FILE} and no {SEED_PREFIX}N/ folders: not a calibrator folder"),
+        ))
+    }
+
+    fn expect_sensor(self, sensor: Sensor) -> Result<SensorCalibrator> {
+        if self.sensor != sensor {
+            return Err(Error::file(
+                self.source.join(META_FILE).display(),
+                format!("a {} calibrator where a {} one belongs", self.sensor.key(), sensor.key()),
+            ));
+        }
+        Ok(self)
+    }
+
+    /// A static calibrator from the bytes of its `model.json` (`name` stands for the folder).
+    pub fn from_static_bytes(name: &str, meta_json: &[u8]) -> Result<SensorCalibrator> {
+        let meta = StaticMeta::parse(&format!("{name}/{META_FILE}"), meta_json)?;
+        Ok(SensorCalibrator::from_static(PathBuf::from(name), meta, meta_json.to_vec()))
+    }
+
+    /// A static calibrator, with the bytes of the `model.json` it is written as.
+    fn from_static(source: PathBuf, meta: StaticMeta, meta_json: Vec<u8>) -> SensorCalibrator {
+        SensorCalibrator {
+            sensor: meta.sensor,
+            source,
+            weights_sha256: weights::sha256_hex(&meta_json),
+            model: Model::Static(Box::new(meta)),
+            files: vec![(META_FILE, meta_json)],
+        }
+    }
+
+    /// A freshly fitted static calibrator (see [`super::static_fit::train`]).
+    pub fn fitted(source: PathBuf, meta: StaticMeta) -> Result<SensorCalibrator> {
+        let json = serde_json::to_vec_pretty(&meta).map_err(|e| Error::file(source.display(), e.to_string()))?;
+        Ok(SensorCalibrator::from_static(source, meta, json))
+    }
+
+    /// Networks of several seeds as one calibrator: the mean of their outputs. Its checksum is
+    /// that of its members' checksums, in order.
+    pub fn ensemble(source: PathBuf, members: Vec<SensorCalibrator>) -> Result<SensorCalibrator> {
+        let Some(first) = members.first() else { return Err(Error::file(source.display(), "an ensemble of no calibrator")) };
+        let sensor = first.sensor;
+        if let Some(other) = members.iter().find(|m| m.sensor != sensor || matches!(m.model, Model::Ensemble(_))) {
+            return Err(Error::file(
+                other.source.display(),
+                format!("not a {} calibrator of one seed, as the ensemble's others", sensor.key()),
+            ));
+        }
+        let shas: Vec<&str> = members.iter().map(|m| m.weights_sha256.as_str()).collect();
+        Ok(SensorCalibrator {
+            sensor,
+            source,
+            weights_sha256: weights::sha256_hex(shas.join("\n").as_bytes()),
+            model: Model::Ensemble(members),
+            files: Vec::new(),
+        })
+    }
+
+    /// Its members: the seeds of an ensemble, else itself alone.
+    pub fn members(&self) -> &[SensorCalibrator] {
+        match &self.model {
+            Model::Ensemble(m) => m,
+            _ => std::slice::from_ref(self),
+        }
+    }
+
+    /// What kind of calibrator it is (an ensemble's members are all of one kind).
+    pub fn kind(&self) -> CalibratorKind {
+        match &self.model {
+            Model::Native(_) => CalibratorKind::Net,
+            Model::Static(m) => match m.kind {
+                StaticKind::Bias => CalibratorKind::Bias,
+                StaticKind::Affine => CalibratorKind::Affine,
+            },
+            Model::Helper { meta: Some(_), .. } => CalibratorKind::Net,
+            Model::Helper { meta: None, .. } => CalibratorKind::Torchscript,
+            Model::Ensemble(m) => m[0].kind(),
+        }
+    }
+
+    /// The training seeds of a network, or of each member of an ensemble (none for static fits).
+    pub fn seeds(&self) -> Vec<u64> {
+        match &self.model {
+            Model::Ensemble(m) => m.iter().flat_map(SensorCalibrator::seeds).collect(),
+            _ => self.meta().map(|m| vec![m.training.seed]).unwrap_or_default(),
+        }
+    }
+
+    /// The fitted calibration, for static calibrators.
+    pub fn static_meta(&self) -> Option<&StaticMeta> {
+        match &self.model {
+            Model::Static(m) => Some(m),
+            _ => None,
+        }
+    }
+
+    /// Training and validation spans: a network's or a fit's, an ensemble's members' together.
+    fn spans(&self) -> (Vec<DataSpan>, Vec<DataSpan>) {
+        match &self.model {
+            Model::Static(m) => (m.train.clone(), m.validation.clone()),
+            Model::Ensemble(members) => {
+                let (mut train, mut validation) = (Vec::new(), Vec::new());
+                for (t, v) in members.iter().map(SensorCalibrator::spans) {
+                    train.extend(t.into_iter().filter(|s| !train.contains(s)).collect::<Vec<_>>());
+                    validation.extend(v.into_iter().filter(|s| !validation.contains(s)).collect::<Vec<_>>());
+                }
+                (train, validation)
+            }
+            _ => self.meta().map(|m| (m.train.clone(), m.validation.clone())).unwrap_or_default(),
+        }
+    }
+
+    /// The angular rate an accelerometer calibrator reads: `None` where it reads none (a static
+    /// fit, a gyroscope calibrator), raw, or a gyroscope calibrator's (TorchScript: by contract).
+    fn gyro_input(&self) -> Option<GyroInput> {
+        match &self.model {
+            Model::Static(_) => None,
+            _ if self.sensor == Sensor::Gyro => None,
+            Model::Ensemble(m) => m[0].gyro_input(),
+            Model::Native(_) | Model::Helper { .. } => {
+                Some(self.meta().map_or(GyroInput::Calibrated { weights_sha256: String::new() }, |m| m.gyro_input.clone()))
+            }
+        }
     }
 
     /// A calibrator from the bytes of `model.json` and `weights.safetensors` (`name` stands for
@@ -93,7 +276,7 @@ impl SensorCalibrator {
             source,
             weights_sha256: loaded.meta.weights_sha256.clone(),
             model: Model::Native(Box::new(loaded)),
-            files: Some(Box::new((meta_json.to_vec(), weights.to_vec()))),
+            files: vec![(META_FILE, meta_json.to_vec()), (WEIGHTS_FILE, weights.to_vec())],
         }
     }
 
@@ -106,7 +289,7 @@ impl SensorCalibrator {
             source: path.to_path_buf(),
             model: Model::Helper { path: path.to_path_buf(), meta: None },
             weights_sha256: weights::sha256_hex(&bytes),
-            files: None,
+            files: Vec::new(),
         };
         calibrator.run(&[[0.0; 6]; 8])?;
         Ok(calibrator)
@@ -127,14 +310,16 @@ impl SensorCalibrator {
         match &self.model {
             Model::Native(n) => Some(&n.meta),
             Model::Helper { meta, .. } => meta.as_deref(),
+            Model::Static(_) | Model::Ensemble(_) => None,
         }
     }
 
     /// What runs it: pure Rust, or libtorch in the helper.
     pub fn engine(&self) -> Engine {
-        match self.model {
-            Model::Native(_) => Engine::Rust,
+        match &self.model {
+            Model::Native(_) | Model::Static(_) => Engine::Rust,
             Model::Helper { .. } => Engine::Torch,
+            Model::Ensemble(m) => m[0].engine(),
         }
     }
 
@@ -145,35 +330,44 @@ impl SensorCalibrator {
 
     /// This network as reports name it, with the data it saw.
     pub fn network(&self) -> Network {
-        Network {
-            source: self.source.display().to_string(),
-            weights_sha256: self.weights_sha256.clone(),
-            train: self.meta().map(|m| m.train.clone()).unwrap_or_default(),
-            validation: self.meta().map(|m| m.validation.clone()).unwrap_or_default(),
-        }
+        let (train, validation) = self.spans();
+        Network { source: self.source.display().to_string(), weights_sha256: self.weights_sha256.clone(), train, validation }
     }
 
     /// Writes driftlab's own network to the sensor folder `dir` as it was read (`model.json`,
     /// `weights.safetensors`, each atomically), so that a network trained on its output can sit
     /// beside it. A TorchScript module cannot be written this way.
     pub fn save(&self, dir: &Path) -> Result<()> {
-        let Some(files) = &self.files else {
+        if let Model::Ensemble(members) = &self.model {
+            for (k, m) in members.iter().enumerate() {
+                let name = m.seeds().first().map_or(format!("{SEED_PREFIX}{k}"), |s| format!("{SEED_PREFIX}{s}"));
+                m.save(&dir.join(name))?;
+            }
+            return Ok(());
+        }
+        if self.files.is_empty() {
             return Err(Error::file(
                 self.source.display(),
                 "a TorchScript module: only driftlab's own networks are saved as a model folder",
             ));
-        };
+        }
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
-        crate::report::write_atomic(&dir.join(META_FILE), &files.0)?;
-        crate::report::write_atomic(&dir.join(WEIGHTS_FILE), &files.1)?;
-        weights::readable(&dir.join(META_FILE))?;
-        weights::readable(&dir.join(WEIGHTS_FILE))
+        for (name, bytes) in &self.files {
+            crate::report::write_atomic(&dir.join(name), bytes)?;
+            weights::readable(&dir.join(name))?;
+        }
+        Ok(())
     }
 
     /// The calibrated signal of every row of `inputs` (`ã` then `ω`, f32, a whole recording).
     pub fn run(&self, inputs: &[[f32; 6]]) -> Result<Vec<[f32; 3]>> {
         let out = match &self.model {
             Model::Native(n) => n.net.forward(inputs),
+            Model::Static(m) => apply_static(m, inputs, 0..inputs.len()),
+            Model::Ensemble(members) => {
+                let outs = members.iter().map(|m| m.run(inputs)).collect::<Result<Vec<_>>>()?;
+                mean_rows(&outs)
+            }
             #[cfg(not(target_arch = "wasm32"))]
             Model::Helper { path, .. } => super::helper::infer(path, self.sensor, inputs)?,
             #[cfg(target_arch = "wasm32")]
@@ -186,7 +380,8 @@ impl SensorCalibrator {
     fn run_range(&self, inputs: &[[f32; 6]], range: std::ops::Range<usize>) -> Option<Vec<[f32; 3]>> {
         match &self.model {
             Model::Native(n) => Some(n.net.forward_range(inputs, range)),
-            Model::Helper { .. } => None,
+            Model::Static(m) => Some(apply_static(m, inputs, range)),
+            Model::Helper { .. } | Model::Ensemble(_) => None,
         }
     }
 
@@ -199,6 +394,47 @@ impl SensorCalibrator {
         }
         Ok(out)
     }
+}
+
+/// A static calibration of the rows `range`: its sensor's channels, `A x̃ + b`.
+fn apply_static(meta: &StaticMeta, inputs: &[[f32; 6]], range: std::ops::Range<usize>) -> Vec<[f32; 3]> {
+    let first = match meta.sensor {
+        Sensor::Acc => 0,
+        Sensor::Gyro => 3,
+    };
+    inputs[range]
+        .iter()
+        .map(|row| {
+            let x = Vec3::new(f64::from(row[first]), f64::from(row[first + 1]), f64::from(row[first + 2]));
+            let y = meta.apply(&x);
+            [y.x as f32, y.y as f32, y.z as f32]
+        })
+        .collect()
+}
+
+/// The mean of several calibrators' outputs, row by row (computed in f64).
+fn mean_rows(outputs: &[Vec<[f32; 3]>]) -> Vec<[f32; 3]> {
+    let k = outputs.len().max(1) as f64;
+    (0..outputs.first().map_or(0, Vec::len))
+        .map(|i| std::array::from_fn(|c| (outputs.iter().map(|o| f64::from(o[i][c])).sum::<f64>() / k) as f32))
+        .collect()
+}
+
+/// The `seedN/` folders of an ensemble inside `dir`, in seed order.
+fn seed_folders(dir: &Path) -> Result<Vec<PathBuf>> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(Vec::new()) };
+    let mut found: Vec<(u64, PathBuf)> = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|e| Error::io(dir.display(), e))?;
+        let name = entry.file_name().to_string_lossy().to_string();
+        if let Some(seed) = name.strip_prefix(SEED_PREFIX).and_then(|n| n.parse::<u64>().ok()) {
+            if entry.path().is_dir() {
+                found.push((seed, entry.path()));
+            }
+        }
+    }
+    found.sort();
+    Ok(found.into_iter().map(|(_, p)| p).collect())
 }
 
 /// The rows both networks read, f32 as they were trained: specific force `ã`, then angular rate `ω`.
@@ -282,20 +518,13 @@ impl Calibrators {
         }
         let mut calibrators = Calibrators::default();
         for (meta_path, meta_bytes) in metas {
-            let meta = weights::parse_meta(&format!("{name}/{meta_path}"), meta_bytes)?;
             let folder = meta_path.strip_suffix(META_FILE).unwrap_or("");
-            // The weights beside it, else any whose checksum the metadata names.
-            let beside = weights.iter().find(|(p, _)| p.strip_suffix(WEIGHTS_FILE) == Some(folder) && !folder.is_empty());
-            let found = beside.or_else(|| weights.iter().find(|(_, b)| weights::sha256_hex(b) == meta.weights_sha256));
-            let Some((weights_path, weights_bytes)) = found else {
-                return Err(Error::file(
-                    format!("{name}/{meta_path}"),
-                    format!("no {WEIGHTS_FILE} beside it or with the checksum it names"),
-                ));
-            };
             let source = format!("{name}/{}", folder.trim_end_matches('/'));
-            let loaded = weights::load_net(meta, &format!("{name}/{weights_path}"), weights_bytes)?;
-            let calibrator = SensorCalibrator::native(PathBuf::from(source.trim_end_matches('/')), loaded, meta_bytes, weights_bytes);
+            let calibrator = if declared_kind(&format!("{name}/{meta_path}"), meta_bytes)?.is_some() {
+                SensorCalibrator::from_static_bytes(source.trim_end_matches('/'), meta_bytes)?
+            } else {
+                SensorCalibrator::native_from_files(name, meta_path, meta_bytes, folder, &weights)?
+            };
             let slot = match calibrator.sensor {
                 Sensor::Gyro => &mut calibrators.gyro,
                 Sensor::Acc => &mut calibrators.acc,
@@ -308,7 +537,37 @@ impl Calibrators {
         calibrators.check()?;
         Ok(calibrators)
     }
+}
 
+impl SensorCalibrator {
+    /// driftlab's network from a folder given as files: its `model.json` at `meta_path`, and the
+    /// weights beside it, else any whose checksum the metadata names.
+    fn native_from_files(
+        name: &str,
+        meta_path: &str,
+        meta_bytes: &[u8],
+        folder: &str,
+        weights: &[&(String, Vec<u8>)],
+    ) -> Result<SensorCalibrator> {
+        {
+            let meta = weights::parse_meta(&format!("{name}/{meta_path}"), meta_bytes)?;
+            // The weights beside it, else any whose checksum the metadata names.
+            let beside = weights.iter().find(|(p, _)| p.strip_suffix(WEIGHTS_FILE) == Some(folder) && !folder.is_empty());
+            let found = beside.or_else(|| weights.iter().find(|(_, b)| weights::sha256_hex(b) == meta.weights_sha256));
+            let Some((weights_path, weights_bytes)) = found else {
+                return Err(Error::file(
+                    format!("{name}/{meta_path}"),
+                    format!("no {WEIGHTS_FILE} beside it or with the checksum it names"),
+                ));
+            };
+            let source = format!("{name}/{}", folder.trim_end_matches('/'));
+            let loaded = weights::load_net(meta, &format!("{name}/{weights_path}"), weights_bytes)?;
+            Ok(SensorCalibrator::native(PathBuf::from(source.trim_end_matches('/')), loaded, meta_bytes, weights_bytes))
+        }
+    }
+}
+
+impl Calibrators {
     /// The pretrained calibrators of the project's `assets/calib/`, built into the binary: for
     /// EuRoC's ADIS16448 (see the README for what they were trained on and what that means for
     /// other data).
@@ -333,44 +592,58 @@ impl Calibrators {
         Err(Error::file("assets/calib/synthetic", "this build holds no pretrained calibrators for the synthetic flights"))
     }
 
-    /// Whether the accelerometer network gets the angular rate it was trained on.
+    /// Whether each accelerometer calibrator gets the angular rate it was trained on: the
+    /// gyroscope member of the same seed where both are ensembles of as many seeds, else the
+    /// gyroscope calibrator as a whole.
     fn check(&self) -> Result<()> {
         let Some(acc) = &self.acc else { return Ok(()) };
-        if let Some(GyroInput::Calibrated { weights_sha256 }) = acc.meta().map(|m| &m.gyro_input) {
-            match &self.gyro {
-                None => {
-                    return Err(Error::file(
-                        acc.source().display(),
+        let paired = self.paired();
+        for (k, member) in acc.members().iter().enumerate() {
+            let Some(GyroInput::Calibrated { weights_sha256 }) = member.gyro_input() else { continue };
+            let gyro =
+                match &self.gyro {
+                    None if weights_sha256.is_empty() => continue,
+                    None => return Err(Error::file(
+                        member.source().display(),
                         "the accelerometer network was trained on calibrated angular rate but there is no gyroscope calibrator beside it",
-                    ))
-                }
-                Some(g) if g.weights_sha256() != weights_sha256 => {
-                    return Err(Error::file(
-                        acc.source().display(),
-                        format!(
-                            "trained with the gyroscope weights {weights_sha256}, but {} holds {}",
-                            g.source().display(),
-                            g.weights_sha256()
-                        ),
-                    ))
-                }
-                Some(_) => {}
+                    )),
+                    Some(g) if paired => &g.members()[k],
+                    Some(g) => g,
+                };
+            // A TorchScript module records no checksum: it reads whatever gyroscope is beside it.
+            if !weights_sha256.is_empty() && gyro.weights_sha256() != weights_sha256 {
+                return Err(Error::file(
+                    member.source().display(),
+                    format!(
+                        "trained with the gyroscope weights {weights_sha256}, but {} holds {}",
+                        gyro.source().display(),
+                        gyro.weights_sha256()
+                    ),
+                ));
             }
         }
         Ok(())
     }
 
-    /// Whether the accelerometer network reads the gyroscope network's output.
-    fn acc_reads_calibrated_gyro(&self) -> bool {
-        self.gyro.is_some() && !matches!(self.acc.as_ref().and_then(|a| a.meta()).map(|m| &m.gyro_input), Some(GyroInput::Raw))
+    /// Whether gyroscope and accelerometer are ensembles of as many seeds, member k reading member k.
+    fn paired(&self) -> bool {
+        match (&self.gyro, &self.acc) {
+            (Some(g), Some(a)) => g.members().len() > 1 && g.members().len() == a.members().len(),
+            _ => false,
+        }
     }
 
     /// Calibrated angular rate and specific force of whole recordings (`n` samples each; the
     /// networks are causal, so sample k depends on samples ≤ k only).
     pub fn calibrate(&self, gyro_raw: &[Vec3], acc_raw: &[Vec3]) -> Result<Calibrated> {
+        Ok(self.calibrate_seeds(gyro_raw, acc_raw)?.mean)
+    }
+
+    /// As [`Calibrators::calibrate`], with each seed's output beside the ensemble's mean.
+    pub fn calibrate_seeds(&self, gyro_raw: &[Vec3], acc_raw: &[Vec3]) -> Result<Seeded> {
         let mut calibration = Calibration::new(self, gyro_raw, acc_raw)?;
         while !calibration.step(self, usize::MAX)? {}
-        Ok(calibration.finish())
+        Ok(calibration.finish_seeds())
     }
 
     /// Fills the NN variants of `prepared` (one value per interval, as RAW) with the
@@ -393,19 +666,66 @@ impl Calibrators {
         }
         Ok(())
     }
+
+    /// Runs these calibrators on `prepared` and keeps what they make under `name`, with each
+    /// seed's output for an ensemble, for the side-by-side comparison
+    /// ([`Prepared::calibrated`]); with `nn`, they also fill NN.
+    pub fn apply_named(&self, name: &str, prepared: &mut Prepared, nn: bool) -> Result<()> {
+        let seeded = self.calibrate_seeds(&prepared.aligned.gyro_raw, &prepared.aligned.acc_raw)?;
+        let m = prepared.aligned.len() - 1;
+        let cut = |(g, a): &Calibrated| -> Calibrated {
+            let cut = |v: &Option<Vec<Vec3>>| v.as_ref().map(|v| v[..m.min(v.len())].to_vec());
+            (cut(g), cut(a))
+        };
+        let present: Vec<&SensorCalibrator> = [&self.gyro, &self.acc].into_iter().flatten().collect();
+        prepared.calibrated.push(crate::signals::CalibratedSignals {
+            name: name.to_string(),
+            kinds: present.iter().map(|c| (c.sensor(), c.kind().key().to_string())).collect(),
+            seeds: self.seeds(),
+            networks: present.iter().map(|c| (c.sensor(), c.network())).collect(),
+            signals: cut(&seeded.mean),
+            per_seed: seeded.per_seed.iter().map(cut).collect(),
+        });
+        if nn {
+            self.fill(prepared, seeded.mean)?;
+        }
+        Ok(())
+    }
+
+    /// The seeds of the ensemble (of the gyroscope's where both are), empty for one calibrator.
+    pub fn seeds(&self) -> Vec<u64> {
+        let of = |c: &Option<SensorCalibrator>| c.as_ref().filter(|c| c.members().len() > 1).map(SensorCalibrator::seeds);
+        of(&self.gyro).or_else(|| of(&self.acc)).unwrap_or_default()
+    }
+}
+
+/// The calibrated signals of an ensemble's mean and of each of its seeds (`per_seed` is empty
+/// for a single calibrator). Seed k pairs the gyroscope and accelerometer members k where both
+/// are ensembles, else the one calibrator of the other sensor.
+#[derive(Debug, Clone, Default)]
+pub struct Seeded {
+    /// The mean of the members' outputs: what fills NN.
+    pub mean: Calibrated,
+    /// Each seed's own output.
+    pub per_seed: Vec<Calibrated>,
 }
 
 /// A calibration under way, a block of samples per step, so that a browser's single thread
-/// keeps drawing and can cancel between steps. The gyroscope network runs first, as the
-/// accelerometer network may read its output.
+/// keeps drawing and can cancel between steps. The gyroscope calibrators (every seed) run
+/// first, as the accelerometer calibrators may read their output.
 #[derive(Debug)]
 pub struct Calibration {
-    inputs: Vec<[f32; 6]>,
-    gyro: Option<Vec<[f32; 3]>>,
-    acc: Option<Vec<[f32; 3]>>,
-    /// Samples done of the network running now; the gyroscope's until its output is complete.
+    raw: Vec<[f32; 6]>,
+    /// The rows the accelerometer member due reads: the raw ones with its angular rate.
+    acc_inputs: Option<Vec<[f32; 6]>>,
+    /// Outputs of each gyroscope member, then of each accelerometer member.
+    gyro: Vec<Vec<[f32; 3]>>,
+    acc: Vec<Vec<[f32; 3]>>,
+    /// `(sensor, member)` in the order they run; `task` is the one due.
+    tasks: Vec<(Sensor, usize)>,
+    task: usize,
+    /// Samples done of the task due.
     done: usize,
-    gyro_finished: bool,
 }
 
 impl Calibration {
@@ -417,70 +737,134 @@ impl Calibration {
         if gyro_raw.is_empty() {
             return Err(Error::Torch("no samples to calibrate".into()));
         }
+        let count = |c: &Option<SensorCalibrator>| c.as_ref().map_or(0, |c| c.members().len());
+        let (kg, ka) = (count(&calibrators.gyro), count(&calibrators.acc));
+        let tasks = (0..kg).map(|k| (Sensor::Gyro, k)).chain((0..ka).map(|k| (Sensor::Acc, k))).collect();
         Ok(Calibration {
-            inputs: imu_rows(acc_raw, gyro_raw),
-            gyro: calibrators.gyro.as_ref().map(|_| Vec::new()),
-            acc: calibrators.acc.as_ref().map(|_| Vec::new()),
+            raw: imu_rows(acc_raw, gyro_raw),
+            acc_inputs: None,
+            gyro: vec![Vec::new(); kg],
+            acc: vec![Vec::new(); ka],
+            tasks,
+            task: 0,
             done: 0,
-            gyro_finished: calibrators.gyro.is_none(),
         })
     }
 
     /// Share of the work done, 0 to 1.
     pub fn fraction(&self) -> f64 {
-        let n = self.inputs.len() as f64;
-        let networks = usize::from(self.gyro.is_some()) + usize::from(self.acc.is_some());
-        let done = if self.gyro_finished { self.gyro.as_ref().map_or(0.0, |_| n) + self.done as f64 } else { self.done as f64 };
-        done / (networks.max(1) as f64 * n)
+        let n = self.raw.len() as f64;
+        (self.task as f64 * n + self.done as f64) / (self.tasks.len().max(1) as f64 * n)
     }
 
-    /// Runs about `samples` samples (at least one block) of the network due; `true` when all
-    /// is done. A network that runs in the helper runs whole in one step.
+    /// Runs about `samples` samples (at least one block) of the calibrator due; `true` when all
+    /// is done. A calibrator that runs in the helper runs whole in one step.
     pub fn step(&mut self, calibrators: &Calibrators, samples: usize) -> Result<bool> {
-        let n = self.inputs.len();
-        let (calibrator, out) = if !self.gyro_finished {
-            (calibrators.gyro.as_ref(), self.gyro.as_mut())
-        } else {
-            (calibrators.acc.as_ref(), self.acc.as_mut())
+        let Some(&(sensor, k)) = self.tasks.get(self.task) else { return Ok(true) };
+        let parent = match sensor {
+            Sensor::Gyro => calibrators.gyro.as_ref(),
+            Sensor::Acc => calibrators.acc.as_ref(),
         };
-        let (Some(calibrator), Some(out)) = (calibrator, out) else { return Ok(true) };
-        let end = n.min(self.done.saturating_add(samples.max(BLOCK)));
-        if calibrator.engine() == Engine::Torch {
-            *out = calibrator.run(&self.inputs)?;
-            self.done = n;
+        let Some(calibrator) = parent.and_then(|p| p.members().get(k)) else {
+            return Err(Error::Torch("the calibrators changed during a calibration".into()));
+        };
+        if sensor == Sensor::Acc && self.acc_inputs.is_none() {
+            self.acc_inputs = Some(self.acc_rows(calibrators, calibrator, k));
         }
-        // Blocks are independent (each reads its own history): on all cores where there are several.
-        let blocks: Vec<std::ops::Range<usize>> = (self.done..end).step_by(BLOCK).map(|s| s..(s + BLOCK).min(end)).collect();
-        #[cfg(feature = "parallel")]
-        let outputs: Vec<Vec<[f32; 3]>> = {
-            use rayon::prelude::*;
-            blocks.into_par_iter().map(|b| calibrator.run_range(&self.inputs, b).unwrap_or_default()).collect()
+        let inputs = match sensor {
+            Sensor::Gyro => &self.raw,
+            Sensor::Acc => self.acc_inputs.as_ref().unwrap_or(&self.raw),
         };
-        #[cfg(not(feature = "parallel"))]
-        let outputs: Vec<Vec<[f32; 3]>> = blocks.into_iter().map(|b| calibrator.run_range(&self.inputs, b).unwrap_or_default()).collect();
-        out.extend(outputs.into_iter().flatten());
-        self.done = self.done.max(end);
+        let n = inputs.len();
+        let end = n.min(self.done.saturating_add(samples.max(BLOCK)));
+        let mut produced = Vec::new();
+        if calibrator.engine() == Engine::Torch {
+            produced = calibrator.run(inputs)?;
+            self.done = n;
+        } else {
+            // Blocks are independent (each reads its own history): on all cores where there are several.
+            let blocks: Vec<std::ops::Range<usize>> = (self.done..end).step_by(BLOCK).map(|s| s..(s + BLOCK).min(end)).collect();
+            #[cfg(feature = "parallel")]
+            let outputs: Vec<Vec<[f32; 3]>> = {
+                use rayon::prelude::*;
+                blocks.into_par_iter().map(|b| calibrator.run_range(inputs, b).unwrap_or_default()).collect()
+            };
+            #[cfg(not(feature = "parallel"))]
+            let outputs: Vec<Vec<[f32; 3]>> = blocks.into_iter().map(|b| calibrator.run_range(inputs, b).unwrap_or_default()).collect();
+            produced.extend(outputs.into_iter().flatten());
+            self.done = end;
+        }
+        let out = match sensor {
+            Sensor::Gyro => &mut self.gyro[k],
+            Sensor::Acc => &mut self.acc[k],
+        };
+        out.extend(produced);
         if self.done < n {
             return Ok(false);
         }
         *out = calibrator.checked(std::mem::take(out), n)?;
-        if self.gyro_finished {
-            return Ok(true);
-        }
-        self.gyro_finished = true;
+        self.task += 1;
         self.done = 0;
-        // The accelerometer network reads the calibrated angular rate in place of the raw one.
-        if let (Some(w), true) = (&self.gyro, calibrators.acc_reads_calibrated_gyro()) {
-            for (x, w) in self.inputs.iter_mut().zip(w) {
-                x[3..].copy_from_slice(w);
-            }
-        }
-        Ok(self.acc.is_none())
+        self.acc_inputs = None;
+        Ok(self.task == self.tasks.len())
     }
 
-    /// The calibrated signals, once [`Calibration::step`] said it is done.
+    /// The rows accelerometer member `k` reads: the raw specific force with the angular rate it
+    /// was trained on (the gyroscope member of its seed, the gyroscope ensemble's mean, or raw).
+    fn acc_rows(&self, calibrators: &Calibrators, member: &SensorCalibrator, k: usize) -> Vec<[f32; 6]> {
+        let reads_calibrated = matches!(member.gyro_input(), Some(GyroInput::Calibrated { .. }));
+        let mut rows = self.raw.clone();
+        if !reads_calibrated || self.gyro.is_empty() {
+            return rows;
+        }
+        let mean;
+        let rate: &[[f32; 3]] = if calibrators.paired() {
+            &self.gyro[k]
+        } else if self.gyro.len() == 1 {
+            &self.gyro[0]
+        } else {
+            mean = mean_rows(&self.gyro);
+            &mean
+        };
+        for (x, w) in rows.iter_mut().zip(rate) {
+            x[3..].copy_from_slice(w);
+        }
+        rows
+    }
+
+    /// The calibrated signals (the mean of an ensemble's seeds), once [`Calibration::step`] said
+    /// it is done.
     pub fn finish(self) -> Calibrated {
-        let vec3 = |v: Vec<[f32; 3]>| v.into_iter().map(|c| Vec3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]))).collect();
-        (self.gyro.map(vec3), self.acc.map(vec3))
+        self.finish_seeds().mean
+    }
+
+    /// The ensemble's mean and each seed's calibrated signals, once done.
+    pub fn finish_seeds(self) -> Seeded {
+        let vec3 =
+            |v: &[[f32; 3]]| -> Vec<Vec3> { v.iter().map(|c| Vec3::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]))).collect() };
+        let mean = |members: &[Vec<[f32; 3]>]| -> Option<Vec<Vec3>> {
+            match members {
+                [] => None,
+                [one] => Some(vec3(one)),
+                many => {
+                    let k = many.len() as f64;
+                    Some(
+                        (0..many[0].len())
+                            .map(|i| Vec3::from_fn(|c, _| many.iter().map(|m| f64::from(m[i][c])).sum::<f64>() / k))
+                            .collect(),
+                    )
+                }
+            }
+        };
+        let seeds = self.gyro.len().max(self.acc.len());
+        let pick = |members: &[Vec<[f32; 3]>], k: usize| -> Option<Vec<Vec3>> {
+            match members.len() {
+                0 => None,
+                1 => Some(vec3(&members[0])),
+                _ => members.get(k).map(|m| vec3(m)),
+            }
+        };
+        let per_seed = if seeds > 1 { (0..seeds).map(|k| (pick(&self.gyro, k), pick(&self.acc, k))).collect() } else { Vec::new() };
+        Seeded { mean: (mean(&self.gyro), mean(&self.acc)), per_seed }
     }
 }

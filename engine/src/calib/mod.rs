@@ -7,6 +7,8 @@
 //! - [`inference`]: [`Calibrators::apply`] fills [`Prepared`](crate::Prepared)'s NN variants, at
 //!   once or a block per step ([`Calibration`]);
 //! - [`config`]: training's hyperparameters and epoch reports;
+//! - [`split`]: which samples train and which validate, for networks and static fits alike;
+//! - [`static_fit`]: the baselines, a constant bias and an affine calibration, fitted in pure Rust;
 //! - `helper` (not in the browser): the `driftlab-torch` process, where libtorch trains, runs
 //!   TorchScript modules and, on request (`--engine torch`), runs driftlab's networks.
 //!
@@ -17,7 +19,10 @@
 //! DIR/acc/model.json, DIR/acc/weights.safetensors
 //! ```
 //! Either sensor may be absent. Instead of `model.json` + `weights.safetensors`, a sensor folder
-//! may hold a TorchScript module `model.pt`.
+//! may hold a TorchScript module `model.pt`, a static calibrator's `model.json` alone (`"kind":
+//! "bias"` or `"affine"`), or an ensemble: `seed0/`, `seed1/`, … each a sensor folder, whose
+//! output is the mean of theirs (accelerometer member k reads gyroscope member k where both
+//! sensors are ensembles of as many seeds).
 //!
 //! # TorchScript contract
 //! `forward(x)` with `x` a float32 tensor `[1, n, 6]`: one row per IMU sample of a whole
@@ -35,9 +40,14 @@ pub mod config;
 pub mod helper;
 pub mod inference;
 pub mod network;
+pub mod split;
+pub mod static_fit;
 pub mod weights;
 
-pub use config::{EpochReport, GyroLoss, MeanVarianceLoss, TrainConfig, TrainObserver};
-pub use inference::{imu_rows, Calibrated, Calibration, Calibrators, Engine, SensorCalibrator, TORCHSCRIPT_FILE};
+pub use config::{EpochReport, GyroLoss, MeanVarianceLoss, NetInit, TrainConfig, TrainObserver};
+pub use inference::{
+    imu_rows, Calibrated, Calibration, CalibratorKind, Calibrators, Engine, Seeded, SensorCalibrator, SEED_PREFIX, TORCHSCRIPT_FILE,
+};
 pub use network::{Architecture, Net};
+pub use static_fit::{StaticKind, StaticMeta};
 pub use weights::{GyroInput, ModelMeta};

@@ -1,10 +1,13 @@
 //! One [`Evaluation`] per sequence, the data of every table and figure (METHOD.md §6), and its
 //! export to JSON, CSV, Markdown and LaTeX.
 
+mod compare;
+pub mod latex;
 mod tables;
 pub mod tum;
 mod write;
 
+pub use compare::{calibrated_report, comparison_table, BiasRemoved, CalibratedReport, CalibratorInfo, ErrorStats, Metric, Spread};
 pub use tables::{format_number, in_sample_note, seq_name, tables, Cell, Table, IN_SAMPLE_MARK};
 pub use write::{write_atomic, write_csv_dir};
 
@@ -210,6 +213,9 @@ pub struct Evaluation {
     /// The networks that produced NN, with the sha256 of their weights.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub nn_networks: BTreeMap<Sensor, Network>,
+    /// Every calibrator compared on this sequence, by name (NN's among them).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub calibrated: BTreeMap<String, CalibratedReport>,
     /// What loading skipped or repaired.
     #[serde(default)]
     pub warnings: Vec<String>,
@@ -220,6 +226,9 @@ pub struct Evaluation {
 /// All evaluated sequences.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Report {
+    /// The calibrators compared, in the order given.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub calibrators: Vec<CalibratorInfo>,
     pub sequences: Vec<Evaluation>,
     /// How bias outliers were flagged, in words.
     #[serde(default)]
@@ -267,6 +276,11 @@ impl Report {
             let evaluation = match Prepared::new(seq) {
                 Ok(mut prepared) => {
                     calibrate(seq, &mut prepared)?;
+                    for c in &prepared.calibrated {
+                        if !report.calibrators.iter().any(|i| i.name == c.name) {
+                            report.calibrators.push(CalibratorInfo::of(c));
+                        }
+                    }
                     evaluate(seq, &prepared, options)
                 }
                 Err(e) => evaluate_biases_only(seq, &unavailable_reason(seq, &e)),
@@ -398,6 +412,7 @@ fn empty_evaluation(seq: &Sequence) -> Evaluation {
         biases: bias_report(seq),
         nn_in_sample: NnInSample::default(),
         nn_networks: BTreeMap::new(),
+        calibrated: BTreeMap::new(),
         warnings: seq.warnings.iter().map(ToString::to_string).collect(),
         curves: None,
     }
@@ -413,6 +428,7 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
     e.imu_samples = n;
     e.nn_in_sample = NnInSample::of(&p.nn_networks, &seq.name, a);
     e.nn_networks = p.nn_networks.clone();
+    e.calibrated = p.calibrated.iter().map(|c| (c.name.clone(), calibrated_report(&seq.name, p, c))).collect();
     let median_dt = a.median_dt_s();
     let lag = |window_s: u32| (f64::from(window_s) / median_dt).round() as usize;
     let per_window = |f: &dyn Fn(usize) -> Option<f64>| -> PerWindow { WINDOWS_S.iter().map(|&w| (w.to_string(), f(lag(w)))).collect() };

@@ -2,6 +2,7 @@
 
 use std::fmt::Write as _;
 
+use super::latex::latex_escape;
 use super::{combo_key, Evaluation, PerVariant, PerWindow, Report};
 use crate::metrics::WINDOWS_S;
 use crate::signals::{Sensor, Variant};
@@ -57,18 +58,6 @@ impl Cell {
             Cell::Number(None) => String::new(),
         }
     }
-}
-
-fn latex_escape(s: &str) -> String {
-    s.replace('\\', "\\textbackslash{}")
-        .replace('_', "\\_")
-        .replace('%', "\\%")
-        .replace('&', "\\&")
-        .replace('#', "\\#")
-        .replace('²', "$^2$")
-        .replace('°', "$^\\circ$")
-        .replace('—', "--")
-        .replace('−', "$-$")
 }
 
 impl Table {
@@ -265,6 +254,8 @@ pub fn tables(report: &Report) -> Vec<Table> {
             t.caption = format!("{} {note}", t.caption);
         }
     }
+    // Its own marks: each calibrator saw its own data.
+    out.extend(super::comparison_table(report));
     out
 }
 
