@@ -446,3 +446,30 @@ fn reproduction_on_the_real_recordings() {
     let ave = r.claims.iter().find(|c| c.id == "acc_nn_ave").expect("claim");
     assert!(matches!(&ave.outcome, Outcome::NotCheckable(w) if w.contains("exempts")), "{ave:?}");
 }
+
+#[test]
+fn the_published_anchors_stand_beside_this_run_with_their_caveat() {
+    let anchors = paper::Anchors::published();
+    let v1 = |method: &str| anchors.rows.iter().find(|r| r.method.starts_with(method)).and_then(|r| r.aoe_deg.get("V1_01_easy").copied());
+    assert_eq!(v1("raw"), Some(113.47));
+    assert_eq!(v1("static"), Some(4.89));
+    assert_eq!(v1("DIG"), Some(1.93));
+    assert_eq!(v1("Debias_IMU"), Some(1.27));
+    assert_eq!(v1("AirIMU"), Some(3.16));
+    assert_eq!(v1("Liu"), Some(2.19), "the seed paper's Table 6 row");
+    assert!(anchors.rows.iter().all(|r| anchors.sources.contains_key(&r.source)), "every row names its source");
+    let mut e = blank("V1_01_easy");
+    e.orientation.aoe_deg.raw = Some(114.3);
+    e.orientation.aoe_deg.nn = Some(6.14);
+    e.nn_in_sample.gyro = Some(InSample::Validation);
+    let report = Report { sequences: vec![e], ..Report::default() };
+    let table = anchors.table(&report, &["V1_01_easy".to_string()]);
+    assert!(table.caption.contains("not targets"), "{}", table.caption);
+    let rows: Vec<String> = table.rows.iter().map(|r| format!("{r:?}")).collect();
+    assert!(rows.iter().any(|r| r.contains("RAW (this run)") && r.contains("114.3")), "{rows:?}");
+    assert!(rows.iter().any(|r| r.contains("NN (this run)") && r.contains("6.140†")), "in-sample marked: {rows:?}");
+    assert!(!rows.iter().any(|r| r.contains("PB (this run)")), "no PB anywhere: no row");
+    let reproduction = Paper::liu2022().reproduce(&report);
+    assert!(reproduction.to_markdown().contains("### Published calibrators beside this run (AOE)"));
+    assert!(reproduction.to_latex().is_ascii());
+}

@@ -176,3 +176,36 @@ fn leave_one_out_t_matches_its_definition() {
     assert!(adjusted[4] < 0.05 && adjusted[..4].iter().all(|&p| p > 0.05), "{adjusted:?}");
     assert!(outliers::leave_one_out(&[1.0, 2.0]).is_none());
 }
+
+#[test]
+fn the_affine_fit_matches_the_normal_equations_solved_directly() {
+    use driftlab_engine::calib::static_fit::{fit, StaticKind};
+    use nalgebra::{Matrix3, Matrix4, Vector4};
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let u = random_vectors(&mut rng, 2000, 3.0);
+    let noise = random_vectors(&mut rng, 2000, 0.05);
+    let g = Matrix3::new(1.02, 0.01, -0.03, 0.004, 0.97, 0.02, -0.01, 0.015, 1.01);
+    let x: Vec<Vec3> = u.iter().zip(&noise).map(|(u, n)| g * u + Vec3::new(0.1, -0.2, 0.3) + n).collect();
+    let (a, b, _) = fit(StaticKind::Affine, &[(&x, &u)]).expect("fits");
+    // The sensor model x̃ = G u + c, each axis of x̃ on [u, 1] by the uncentred normal equations.
+    let mut ata = Matrix4::<f64>::zeros();
+    let mut atb = [Vector4::<f64>::zeros(); 3];
+    for (u, x) in u.iter().zip(&x) {
+        let row = Vector4::new(u.x, u.y, u.z, 1.0);
+        ata += row * row.transpose();
+        for axis in 0..3 {
+            atb[axis] += row * x[axis];
+        }
+    }
+    let inv = ata.try_inverse().expect("invertible");
+    let sol: Vec<Vector4<f64>> = atb.iter().map(|r| inv * r).collect();
+    let g_ref = Matrix3::from_fn(|i, j| sol[i][j]);
+    let c_ref = Vec3::new(sol[0][3], sol[1][3], sol[2][3]);
+    let a_ref = g_ref.try_inverse().expect("invertible");
+    assert!((a - a_ref).amax() < 1e-10, "{a} against {a_ref}");
+    assert!((b + a_ref * c_ref).amax() < 1e-10);
+    // And the constant bias is the mean error.
+    let (_, b, _) = fit(StaticKind::Bias, &[(&x, &u)]).expect("fits");
+    let mean_err: Vec3 = x.iter().zip(&u).map(|(x, u)| u - x).sum::<Vec3>() / 2000.0;
+    assert!((b - mean_err).amax() < 1e-12);
+}

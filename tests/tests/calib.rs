@@ -514,7 +514,7 @@ fn a_still_recording_refuses_affine_and_fits_a_bias() {
     let (still, gyro, _) = affine_flight(22, 0.0);
     for sensor in Sensor::ALL {
         let err = static_fit::train(StaticKind::Affine, sensor, std::slice::from_ref(&still), &[], 1e9).expect_err("refused").to_string();
-        assert!(err.contains("refused") && err.contains("Condition number") && err.contains("fit `bias` instead"), "{sensor:?}: {err}");
+        assert!(err.contains("refused") && err.contains("Condition number") && err.contains("Fit `bias` instead"), "{sensor:?}: {err}");
     }
     let meta = static_fit::train(StaticKind::Bias, Sensor::Gyro, std::slice::from_ref(&still), &[], 1e9).expect("a bias fits");
     // Still, the raw angular rate is the bias and noise alone: the fit is minus the bias.
