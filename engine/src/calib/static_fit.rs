@@ -180,7 +180,8 @@ pub fn fit(kind: StaticKind, data: &[(&[Vec3], &[Vec3])]) -> std::result::Result
                 return Err(format!(
                     "an affine fit is refused: the data cannot separate scale from bias. Condition number of the equilibrated normal \
                      matrix {condition_number:.3e} (at most {MAX_CONDITION:e}); excitation var(PGT)/var(error) x {:.3}, y {:.3}, z {:.3} \
-                     (at least {MIN_EXCITATION} on every axis). A still recording cannot tell them apart: fit `bias` instead",
+                     (at least {MIN_EXCITATION} on every axis: the true signal must move more than its error, which a still \
+                     recording, or vibration larger than the motion, does not). Fit `bias` instead",
                     excitation[0], excitation[1], excitation[2]
                 ));
             }
@@ -296,7 +297,7 @@ mod tests {
         let raw: Vec<Vec3> =
             truth.iter().map(|u| u + Vec3::new(0.1, -0.05, 0.02) + Vec3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s)) * 0.02).collect();
         let why = fit(StaticKind::Affine, &[(&raw, &truth)]).expect_err("refused");
-        assert!(why.contains("Condition number") && why.contains("fit `bias` instead"), "{why}");
+        assert!(why.contains("Condition number") && why.contains("Fit `bias` instead"), "{why}");
         let (_, b, _) = fit(StaticKind::Bias, &[(&raw, &truth)]).expect("a bias fits");
         assert!((b + Vector3::new(0.1, -0.05, 0.02)).amax() < 1e-3);
     }
