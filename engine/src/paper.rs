@@ -368,6 +368,7 @@ impl Paper {
             claims,
             in_sample: in_sample_note(report),
             anchors: Anchors::published().table(report, &self.test_sequences),
+            verdict: network_against_static(report),
         }
     }
 
@@ -1185,6 +1186,9 @@ pub struct Reproduction {
     pub in_sample: Option<String>,
     /// Published calibrators' orientation errors beside this run's ([`Anchors`]).
     pub anchors: Table,
+    /// Whether a network beat the best static calibration on held-out sequences, in words, per
+    /// sequence and metric (empty when no network and no static calibrator were compared).
+    pub verdict: Vec<String>,
 }
 
 impl Reproduction {
@@ -1216,6 +1220,13 @@ impl Reproduction {
             }
         }
         s.push_str(&self.anchors.to_markdown());
+        if !self.verdict.is_empty() {
+            s.push_str("## Does a network beat a static calibration?\n\n");
+            for v in &self.verdict {
+                let _ = writeln!(s, "- {v}");
+            }
+            s.push('\n');
+        }
         let _ = writeln!(s, "## The paper's claims on this run\n\nChecked on {}.\n", self.scope);
         for c in &self.claims {
             let _ = writeln!(s, "- {} **{}**: “{}”", c.outcome.short(), c.id, c.text);
@@ -1278,6 +1289,13 @@ impl Reproduction {
             }
         }
         s.push_str(&self.anchors.to_latex().replace("\\begin{table}[t]", "\\begin{table}[!htbp]\\small"));
+        if !self.verdict.is_empty() {
+            s.push_str("\\subsection*{Does a network beat a static calibration?}\n\\begin{itemize}\n");
+            for v in &self.verdict {
+                let _ = writeln!(s, "\\item {}", latex_escape(v));
+            }
+            s.push_str("\\end{itemize}\n");
+        }
         s.push_str("\\clearpage\n");
         let _ =
             writeln!(s, "\\subsection*{{The paper's claims on this run}}\nChecked on {}.\n\\begin{{itemize}}", latex_escape(&self.scope));
@@ -1331,3 +1349,43 @@ fn dash(s: &str) -> &str {
 }
 
 pub use crate::report::latex::{latex_escape, latex_unicode};
+
+/// For every sequence where both a network and a static calibrator (`bias`, `affine`) were
+/// compared out of sample, whether the network's median over seeds beats the best static value
+/// in AOE and in AVE, with the numbers: the seed paper's question answered on this run.
+pub fn network_against_static(report: &Report) -> Vec<String> {
+    use crate::report::{CalibratedReport, Metric};
+    let mut out = Vec::new();
+    for e in &report.sequences {
+        for (what, sensor, unit, get) in [
+            ("AOE", Sensor::Gyro, "°", (|c: &CalibratedReport| c.aoe_deg.clone()) as fn(&CalibratedReport) -> Option<Metric>),
+            ("AVE", Sensor::Acc, " m/s", |c: &CalibratedReport| c.ave.clone()),
+        ] {
+            let held_out = |c: &CalibratedReport| match sensor {
+                Sensor::Gyro => c.in_sample.gyro.is_none(),
+                Sensor::Acc => c.in_sample.acc.is_none(),
+            };
+            let of_kind = |net: bool| -> Vec<(&String, Metric)> {
+                e.calibrated
+                    .iter()
+                    .filter(|(_, c)| held_out(c) && c.kinds.get(&sensor).is_some_and(|k| (k == "net") == net && k != "torchscript"))
+                    .filter_map(|(n, c)| get(c).map(|m| (n, m)))
+                    .collect()
+            };
+            let (nets, statics) = (of_kind(true), of_kind(false));
+            let Some((best_name, best)) = statics.iter().min_by(|a, b| a.1.central().total_cmp(&b.1.central())) else { continue };
+            for (name, m) in &nets {
+                let beats = m.central() < best.central();
+                out.push(format!(
+                    "{}, {what}: the network {name} ({}{unit}{}) {} the best static calibrator, {best_name} ({}{unit})",
+                    e.name,
+                    m.display(),
+                    if matches!(m, Metric::Seeds(_)) { ", median [range] over seeds" } else { "" },
+                    if beats { "beats" } else { "does not beat" },
+                    best.display()
+                ));
+            }
+        }
+    }
+    out
+}

@@ -473,3 +473,33 @@ fn the_published_anchors_stand_beside_this_run_with_their_caveat() {
     assert!(reproduction.to_markdown().contains("### Published calibrators beside this run (AOE)"));
     assert!(reproduction.to_latex().is_ascii());
 }
+
+#[test]
+fn the_report_says_whether_a_network_beat_the_static_calibration() {
+    use driftlab_engine::report::{BiasRemoved, CalibratedReport, Metric, Spread};
+    let calibrated = |kind: &str, aoe: Metric, ave: Option<Metric>| CalibratedReport {
+        kinds: [(Sensor::Gyro, kind.to_string()), (Sensor::Acc, kind.to_string())].into(),
+        gyro: None,
+        acc: None,
+        bias_removed: BiasRemoved::default(),
+        aoe_deg: Some(aoe),
+        ave,
+        ate_60s: None,
+        in_sample: Default::default(),
+    };
+    let seeds = |per_seed: Vec<f64>, median: f64| Metric::Seeds(Spread { median, min: 1.0, max: 9.0, per_seed, ensemble: 4.0 });
+    let mut e = blank("V1_01_easy");
+    e.calibrated.insert("bias".into(), calibrated("bias", Metric::One(2.66), Some(Metric::One(2.12))));
+    e.calibrated.insert("affine".into(), calibrated("affine", Metric::One(2.56), None));
+    e.calibrated.insert("net".into(), calibrated("net", seeds(vec![3.9, 1.0, 9.0], 3.9), Some(seeds(vec![1.4, 4.1, 8.8], 1.9))));
+    let report = Report { sequences: vec![e], ..Report::default() };
+    let verdict = paper::network_against_static(&report);
+    assert_eq!(verdict.len(), 2, "{verdict:?}");
+    assert!(verdict[0].contains("AOE") && verdict[0].contains("does not beat the best static calibrator, affine (2.560°)"), "{verdict:?}");
+    assert!(
+        verdict[1].contains("AVE") && verdict[1].contains("net (1.900 [1.000–9.000] m/s, median [range] over seeds) beats"),
+        "{verdict:?}"
+    );
+    let md = Paper::liu2022().reproduce(&report).to_markdown();
+    assert!(md.contains("## Does a network beat a static calibration?") && md.contains("does not beat"), "{md}");
+}
