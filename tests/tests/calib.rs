@@ -592,11 +592,12 @@ fn an_ensemble_of_seeds_reports_each_seed_as_its_own_run_would() {
     let report = Report::evaluate(std::slice::from_ref(&test), &EvalOptions::default(), &mut calibrate, &Silent).expect("evaluates");
     let e = &report.sequences[0];
     let ens = &e.calibrated["ensemble"];
-    let one = |name: &str, f: &dyn Fn(&driftlab_engine::report::CalibratedReport) -> Option<Metric>| match f(&e.calibrated[name]) {
+    type Pick = dyn Fn(&driftlab_engine::report::CalibratedReport) -> Option<Metric>;
+    let one = |name: &str, f: &Pick| match f(&e.calibrated[name]) {
         Some(Metric::One(x)) => x,
         other => panic!("{name}: {other:?}"),
     };
-    let metrics: [(&str, &dyn Fn(&driftlab_engine::report::CalibratedReport) -> Option<Metric>); 4] = [
+    let metrics: [(&str, &Pick); 4] = [
         ("aoe", &|c| c.aoe_deg.clone()),
         ("ave", &|c| c.ave.clone()),
         ("ate", &|c| c.ate_60s.clone()),

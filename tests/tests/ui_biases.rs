@@ -1,10 +1,12 @@
 //! The Sequences & biases view as a user meets it: the rule and α in the caption, the bias
 //! examined and α chosen in the window and followed by the flags, an honest "nothing tested"
 //! with too few sequences, an exported figure without the window's controls, and the
-//! in-sample badge of the sequence list.
+//! in-sample badge of the sequence list; every drawn sequence named beside the panels, in the
+//! window and in the exports at every preset, with every text inside the figure.
 
 use std::time::Duration;
 
+use driftlab::ui::export::FigureSize;
 use driftlab::ui::state::{Settings, ViewKind};
 use driftlab::ui::DriftlabApp;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
@@ -101,4 +103,67 @@ fn the_sequence_list_marks_in_sample_nn() {
     let mut h = harness(app);
     h.run_steps(2);
     assert_eq!(h.query_all_by_label("in-sample").count(), 1, "one badge, on synthetic_11");
+}
+
+/// Every text drawn in the last frame, with where it was drawn.
+fn texts(output: &egui::FullOutput) -> Vec<(String, egui::Rect)> {
+    fn walk(shape: &egui::Shape, out: &mut Vec<(String, egui::Rect)>) {
+        match shape {
+            egui::Shape::Text(t) => out.push((t.galley.text().to_string(), t.visual_bounding_rect())),
+            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, out)),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    for clipped in &output.shapes {
+        walk(&clipped.shape, &mut out);
+    }
+    out
+}
+
+#[test]
+fn the_window_names_every_sequence_beside_the_panels() {
+    let names: Vec<String> = flights(1..=8).iter().map(|c| c.name.clone()).collect();
+    let mut h = harness(app_with(flights(1..=8)));
+    h.run_steps(4);
+    let drawn = texts(h.output());
+    for name in &names {
+        // The sequence list, the table, and beside the panels (once per row of panels).
+        let n = drawn.iter().filter(|(t, _)| t == name).count();
+        assert!(n >= 3, "{name} is drawn {n} times: not beside the panels");
+    }
+}
+
+#[test]
+fn exports_name_every_sequence_and_keep_their_text_inside_at_every_preset() {
+    let app = app_with(flights(1..=11));
+    let names: Vec<String> = app.workspace.entries.iter().map(|e| e.name().to_string()).collect();
+    for (preset, size) in [("page", FigureSize::PAGE), ("column", FigureSize::COLUMN), ("slide", FigureSize::SLIDE)] {
+        for dark in [false, true] {
+            let settings = Settings { dark, ..app.settings.clone() };
+            let h = driftlab::ui::export::figure_harness_at(ViewKind::Biases, &app.workspace, 0, &settings, 0.0, &size, false)
+                .expect("offscreen");
+            let drawn = texts(h.output());
+            for name in &names {
+                assert!(drawn.iter().any(|(t, _)| t == name), "{preset}: {name} is not named");
+            }
+            let canvas = egui::Rect::from_min_size(egui::Pos2::ZERO, size.canvas_points()).expand(0.5);
+            for (text, rect) in &drawn {
+                assert!(canvas.contains_rect(*rect), "{preset}: {text:?} at {rect:?} is outside the figure {canvas:?}");
+            }
+            // Two labelled ticks at least on each of the six panels' x axes.
+            let ticks = drawn.iter().filter(|(t, _)| t.parse::<f64>().is_ok()).count();
+            assert!(ticks >= 12, "{preset}: {ticks} tick labels on six panels");
+        }
+    }
+}
+
+#[test]
+fn one_sequence_is_counted_in_the_singular_and_has_no_bars_to_explain() {
+    let mut h = harness(app_with(flights([1])));
+    h.run_steps(2);
+    assert!(h.query_by_label("— 1 sequence").is_some(), "the title counts one sequence");
+    assert!(h.query_by_label_contains("1 sequences").is_none());
+    assert!(h.query_by_label_contains("Dot: the sequence's provided bias.").is_some());
+    assert!(h.query_by_label_contains("α/0").is_none() && h.query_by_label_contains("over all 0").is_none(), "no count of no cells");
 }

@@ -99,7 +99,8 @@ fn expected_text(figure: ViewKind) -> &'static [&'static str] {
         "drift" => &["RAW", "NN", "PB", "PGT", "time [s]"],
         "position" => &["acc", "gyro", "ATE", "RAW", "NN", "PB", "PGT"],
         "trajectory" => &["x [m]", "y [m]"],
-        "biases" => &["mean b_w [rad/s]", "mean b_a [m/s²]"],
+        // (A quantity whose values are all below 0.1 reads in milli-units: "[mrad/s]".)
+        "biases" => &["mean b_w [", "rad/s]", "mean b_a [", "m/s²]"],
         _ => &[],
     }
 }
@@ -241,9 +242,11 @@ fn a_png_at_a_preset_has_its_size_and_the_registry_lists_every_figure() {
     let image = export::render_figure_at(ViewKind::Allan, &app.workspace, 0, &app.settings, 0.0, &SIZE).expect("png");
     assert_eq!([image.width(), image.height()], SIZE.pixels());
     let keys: Vec<&str> = driftlab::ui::views::FIGURES.iter().map(|f| f.key).collect();
-    assert_eq!(keys, ["signals", "density", "allan", "drift", "position", "trajectory", "biases"]);
+    assert_eq!(keys, ["signals", "density", "allan", "drift", "position", "trajectory", "biases", "compare"]);
     for f in driftlab::ui::views::FIGURES {
         assert_eq!(ViewKind::from_key(f.key).map(ViewKind::title), Some(f.title));
-        assert!((f.csv)(&app.workspace, 0, &app.settings).is_some(), "{} has numbers", f.key);
+        // The comparison has numbers once two calibrator sets or more ran (here, only the bundled one).
+        let csv = (f.csv)(&app.workspace, 0, &app.settings);
+        assert_eq!(csv.is_some(), f.key != "compare", "{} has numbers", f.key);
     }
 }

@@ -1,13 +1,14 @@
-//! The calibrators behind NN, as the app sees them: a small backend trait, the engine's
-//! pure-Rust networks (desktop and browser alike; training in the `driftlab-torch` helper on the
-//! desktop), and a backend without any, which says so.
+//! The calibrators behind NN and the comparison, as the app sees them: a small backend trait,
+//! the engine's pure-Rust networks and static fits (desktop and browser alike; training in the
+//! `driftlab-torch` helper on the desktop), held as named sets of which the user picks the one
+//! that fills NN, and a backend without any, which says so.
 
 use std::path::Path;
 use std::sync::{Arc, Mutex, PoisonError};
 
 use anyhow::Context as _;
-use driftlab_engine::calib::{Calibrators, SensorCalibrator};
-use driftlab_engine::provenance::{bundled_set_for, BundledSet};
+use driftlab_engine::calib::{CalibratorKind, Calibrators, SensorCalibrator};
+use driftlab_engine::provenance::{bundled_set_for, BundledSet, DataSpan};
 use driftlab_engine::{Prepared, Sensor, Sequence};
 
 use super::jobs::JobObserver;
@@ -26,6 +27,33 @@ pub struct CalibratorInfo {
     pub details: Vec<(String, String)>,
 }
 
+/// One calibrator set the app holds: the bundled networks, or a folder loaded or trained.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SetInfo {
+    /// Its name in the comparison and the panel: [`BUNDLED`], or the folder's.
+    pub name: String,
+    /// Whether it fills NN in every view.
+    pub nn: bool,
+    /// Its models, one per sensor (per kind of data for the bundled set).
+    pub networks: Vec<CalibratorInfo>,
+}
+
+/// A set to run on a sequence for the comparison.
+pub struct Compared {
+    /// Its name ([`SetInfo::name`]).
+    pub name: String,
+    /// Its calibrators.
+    pub set: Arc<Calibrators>,
+    /// Whether it also fills NN.
+    pub nn: bool,
+}
+
+/// The name of the bundled networks (each sequence gets the set made for its kind of data).
+pub const BUNDLED: &str = "bundled";
+
+/// The name of the set trained in this session (a new training replaces it).
+pub const TRAINED: &str = "trained here";
+
 /// A training run to start.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainRequest {
@@ -40,28 +68,54 @@ pub struct TrainRequest {
 }
 
 /// The calibrators the app can load, apply and train. Every method runs on a worker thread
-/// (natively; in steps on the web) except [`CalibratorBackend::status`] and
-/// [`CalibratorBackend::loaded`], which must be cheap.
+/// (natively; in steps on the web) except [`CalibratorBackend::status`],
+/// [`CalibratorBackend::loaded`], [`CalibratorBackend::sets`], [`CalibratorBackend::choose_nn`]
+/// and [`CalibratorBackend::remove`], which must be cheap.
 pub trait CalibratorBackend: Send + Sync {
     /// `Ok` when calibrators can be used; otherwise why not (shown in the Calibrators panel).
     fn status(&self) -> Result<(), String>;
-    /// The networks loaded now.
+    /// The models that fill NN now (those of the set chosen for NN).
     fn loaded(&self) -> Vec<CalibratorInfo>;
-    /// Loads a calibrator folder (`gyro/`, `acc/`: safetensors weights or TorchScript) from `path`.
+    /// Every set held, the bundled first, then in the order loaded.
+    fn sets(&self) -> Vec<SetInfo> {
+        Vec::new()
+    }
+    /// Makes set `name` fill NN from the next evaluation on; false if there is none of that name.
+    fn choose_nn(&self, _name: &str) -> bool {
+        false
+    }
+    /// Removes the loaded or trained set `name` (NN falls back to the bundled set if it filled
+    /// NN); false if there is none of that name (the bundled set stays).
+    fn remove(&self, _name: &str) -> bool {
+        false
+    }
+    /// Loads a calibrator folder (`gyro/`, `acc/`: safetensors weights, a static fit, seed
+    /// ensembles or TorchScript) from `path` as a set named after the folder, which fills NN.
     fn load(&self, path: &Path) -> anyhow::Result<CalibratorInfo>;
-    /// Loads a calibrator folder given as files (a browser's drop or pick, a zip's entries).
+    /// Loads a calibrator folder given as files (a browser's drop or pick, a zip's entries) as a
+    /// set named `name` (less `.zip`), which fills NN.
     fn load_files(&self, name: &str, files: &[(String, Vec<u8>)]) -> anyhow::Result<CalibratorInfo>;
-    /// The networks that calibrate `sequence`, or why there are none.
+    /// The networks that fill NN of `sequence`, or why there are none.
     fn serving(&self, sequence: &Sequence) -> Result<Arc<Calibrators>, String>;
-    /// Fills NN of the sensors that have a calibrator for `sequence`, or says why NN is missing.
+    /// The sets compared on `sequence`: every set that can calibrate it, NN's among them, when
+    /// there are at least two; otherwise none (there is nothing to compare).
+    fn compared(&self, _sequence: &Sequence) -> Vec<Compared> {
+        Vec::new()
+    }
+    /// Fills NN of the sensors that have a calibrator for `sequence`, or says why NN is missing,
+    /// and keeps every compared set's outputs ([`CalibratorBackend::compared`]).
     fn apply(&self, sequence: &Sequence, prepared: &mut Prepared) -> anyhow::Result<()> {
-        match self.serving(sequence) {
-            Ok(set) => set.apply(prepared).context("running the calibrators"),
-            Err(why) => {
-                prepared.set_nn_missing(&why);
-                Ok(())
+        let compared = self.compared(sequence);
+        if !compared.iter().any(|c| c.nn) {
+            match self.serving(sequence) {
+                Ok(set) => set.apply(prepared).context("running the calibrators")?,
+                Err(why) => prepared.set_nn_missing(&why),
             }
         }
+        for c in &compared {
+            c.set.apply_named(&c.name, prepared, c.nn).with_context(|| format!("running the calibrators of {}", c.name))?;
+        }
+        Ok(())
     }
     /// Trains a calibrator, reporting progress and the loss (with
     /// [`JobObserver::push_curve`]) and stopping when cancelled.
@@ -107,22 +161,27 @@ pub fn default_backend() -> Arc<dyn CalibratorBackend> {
     Arc::new(NnCalibrators::pretrained())
 }
 
-/// The networks in use: one bundled set for EuRoC's ADIS16448 and one for the synthetic flights
-/// (a calibrator learns one IMU, and the simulated one is not EuRoC's; other IMUs get none), or
-/// the set the user loaded or trained, which serves every sequence. Each set is shared whole and
-/// swapped whole on load or training; the UI reads only `infos`, which no computation holds.
+/// The sets held: one bundled set for EuRoC's ADIS16448 and one for the synthetic flights (a
+/// calibrator learns one IMU, and the simulated one is not EuRoC's; other IMUs get none), shown
+/// as one set, [`BUNDLED`], and the sets the user loaded or trained, by name, which serve every
+/// sequence. One of them fills NN (the last loaded or trained, until the user chooses another);
+/// all are compared. Each set is shared whole: a computation holds its `Arc`, not the lock.
 pub struct NnCalibrators {
     nets: Mutex<Nets>,
-    infos: Mutex<Vec<CalibratorInfo>>,
+    /// What the bundled sets hold, for the panel.
+    bundled_infos: Vec<CalibratorInfo>,
     status: Result<(), String>,
 }
 
-/// The bundled sets (`Err`: why a set is missing), and the one the user loaded or trained.
+/// The bundled sets (`Err`: why a set is missing), the user's, and which fills NN.
 #[derive(Clone)]
 struct Nets {
     recordings: Result<Arc<Calibrators>, String>,
     synthetic: Result<Arc<Calibrators>, String>,
-    user: Option<Arc<Calibrators>>,
+    /// Loaded or trained, in the order they came: name, calibrators, what they hold.
+    user: Vec<(String, Arc<Calibrators>, Vec<CalibratorInfo>)>,
+    /// The user's set that fills NN; `None`: the bundled set.
+    nn: Option<String>,
 }
 
 impl NnCalibrators {
@@ -144,15 +203,23 @@ impl NnCalibrators {
             (Err(a), Err(b)) => Err(format!("{a}; {b}")),
             _ => Ok(()),
         };
-        NnCalibrators { nets: Mutex::new(Nets { recordings, synthetic, user: None }), infos: Mutex::new(infos), status }
+        NnCalibrators { nets: Mutex::new(Nets { recordings, synthetic, user: Vec::new(), nn: None }), bundled_infos: infos, status }
     }
 
-    /// Uses `calibrators` for every sequence from now on; says what the first network is.
-    fn replace(&self, calibrators: Calibrators, origin: &str) -> anyhow::Result<CalibratorInfo> {
-        let infos: Vec<CalibratorInfo> = calibrators.gyro.iter().chain(calibrators.acc.iter()).map(|s| info(s, origin)).collect();
+    /// Holds `calibrators` as set `name` (replacing one of that name: a folder loaded again),
+    /// which fills NN from now on; says what its first model is.
+    fn add(&self, name: &str, calibrators: Calibrators) -> anyhow::Result<CalibratorInfo> {
+        let infos: Vec<CalibratorInfo> = calibrators.gyro.iter().chain(calibrators.acc.iter()).map(|s| info(s, "")).collect();
         let first = infos.first().cloned().context("no gyro/ or acc/ model in that folder")?;
-        *self.infos.lock().unwrap_or_else(PoisonError::into_inner) = infos;
-        self.nets.lock().unwrap_or_else(PoisonError::into_inner).user = Some(Arc::new(calibrators));
+        // The bundled set keeps its name.
+        let name = if name == BUNDLED { format!("{name} (loaded)") } else { name.to_string() };
+        let mut nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
+        let entry = (name.clone(), Arc::new(calibrators), infos);
+        match nets.user.iter().position(|(n, _, _)| *n == name) {
+            Some(i) => nets.user[i] = entry,
+            None => nets.user.push(entry),
+        }
+        nets.nn = Some(name);
         Ok(first)
     }
 
@@ -161,26 +228,65 @@ impl NnCalibrators {
     }
 }
 
+impl Nets {
+    /// The user's set that fills NN, if one does.
+    fn user_nn(&self) -> Option<&(String, Arc<Calibrators>, Vec<CalibratorInfo>)> {
+        self.user.iter().find(|(n, _, _)| Some(n) == self.nn.as_ref())
+    }
+    /// The bundled set made for `sequence`'s kind of data (the engine's one rule, the same as the
+    /// command line's), else why there is none.
+    fn bundled_for(&self, sequence: &Sequence) -> Result<Arc<Calibrators>, String> {
+        match bundled_set_for(sequence)? {
+            BundledSet::Euroc => self.recordings.clone(),
+            BundledSet::Synthetic => self.synthetic.clone(),
+        }
+    }
+}
+
+/// A set's name from its folder's path or its zip's name: the last part, less `.zip`.
+fn set_name(path: &str) -> String {
+    let last = path.trim_end_matches(['/', '\\']).rsplit(['/', '\\']).next().unwrap_or(path);
+    let name = last.strip_suffix(".zip").unwrap_or(last);
+    if name.is_empty() {
+        path.to_string()
+    } else {
+        name.to_string()
+    }
+}
+
 fn info(c: &SensorCalibrator, origin: &str) -> CalibratorInfo {
     let sensor = c.sensor();
-    let name = match sensor {
-        Sensor::Gyro => "DIG gyroscope (Brossard et al.)",
-        Sensor::Acc => "mean–variance accelerometer (Liu et al.)",
+    let kind = c.kind();
+    let name = match (kind, sensor) {
+        (CalibratorKind::Bias, _) => "static bias, x̃ + b",
+        (CalibratorKind::Affine, _) => "static affine, A x̃ + b",
+        (_, Sensor::Gyro) => "DIG gyroscope (Brossard et al.)",
+        (_, Sensor::Acc) => "mean–variance accelerometer (Liu et al.)",
     };
+    let members = c.members().len();
+    let name = if members > 1 { format!("{name}, ensemble of {members} seeds") } else { name.to_string() };
     let mut details = vec![("weights sha256".to_string(), c.weights_sha256().chars().take(16).collect())];
-    match c.meta() {
-        Some(m) => {
-            details.push(("trained on".into(), m.train.iter().map(|s| s.sequence.clone()).collect::<Vec<_>>().join(", ")));
+    let trained_on = |spans: &[DataSpan]| spans.iter().map(|s| s.sequence.clone()).collect::<Vec<_>>().join(", ");
+    match (c.meta(), c.static_meta()) {
+        (Some(m), _) => {
+            details.push(("trained on".into(), trained_on(&m.train)));
             details.push(("epochs (best)".into(), format!("{} ({})", m.epochs, m.best_epoch)));
             details.push(("final training loss".into(), format!("{:.4e}", m.final_train_loss)));
             if let Some(v) = m.final_validation_loss {
                 details.push(("final validation loss".into(), format!("{v:.4e}")));
             }
         }
-        None => details.push(("format".into(), "TorchScript module (run by libtorch in the driftlab-torch helper)".into())),
+        (None, Some(m)) => details.push(("trained on".into(), trained_on(&m.train))),
+        (None, None) if kind == CalibratorKind::Torchscript => {
+            details.push(("format".into(), "TorchScript module (run by libtorch in the driftlab-torch helper)".into()));
+        }
+        (None, None) => {}
+    }
+    if members > 1 {
+        details.push(("seeds".into(), c.seeds().iter().map(u64::to_string).collect::<Vec<_>>().join(", ")));
     }
     let source = if origin.is_empty() { c.source().display().to_string() } else { origin.to_string() };
-    CalibratorInfo { sensor, name: name.into(), source, details }
+    CalibratorInfo { sensor, name, source, details }
 }
 
 impl CalibratorBackend for NnCalibrators {
@@ -188,36 +294,79 @@ impl CalibratorBackend for NnCalibrators {
         self.status.clone()
     }
     fn loaded(&self) -> Vec<CalibratorInfo> {
-        self.infos.lock().unwrap_or_else(PoisonError::into_inner).clone()
+        let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
+        nets.user_nn().map_or_else(|| self.bundled_infos.clone(), |(_, _, infos)| infos.clone())
+    }
+    fn sets(&self) -> Vec<SetInfo> {
+        let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
+        let bundled = (!self.bundled_infos.is_empty()).then(|| SetInfo {
+            name: BUNDLED.into(),
+            nn: nets.nn.is_none(),
+            networks: self.bundled_infos.clone(),
+        });
+        let user = nets.user.iter().map(|(name, _, infos)| SetInfo {
+            name: name.clone(),
+            nn: nets.nn.as_ref() == Some(name),
+            networks: infos.clone(),
+        });
+        bundled.into_iter().chain(user).collect()
+    }
+    fn choose_nn(&self, name: &str) -> bool {
+        let mut nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
+        if name == BUNDLED {
+            nets.nn = None;
+        } else if nets.user.iter().any(|(n, _, _)| n == name) {
+            nets.nn = Some(name.to_string());
+        } else {
+            return false;
+        }
+        true
+    }
+    fn remove(&self, name: &str) -> bool {
+        let mut nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
+        let before = nets.user.len();
+        nets.user.retain(|(n, _, _)| n != name);
+        if nets.nn.as_deref() == Some(name) {
+            nets.nn = None;
+        }
+        nets.user.len() < before
     }
     fn load(&self, path: &Path) -> anyhow::Result<CalibratorInfo> {
         #[cfg(not(target_arch = "wasm32"))]
         {
             let loaded = Calibrators::load(path).with_context(|| format!("loading calibrators from {}", path.display()))?;
-            self.replace(loaded, "")
+            self.add(&set_name(&path.display().to_string()), loaded)
         }
         #[cfg(target_arch = "wasm32")]
         anyhow::bail!("the browser opens model folders as files (a zip, or the folder's files): {}", path.display())
     }
     fn load_files(&self, name: &str, files: &[(String, Vec<u8>)]) -> anyhow::Result<CalibratorInfo> {
         let loaded = Calibrators::from_files(name, files).with_context(|| format!("loading calibrators from {name}"))?;
-        self.replace(loaded, "")
+        self.add(&set_name(name), loaded)
     }
-    /// The user's set, else the bundled set the engine's one rule picks (the same as the command
-    /// line's), else why there is none.
+    /// The user's set chosen for NN, else the bundled set made for `sequence`, else why there is none.
     fn serving(&self, sequence: &Sequence) -> Result<Arc<Calibrators>, String> {
         let nets = self.nets();
-        if let Some(user) = nets.user {
-            return Ok(user);
+        match nets.user_nn() {
+            Some((_, set, _)) => Ok(set.clone()),
+            None => nets.bundled_for(sequence),
         }
-        match bundled_set_for(sequence)? {
-            BundledSet::Euroc => nets.recordings,
-            BundledSet::Synthetic => nets.synthetic,
+    }
+    fn compared(&self, sequence: &Sequence) -> Vec<Compared> {
+        let nets = self.nets();
+        let bundled = nets.bundled_for(sequence).ok().map(|set| Compared { name: BUNDLED.into(), set, nn: nets.nn.is_none() });
+        let user =
+            nets.user.iter().map(|(name, set, _)| Compared { name: name.clone(), set: set.clone(), nn: nets.nn.as_ref() == Some(name) });
+        let all: Vec<Compared> = bundled.into_iter().chain(user).collect();
+        if all.len() > 1 {
+            all
+        } else {
+            Vec::new()
         }
     }
     /// Trains a calibrator in the `driftlab-torch` helper on the chosen sequences (the paper's
     /// split: first 90 s train, the rest validate) into a folder under the system's temporary
-    /// directory, then uses it for every sequence. The accelerometer network reads the angular
+    /// directory, then holds it as [`TRAINED`] (replacing the last one trained), which fills NN. The accelerometer network reads the angular
     /// rate of the gyroscope network serving those sequences (bundled, loaded or trained), saved
     /// beside it; a new gyroscope network drops the accelerometer network, which read the
     /// previous one. A helper that crashes or runs out of memory is an error; the app goes on.
@@ -283,7 +432,7 @@ impl CalibratorBackend for NnCalibrators {
             Sensor::Acc => trained.acc.as_ref(),
         };
         let first = new.map(|c| info(c, "")).context("training wrote no model")?;
-        self.replace(trained, "")?;
+        self.add(TRAINED, trained)?;
         Ok(first)
     }
     #[cfg(target_arch = "wasm32")]

@@ -24,10 +24,18 @@ pub struct ExportArgs {
     /// The ground-truth topic of a .bag or .mcap; by default the only one.
     #[arg(long, value_name = "TOPIC")]
     pub pose_topic: Option<String>,
+    /// A calibrator model folder (DIR/gyro/, DIR/acc/: networks, static fits or seed ensembles)
+    /// held beside the bundled networks under the folder's name (repeatable): every set is
+    /// compared (`--figure compare`), and the last fills NN unless `--nn` names another.
+    #[arg(long, value_name = "DIR")]
+    pub calib: Vec<PathBuf>,
+    /// Which set fills NN: `bundled`, or a `--calib` folder's name.
+    #[arg(long, value_name = "NAME")]
+    pub nn: Option<String>,
     /// The sequence to draw (default: the first with IMU data).
     #[arg(long)]
     pub sequence: Option<String>,
-    /// The figure: signals, density, allan, drift, position, trajectory or biases.
+    /// The figure: signals, density, allan, drift, position, trajectory, biases or compare.
     #[arg(long)]
     pub figure: String,
     /// Where to write: .png, .svg or .pdf draw the figure, .csv writes the numbers behind it.
@@ -150,6 +158,13 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let mut app = DriftlabApp::new(Settings { dark: args.dark, ..Settings::default() });
     app.load_options.imu_topic = args.imu_topic.clone();
     app.load_options.pose_topic = args.pose_topic.clone();
+    for dir in &args.calib {
+        app.backend.load(dir).with_context(|| format!("--calib {}", dir.display()))?;
+    }
+    if let Some(name) = &args.nn {
+        let names: Vec<String> = app.backend.sets().into_iter().map(|s| s.name).collect();
+        anyhow::ensure!(app.backend.choose_nn(name), "--nn {name}: no such calibrator set; held: {}", names.join(", "));
+    }
     match &args.dataset {
         Some(path) => app.open_paths(vec![path.clone()]),
         None => app.open_synthetic(SyntheticConfig::default_set()),

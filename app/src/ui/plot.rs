@@ -429,6 +429,63 @@ pub fn step_ticks(mark: GridMark, _range: &std::ops::RangeInclusive<f64>) -> Str
     }
 }
 
+/// The factor and SI prefix that keep tick labels short (`−4`, not `−0.004`): milli or micro
+/// where every value is below 0.1, so that a narrow panel still has room for several.
+pub fn si_prefix(max_abs: f64) -> (f64, &'static str) {
+    if max_abs >= 0.1 || max_abs == 0.0 || !max_abs.is_finite() {
+        (1.0, "")
+    } else if max_abs >= 1e-4 {
+        (1e3, "m")
+    } else {
+        (1e6, "µ")
+    }
+}
+
+/// A panel's x range and tick step for values spanning `lo..hi` on a plot `data_w` points wide:
+/// the finest 1–2–5 step whose labels (as wide as `label_w` says) stand apart, about seven at
+/// most and at least two (the range widened to the nearer next tick where it holds fewer), and
+/// room inside the range for the outer labels, so that none reaches into the next panel
+/// (egui_plot's 60 points between labels left narrow panels one).
+pub fn tick_axis(lo: f64, hi: f64, data_w: f32, label_w: &dyn Fn(&str) -> f32) -> (f64, f64, f64) {
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.1 * lo.abs().max(1e-9) };
+    let (mut lo, mut hi) = (lo - pad, hi + pad);
+    let text = |v: f64, step: f64| step_ticks(GridMark { value: v, step_size: step }, &(v..=v));
+    let width = |v: f64, step: f64| f64::from(label_w(&text(v, step)));
+    let mut step = nice_step_at_least((hi - lo) / 20.0);
+    // A few rounds settle it; the cap only guards a panel too narrow for two labels.
+    for _ in 0..24 {
+        let (a, b) = ((lo / step).ceil() * step, (hi / step).floor() * step);
+        let points_per_value = f64::from(data_w) / (hi - lo);
+        // Apart by a label and a gap, and no more than about seven to a panel.
+        if step * points_per_value < (width(a, step).max(width(b, step)) + 6.0).max(f64::from(data_w) / 7.0) {
+            step = nice_step_at_least(step * 1.5);
+        } else if b - a < 0.5 * step {
+            if lo - (a - step) < b + step - hi {
+                lo = a - step;
+            } else {
+                hi = b + step;
+            }
+        } else {
+            break;
+        }
+    }
+    let (a, b) = ((lo / step).ceil() * step, (hi / step).floor() * step);
+    let value_per_point = (hi - lo) / f64::from(data_w);
+    (lo.min(a - 0.5 * width(a, step) * value_per_point), hi.max(b + 0.5 * width(b, step) * value_per_point), step)
+}
+
+/// The x axis of a [`tick_axis`] panel: every tick labelled (the step already keeps them apart)
+/// in `font`, no title (the figure sets its quantity below a row of panels).
+pub fn tick_axis_hints<'a>(font: egui::FontId) -> egui_plot::AxisHints<'a> {
+    egui_plot::AxisHints::new_x().formatter(step_ticks).label_spacing(0.0..=1.0).tick_label_font(font)
+}
+
+/// Grid marks at every multiple of `step` within `bounds`: the ticks of [`tick_axis`].
+pub fn marks_every(step: f64, (lo, hi): (f64, f64)) -> Vec<GridMark> {
+    let (a, b) = ((lo / step).ceil() as i64, (hi / step).floor() as i64);
+    (a..=b).map(|k| GridMark { value: k as f64 * step, step_size: step }).collect()
+}
+
 /// Grid lines at 1–2–5 steps (egui_plot's default jumps by tens, leaving axes with one label).
 pub fn nice_grid_spacer(input: egui_plot::GridInput) -> Vec<GridMark> {
     // On a print canvas the plots are small: a coarser first step leaves labelled ticks where

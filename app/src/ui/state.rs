@@ -35,6 +35,8 @@ impl ViewKind {
     pub const Trajectory: ViewKind = ViewKind("trajectory");
     /// Mean provided biases of every loaded sequence, outliers highlighted.
     pub const Biases: ViewKind = ViewKind("biases");
+    /// Every calibrator set on each sequence: bias removed, AOE, AVE, ATE, the published marks.
+    pub const Compare: ViewKind = ViewKind("compare");
     /// Every table of the report, with Markdown, LaTeX and CSV export.
     pub const Tables: ViewKind = ViewKind("tables");
     /// Loaded calibrators, weights, training.

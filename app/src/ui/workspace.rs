@@ -14,7 +14,7 @@ use driftlab_engine::progress::Observer as _;
 use driftlab_engine::report::{self, BiasReport, EvalOptions, Evaluation, Report};
 use driftlab_engine::{Error, Prepared, Sequence};
 
-use super::calibrators::CalibratorBackend;
+use super::calibrators::{CalibratorBackend, Compared};
 use super::inbox::{self, FileBytes};
 use super::jobs::{Job, JobObserver};
 
@@ -112,12 +112,20 @@ fn evaluate_prepared_none(sequence: Sequence) -> SequenceData {
     SequenceData::new(sequence, None, evaluation)
 }
 
-/// A sequence whose NN is being computed, a block of samples per step.
+/// A sequence whose calibrators are running.
 struct Calibrating {
     sequence: Sequence,
     prepared: Prepared,
-    set: Arc<Calibrators>,
-    calibration: Calibration,
+    work: Work,
+}
+
+/// What is left to run on a sequence.
+enum Work {
+    /// NN alone, a block of samples per step.
+    Nn { set: Arc<Calibrators>, calibration: Calibration },
+    /// The sets compared on it, one per step (NN's among them: the engine keeps each one's
+    /// outputs, seeds and all, under its name), the next first.
+    Compared(VecDeque<Compared>),
 }
 
 /// What a worker hands back: the sequences that were evaluated, and why others were not.
@@ -158,7 +166,8 @@ impl Source {
 }
 
 /// Opens sources and evaluates their sequences in small steps: one per source loaded, one per
-/// sequence evaluated (each well under a second). Natively [`Job::stepped`] runs them back to
+/// sequence evaluated (each well under a second), NN a block of samples per step, or, where
+/// calibrator sets are compared, one set per step. Natively [`Job::stepped`] runs them back to
 /// back on a worker; on the web's one thread the page draws and answers Cancel between them.
 /// One bad source does not stop the others.
 pub struct Opening {
@@ -217,21 +226,39 @@ impl Opening {
         let remaining = self.loaded.len() as u64 + 2 * self.sources.len() as u64 + u64::from(self.calibrating.is_some());
         let stage = observer.stage(self.done, remaining.saturating_sub(1));
         if let Some(mut c) = self.calibrating.take() {
-            // NN a block at a time: the browser draws, and Cancel is heard, between blocks.
-            stage.progress((c.calibration.fraction() * 100.0) as u64, 100, &format!("calibrating {} (NN)", c.sequence.name));
-            match c.calibration.step(&c.set, 0) {
+            // NN a block at a time, or a compared set at a time: the browser draws, and Cancel
+            // is heard, between steps.
+            let name = c.sequence.name.clone();
+            let done = match &mut c.work {
+                Work::Nn { set, calibration } => {
+                    stage.progress((calibration.fraction() * 100.0) as u64, 100, &format!("calibrating {name} (NN)"));
+                    calibration.step(set, 0)
+                }
+                Work::Compared(queue) => match queue.pop_front() {
+                    Some(next) => {
+                        stage.progress(0, 1, &format!("calibrating {name} ({})", next.name));
+                        next.set.apply_named(&next.name, &mut c.prepared, next.nn).map(|()| queue.is_empty())
+                    }
+                    None => Ok(true),
+                },
+            };
+            match done {
                 Ok(false) => self.calibrating = Some(c),
                 Ok(true) => {
                     self.done += 1;
-                    let Calibrating { sequence, mut prepared, set, calibration } = *c;
-                    match set.fill(&mut prepared, calibration.finish()) {
+                    let Calibrating { sequence, mut prepared, work } = *c;
+                    let filled = match work {
+                        Work::Nn { set, calibration } => set.fill(&mut prepared, calibration.finish()),
+                        Work::Compared(_) => Ok(()),
+                    };
+                    match filled {
                         Ok(()) => self.out.sequences.push(evaluate_prepared(sequence, prepared)),
-                        Err(e) => self.out.failed.push(format!("{}: calibrator: {e}", sequence.name)),
+                        Err(e) => self.out.failed.push(format!("{name}: calibrator: {e}")),
                     }
                 }
                 Err(e) => {
                     self.done += 1;
-                    self.out.failed.push(format!("{}: calibrator: {e}", c.sequence.name));
+                    self.out.failed.push(format!("{name}: calibrator: {e}"));
                 }
             }
             return None;
@@ -250,9 +277,20 @@ impl Opening {
                     return None;
                 }
             };
-            match self.calibrators.serving(&sequence) {
+            let compared = self.calibrators.compared(&sequence);
+            let serving = self.calibrators.serving(&sequence);
+            if !compared.is_empty() {
+                if let (false, Err(why)) = (compared.iter().any(|c| c.nn), &serving) {
+                    prepared.set_nn_missing(why);
+                }
+                self.calibrating = Some(Box::new(Calibrating { sequence, prepared, work: Work::Compared(compared.into()) }));
+                return None;
+            }
+            match serving {
                 Ok(set) => match Calibration::new(&set, &prepared.aligned.gyro_raw, &prepared.aligned.acc_raw) {
-                    Ok(calibration) => self.calibrating = Some(Box::new(Calibrating { sequence, prepared, set, calibration })),
+                    Ok(calibration) => {
+                        self.calibrating = Some(Box::new(Calibrating { sequence, prepared, work: Work::Nn { set, calibration } }))
+                    }
                     Err(e) => self.out.failed.push(format!("{}: calibrator: {e}", sequence.name)),
                 },
                 Err(why) => {
@@ -344,7 +382,33 @@ impl Workspace {
     }
 
     fn refresh_report(&mut self) {
+        // The calibrators compared, in the order first met (one read from a report is known by
+        // its name and kinds only).
+        let mut calibrators: Vec<report::CalibratorInfo> = Vec::new();
+        for e in &self.entries {
+            let infos: Vec<report::CalibratorInfo> = match &e.prepared {
+                Some(p) => p.calibrated.iter().map(report::CalibratorInfo::of).collect(),
+                None => e
+                    .evaluation
+                    .calibrated
+                    .iter()
+                    .map(|(name, c)| report::CalibratorInfo {
+                        name: name.clone(),
+                        kind: c.kinds.clone(),
+                        sensors: c.kinds.keys().copied().collect(),
+                        sha256: Default::default(),
+                        seeds: Vec::new(),
+                    })
+                    .collect(),
+            };
+            for info in infos {
+                if !calibrators.iter().any(|c| c.name == info.name) {
+                    calibrators.push(info);
+                }
+            }
+        }
         self.report = Report {
+            calibrators,
             sequences: self.entries.iter().map(|e| Evaluation { curves: None, ..e.evaluation.clone() }).collect(),
             ..Report::default()
         };

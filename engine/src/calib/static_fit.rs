@@ -175,8 +175,9 @@ pub fn fit(kind: StaticKind, data: &[(&[Vec3], &[Vec3])]) -> std::result::Result
     let (a, b) = match kind {
         StaticKind::Bias => (Matrix3::identity(), mean_u - mean_x),
         StaticKind::Affine => {
-            let weak = (0..3).any(|k| !(excitation[k] >= MIN_EXCITATION));
-            if !(condition_number <= MAX_CONDITION) || weak {
+            // NaN (no variation at all) counts as weak, not as passing.
+            let weak = (0..3).any(|k| excitation[k].is_nan() || excitation[k] < MIN_EXCITATION);
+            if condition_number.is_nan() || condition_number > MAX_CONDITION || weak {
                 return Err(format!(
                     "an affine fit is refused: the data cannot separate scale from bias. Condition number of the equilibrated normal \
                      matrix {condition_number:.3e} (at most {MAX_CONDITION:e}); excitation var(PGT)/var(error) x {:.3}, y {:.3}, z {:.3} \

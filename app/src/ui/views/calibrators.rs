@@ -1,6 +1,8 @@
-//! Calibrators: which networks are loaded (with their metadata), loading a model folder (a
-//! folder natively, a zip of one or its files anywhere), and training with a live loss curve,
-//! progress and cancel (natively: training needs libtorch, which the browser has not).
+//! Calibrators: the calibrator sets held (with their models' metadata), which of them fills NN,
+//! loading a model folder as another set (a folder natively, a zip of one or its files
+//! anywhere) and removing one, and training with a live loss curve, progress and cancel
+//! (natively: training needs libtorch, which the browser has not). Every set is compared on
+//! every sequence it calibrates (the “Calibrators compared” figure).
 
 use std::collections::VecDeque;
 use std::path::PathBuf;
@@ -11,7 +13,7 @@ use egui::{RichText, Ui};
 use egui_plot::{Legend, Plot, PlotPoint};
 
 use crate::ui::app::{Level, Message};
-use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest, NO_TRAINING_WEB};
+use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest, BUNDLED, NO_TRAINING_WEB};
 use crate::ui::inbox::{self, ModelFiles};
 use crate::ui::jobs::Job;
 use crate::ui::plot;
@@ -37,8 +39,8 @@ pub struct CalibratorsView {
     pub load_status: Option<String>,
     /// A loading job (weights are read off the UI thread), and what it loads.
     loading: Option<(String, Job<anyhow::Result<CalibratorInfo>>)>,
-    /// Model folders waiting for the loading job, in the order they came: each replaces the
-    /// networks, so the last one wins, as if loaded one after the other.
+    /// Model folders waiting for the loading job, in the order they came: each is added as a set
+    /// and fills NN, so the last one does, as if loaded one after the other.
     queued: VecDeque<Queued>,
     /// What loading did, for the app's messages bar (which the app drains).
     pub messages: Vec<Message>,
@@ -100,8 +102,8 @@ impl CalibratorsView {
                 let (status, message) = match result {
                     Ok(info) => {
                         self.reevaluate = true;
-                        let text = format!("loaded the networks of {name} ({} and any other it holds)", info.name);
-                        (text.clone(), Message { level: Level::Info, text: format!("{text}: NN of every sequence is evaluated again") })
+                        let text = format!("loaded {name} ({} and any other it holds) as a set, which fills NN", info.name);
+                        (text.clone(), Message { level: Level::Info, text: format!("{text}: every sequence is evaluated again") })
                     }
                     Err(e) => {
                         let text = format!("{e:#}");
@@ -177,9 +179,72 @@ impl CalibratorsView {
         self.training = Training::Running(Job::start("training", repaint, move |obs| backend.train(&sequences, &request, obs)));
     }
 
+    /// The sets held, one row per model (one per kind of data it serves, or one for all), one
+    /// column per detail (the rest on hovering the model's name): a radio picks the set that
+    /// fills NN, a button removes a loaded one; either evaluates every sequence again.
+    fn sets_ui(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, dark: bool) {
+        ui.label(RichText::new("Calibrator sets").strong());
+        ui.label(
+            RichText::new(
+                "Each set is run on every sequence it calibrates and compared in “Calibrators compared”; the one chosen here fills \
+                 NN in the other views.",
+            )
+            .weak(),
+        );
+        let sets = backend.sets();
+        const IN_HOVER: [&str; 2] = ["weights sha256", "final training loss"];
+        let mut keys: Vec<&str> = Vec::new();
+        for (k, _) in sets.iter().flat_map(|s| &s.networks).flat_map(|c| &c.details) {
+            if !keys.contains(&k.as_str()) && !IN_HOVER.contains(&k.as_str()) {
+                keys.push(k);
+            }
+        }
+        let mut changed = false;
+        egui::Grid::new("calibrator-sets").striped(true).num_columns(4 + keys.len()).show(ui, |ui| {
+            for title in ["fills NN", "signal", "model", "source"].into_iter().chain(keys.iter().copied()) {
+                ui.label(RichText::new(title).weak());
+            }
+            ui.end_row();
+            if sets.is_empty() {
+                ui.label(RichText::new(driftlab_engine::signals::NO_CALIBRATOR).weak());
+                ui.end_row();
+            }
+            for set in &sets {
+                for (i, info) in set.networks.iter().enumerate() {
+                    if i == 0 {
+                        ui.horizontal(|ui| {
+                            if ui.radio(set.nn, &set.name).on_hover_text("fill NN with this set in every view").clicked() && !set.nn {
+                                changed |= backend.choose_nn(&set.name);
+                            }
+                            // The bundled networks stay: every sequence of their kinds has them.
+                            if set.name != BUNDLED && ui.small_button("remove").on_hover_text(format!("stop using {}", set.name)).clicked()
+                            {
+                                changed |= backend.remove(&set.name);
+                            }
+                        });
+                    } else {
+                        ui.label("");
+                    }
+                    ui.label(RichText::new(info.sensor.quantity()).strong());
+                    let hover: Vec<String> =
+                        info.details.iter().filter(|(k, _)| IN_HOVER.contains(&k.as_str())).map(|(k, v)| format!("{k}: {v}")).collect();
+                    let color = if set.nn { plot::variant_color(Variant::Nn, dark) } else { ui.visuals().text_color() };
+                    ui.label(RichText::new(&info.name).color(color)).on_hover_text(hover.join("\n"));
+                    ui.label(&info.source);
+                    for key in &keys {
+                        ui.label(info.details.iter().find(|(k, _)| k == key).map_or("—", |(_, v)| v.as_str()));
+                    }
+                    ui.end_row();
+                }
+            }
+        });
+        self.reevaluate |= changed;
+    }
+
     /// Draws the panel, scrolling when the networks' details and the loss curve do not fit.
     pub fn ui(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, dark: bool) {
-        egui::ScrollArea::vertical().auto_shrink([false, false]).show(ui, |ui| self.panel(ui, backend, ws, dark));
+        // Both ways: the models' details can be wider than the window.
+        egui::ScrollArea::both().auto_shrink([false, false]).show(ui, |ui| self.panel(ui, backend, ws, dark));
     }
 
     fn panel(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, dark: bool) {
@@ -195,43 +260,7 @@ impl CalibratorsView {
             Err(why) => ui.label(RichText::new(why).color(ui.visuals().warn_fg_color)),
         };
         ui.add_space(6.0);
-        ui.label(RichText::new("Loaded networks").strong());
-        let loaded = backend.loaded();
-        // One row per network (one per kind of data it serves, or one for all), one column per
-        // detail; the rest shows on hovering the network's name.
-        const IN_HOVER: [&str; 2] = ["weights sha256", "final training loss"];
-        let mut keys: Vec<&str> = Vec::new();
-        for (k, _) in loaded.iter().flat_map(|c| &c.details) {
-            if !keys.contains(&k.as_str()) && !IN_HOVER.contains(&k.as_str()) {
-                keys.push(k);
-            }
-        }
-        egui::Grid::new("calibrators-loaded").striped(true).num_columns(3 + keys.len()).show(ui, |ui| {
-            for title in ["signal", "network", "serves"].into_iter().chain(keys.iter().copied()) {
-                ui.label(RichText::new(title).weak());
-            }
-            ui.end_row();
-            for sensor in Sensor::ALL {
-                let heading = RichText::new(sensor.quantity()).strong();
-                let of_sensor: Vec<_> = loaded.iter().filter(|c| c.sensor == sensor).collect();
-                if of_sensor.is_empty() {
-                    ui.label(heading.clone());
-                    ui.label(RichText::new(driftlab_engine::signals::NO_CALIBRATOR).weak());
-                    ui.end_row();
-                }
-                for info in of_sensor {
-                    ui.label(heading.clone());
-                    let hover: Vec<String> =
-                        info.details.iter().filter(|(k, _)| IN_HOVER.contains(&k.as_str())).map(|(k, v)| format!("{k}: {v}")).collect();
-                    ui.label(RichText::new(&info.name).color(plot::variant_color(Variant::Nn, dark))).on_hover_text(hover.join("\n"));
-                    ui.label(&info.source);
-                    for key in &keys {
-                        ui.label(info.details.iter().find(|(k, _)| k == key).map_or("—", |(_, v)| v.as_str()));
-                    }
-                    ui.end_row();
-                }
-            }
-        });
+        self.sets_ui(ui, backend, dark);
         ui.add_space(6.0);
         ui.horizontal(|ui| {
             let can = status.is_ok() && self.loading.is_none();
@@ -267,8 +296,8 @@ impl CalibratorsView {
             ui.selectable_value(&mut self.request.sensor, Sensor::Acc, "accelerometer (mean–variance)");
             ui.label(
                 RichText::new(match self.request.sensor {
-                    Sensor::Gyro => "drops the accelerometer networks: they read the old gyroscope",
-                    Sensor::Acc => "reads the angular rate of the gyroscope network serving these sequences",
+                    Sensor::Gyro => "replaces the set “trained here” with this gyroscope alone: its accelerometer network read the old one",
+                    Sensor::Acc => "reads the angular rate of the gyroscope network filling NN, and joins it in “trained here”",
                 })
                 .weak(),
             );

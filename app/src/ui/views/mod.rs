@@ -25,6 +25,7 @@ register_figures! {
     position,
     trajectory,
     biases,
+    compare,
 }
 
 // The panels, drawn by the app itself.
@@ -179,6 +180,30 @@ pub fn figure_title_ui(ui: &mut Ui, title: &str, sequence: &str) {
     });
 }
 
+/// A row one line high and `width` wide, each text centred over its span `(left, width)`: an
+/// exact height, so that the plots get the rest.
+pub fn text_row_ui(ui: &mut Ui, width: f32, texts: &[((f32, f32), RichText)]) {
+    let (rect, _) = ui.allocate_exact_size(Vec2::new(width, ui.text_style_height(&egui::TextStyle::Body)), egui::Sense::hover());
+    for ((left, w), text) in texts {
+        let galley = egui::WidgetText::from(text.clone()).into_galley(ui, Some(egui::TextWrapMode::Extend), *w, egui::TextStyle::Body);
+        let pos = egui::pos2(rect.left() + left + (w - galley.size().x) / 2.0, rect.center().y - galley.size().y / 2.0);
+        ui.painter().galley(pos, galley, ui.visuals().text_color());
+    }
+}
+
+/// One entry of a figure's key in a wrapping row: a 24-point swatch `draw` paints, then
+/// `label`; the two go to the next line together, never apart.
+pub fn key_entry_ui(ui: &mut Ui, label: &str, draw: &dyn Fn(&egui::Painter, egui::Rect)) {
+    let galley = egui::WidgetText::from(label).into_galley(ui, Some(egui::TextWrapMode::Extend), f32::INFINITY, egui::TextStyle::Body);
+    if 24.0 + ui.spacing().item_spacing.x + galley.size().x > ui.available_size_before_wrap().x {
+        ui.end_row();
+    }
+    let (rect, _) = ui.allocate_exact_size(Vec2::new(24.0, 14.0), egui::Sense::hover());
+    draw(ui.painter(), rect);
+    ui.add(egui::Label::new(label).wrap_mode(egui::TextWrapMode::Extend));
+    ui.add_space(8.0);
+}
+
 /// A colour key of the variants: a swatch and the name of each drawn variant, and why an absent
 /// one is absent (e.g. "NN: no calibrator loaded").
 pub fn variant_key_ui(ui: &mut Ui, variants: &[Variant], dark: bool, missing: &dyn Fn(Variant) -> Option<String>) {
@@ -299,6 +324,15 @@ pub fn panels_beside_table_ui(
 
 /// Width (egui points) from which a print figure has room for its tables: a page's, not a column's.
 pub const PRINT_WIDE: f32 = 600.0;
+
+/// `n` and `noun`, plural unless one: "1 sequence", "11 sequences".
+pub fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
 
 /// A number as the tables print it (four significant digits), `—` when absent.
 pub fn number(x: Option<f64>) -> String {
