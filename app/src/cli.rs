@@ -82,6 +82,32 @@ pub(crate) struct Sources {
     /// Keep only what precedes this many seconds from the start of each sequence.
     #[arg(long, value_name = "S")]
     to_s: Option<f64>,
+    /// What one zip entry may inflate to before reading stops (a zip bomb): a size (`2GiB`,
+    /// `800MB`), a ratio to its compressed size (`1000x`), or both (`2GiB,1000x`); by default
+    /// 512 MiB and 100 times (the ratio checked past 16 MiB).
+    #[arg(long, value_name = "SIZE,RATIOx", value_parser = parse_inflate)]
+    max_inflate: Option<dataset::InflateLimit>,
+}
+
+/// `--max-inflate`'s value.
+fn parse_inflate(spec: &str) -> std::result::Result<dataset::InflateLimit, String> {
+    dataset::InflateLimit::parse(spec)
+}
+
+impl Sources {
+    /// The files and folders these sources read (the dataset), for [`refuse_onto_inputs`].
+    pub(crate) fn inputs(&self) -> Vec<PathBuf> {
+        self.dataset.iter().cloned().collect()
+    }
+}
+
+/// Refuses, before anything is read, an output that is one of the run's inputs (the same file,
+/// or a path inside an input folder or zip): `outputs` are `(flag, path)`, `inputs` the run's
+/// dataset and calibrator folders.
+pub(crate) fn refuse_onto_inputs(outputs: &[(&str, Option<&Path>)], inputs: &[PathBuf]) -> Result<()> {
+    let outputs: Vec<(&str, &Path)> = outputs.iter().filter_map(|&(flag, path)| Some((flag, path?))).collect();
+    let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    Ok(driftlab_engine::files::refuse_outputs_onto_inputs(&outputs, &inputs)?)
 }
 
 /// `seq` cut to `[from_s, to_s]` seconds from its first sample (of IMU and ground truth, the later).
@@ -173,6 +199,11 @@ impl NnArgs {
     /// The bundled networks, the engine being Rust.
     pub(crate) fn bundled() -> NnArgs {
         NnArgs { calib: Vec::new(), nn: None, no_calib: false, engine: EngineArg::Rust }
+    }
+
+    /// The `--calib` folders, for [`refuse_onto_inputs`].
+    pub(crate) fn inputs(&self) -> Vec<PathBuf> {
+        self.named().map(|named| named.into_iter().map(|(_, dir)| dir).collect()).unwrap_or_default()
     }
 
     /// The `--calib` folders with their names: `NAME=DIR`, or `DIR` named by its last component.
@@ -369,6 +400,7 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
             imu_topic: sources.imu_topic.clone(),
             pose_topic: sources.pose_topic.clone(),
             only: sources.sequences.clone(),
+            max_inflate: sources.max_inflate.unwrap_or_default(),
             ..LoadOptions::default()
         };
         let loaded = dataset::load(path, &options, &Bar::new("loading")).with_context(|| format!("loading {}", path.display()))?;
@@ -412,6 +444,24 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
                 format!("{}, seconds {from_s} to {}", seq.source, if to_s.is_finite() { to_s.to_string() } else { "the end".into() });
         }
     }
+    // IMU and ground truth that do not overlap (fewer than two IMU samples inside the ground
+    // truth's span, at either end) leave nothing to evaluate: an error for the one sequence
+    // asked for, said and skipped among several.
+    let mut no_overlap = Vec::new();
+    sequences.retain(|seq| match seq.imu.as_ref().map(|imu| driftlab_engine::align::overlap(imu, &seq.ground_truth)) {
+        Some(Err(e)) => {
+            no_overlap.push((seq.name.clone(), e));
+            false
+        }
+        _ => true,
+    });
+    if sequences.is_empty() && no_overlap.len() == 1 {
+        let (name, e) = no_overlap.remove(0);
+        bail!("{name}: {e}");
+    }
+    for (name, e) in &no_overlap {
+        eprintln!("skipped {name}: {e}");
+    }
     if sequences.is_empty() {
         bail!("no sequence to evaluate");
     }
@@ -431,7 +481,11 @@ pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut 
     };
     let mut given = Vec::new();
     for (name, dir) in nn.named()? {
-        given.push((name, Calibrators::load_with(&dir, engine).with_context(|| format!("loading calibrators from {}", dir.display()))?));
+        let load = || -> driftlab_engine::Result<Calibrators> {
+            driftlab_engine::calib::weights::check_folder_files(&dir)?;
+            Calibrators::load_with(&dir, engine)
+        };
+        given.push((name, load().with_context(|| format!("loading calibrators from {}", dir.display()))?));
     }
     // The one that fills NN first: it runs first, as NN's in the comparison too.
     if let Some(i) = nn.nn.as_ref().and_then(|want| given.iter().position(|(n, _)| n == want)) {
@@ -452,7 +506,9 @@ pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut 
         }
         if !given.is_empty() {
             for (i, (name, c)) in given.iter().enumerate() {
-                c.apply_named(name, prepared, i == 0)?;
+                let applied = c.apply_named(name, prepared, i == 0);
+                print_calibrator_warnings(seq, c);
+                applied?;
             }
             return Ok(());
         }
@@ -466,7 +522,11 @@ pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut 
                 cell.get_or_init(|| load().map_err(|e| e.to_string())).as_ref().map_err(Clone::clone)
             });
             match set {
-                Ok(c) => return c.apply(prepared),
+                Ok(c) => {
+                    let applied = c.apply(prepared);
+                    print_calibrator_warnings(seq, c);
+                    return applied;
+                }
                 Err(why) => prepared.set_nn_missing(&why),
             }
         }
@@ -474,7 +534,21 @@ pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut 
     })
 }
 
+/// Says on standard error what the calibrators' plausibility checks warned of on `seq`.
+fn print_calibrator_warnings(seq: &Sequence, calibrators: &driftlab_engine::calib::Calibrators) {
+    for w in calibrators.take_warnings() {
+        eprintln!("warning: {}: {w}", seq.name);
+    }
+}
+
 fn eval(args: &EvalArgs) -> Result<()> {
+    let outputs = [
+        ("--json", args.json.as_deref()),
+        ("--markdown", args.markdown.as_deref()),
+        ("--latex", args.latex.as_deref()),
+        ("--csv", args.csv.as_deref()),
+    ];
+    refuse_onto_inputs(&outputs, &[args.sources.inputs(), args.nn.inputs()].concat())?;
     let sequences = load_sources(&args.sources)?;
     let mut calibrate = calibrator_hook(&args.nn)?;
     let mut report = Report::evaluate(&sequences, &EvalOptions::default(), &mut calibrate, &Bar::new("evaluating"))?;
@@ -542,6 +616,8 @@ fn allan_cmd(args: &AllanArgs) -> Result<()> {
         SignalArg::Error => allan::AllanSignal::Error,
         SignalArg::Raw => allan::AllanSignal::Raw,
     };
+    let outputs = [("--json", args.json.as_deref()), ("--yaml", args.yaml.as_deref()), ("--csv", args.csv.as_deref())];
+    refuse_onto_inputs(&outputs, &[args.sources.inputs(), args.nn.inputs()].concat())?;
     let sequences = load_sources(&args.sources)?;
     let with_imu = sequences.iter().filter(|s| s.imu.is_some()).count();
     if args.yaml.is_some() && with_imu != 1 {

@@ -154,6 +154,7 @@ pub struct Summary {
 pub fn run(mut args: FiguresArgs) -> Result<()> {
     // `--sequence` picks the figures, not what is loaded: the biases and the report want every sequence.
     let wanted = std::mem::take(&mut args.sources.sequences);
+    crate::cli::refuse_onto_inputs(&[("--out", Some(&args.out))], &[args.sources.inputs(), args.nn.inputs()].concat())?;
     let sequences = crate::cli::load_sources(&args.sources)?;
     let known: Vec<&str> = sequences.iter().map(|s| s.name.as_str()).collect();
     if let Some(missing) = wanted.iter().find(|w| !known.contains(&w.as_str())) {

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use clap::Parser;
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
+use driftlab_engine::files::format_bytes;
 use driftlab_engine::record::{self, RecordOptions};
 
 use crate::cli::{load_sources, Bar, Sources};
@@ -51,22 +52,52 @@ impl RecordArgs {
     }
 }
 
+/// Memory a recording of a synthetic flight takes per sample, bytes: a 60-minute flight
+/// (720,000 samples) peaks at 1.2 GB (the signals, their variants, the 16 integrated
+/// trajectories and the drift curves, all held while they are written).
+const RECORD_BYTES_PER_SAMPLE: u64 = 1700;
+
+/// The memory this machine has available (Linux's `MemAvailable`), bytes; `None` where unknown.
+fn available_memory() -> Option<u64> {
+    let meminfo = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: u64 = meminfo.lines().find_map(|l| l.strip_prefix("MemAvailable:"))?.trim().trim_end_matches("kB").trim().parse().ok()?;
+    kib.checked_mul(1024)
+}
+
 /// Loads, evaluates and records what `args` name; returns what was written.
 pub fn run(args: &RecordArgs) -> Result<record::RecordingSummary> {
     if !(args.display_rate.is_finite() && args.display_rate > 0.0) {
         bail!("--display-rate must be a positive number of Hz, not {}", args.display_rate);
     }
+    crate::cli::refuse_onto_inputs(&[("--out", Some(&args.out))], &[args.sources.inputs(), args.nn.inputs()].concat())?;
+    let long_flight = match args.flight_minutes {
+        Some(minutes) => {
+            if !(minutes.is_finite() && minutes > 0.0) {
+                bail!("--flight-minutes must be positive, not {minutes}");
+            }
+            let config =
+                SyntheticConfig { name: "synthetic_long".to_string(), duration_s: minutes * 60.0, ..SyntheticConfig::adis16448(1) };
+            config.check().map_err(|why| anyhow::anyhow!("--flight-minutes {minutes}: {why}"))?;
+            let samples = config.samples().unwrap_or(u64::MAX);
+            let needed = samples.saturating_mul(RECORD_BYTES_PER_SAMPLE);
+            if let Some(available) = available_memory().filter(|&a| needed > a) {
+                bail!(
+                    "--flight-minutes {minutes}: recording its {samples} samples takes about {} (about {RECORD_BYTES_PER_SAMPLE} bytes each), more than the {} this machine has available",
+                    format_bytes(needed),
+                    format_bytes(available)
+                );
+            }
+            Some(config)
+        }
+        None => None,
+    };
     let mut sequences = if args.flight_minutes.is_some() && args.sources.dataset.is_none() && !args.sources.synthetic {
         Vec::new()
     } else {
         load_sources(&args.sources)?
     };
-    if let Some(minutes) = args.flight_minutes {
-        if !(minutes.is_finite() && minutes > 0.0) {
-            bail!("--flight-minutes must be positive, not {minutes}");
-        }
-        let config = SyntheticConfig { name: "synthetic_long".to_string(), duration_s: minutes * 60.0, ..SyntheticConfig::adis16448(1) };
-        sequences.push(synthetic::generate(&config));
+    if let Some(config) = &long_flight {
+        sequences.push(synthetic::generate(config));
     }
     let options = RecordOptions { display_rate_hz: args.display_rate, ..RecordOptions::default() };
     let bar = Bar::new("recording");

@@ -63,9 +63,12 @@ impl Aligned {
     }
 }
 
-/// Crops `imu` to the span of `gt` and interpolates `gt` at every kept IMU timestamp.
-pub fn align(imu: &Imu, gt: &GroundTruth) -> Result<Aligned> {
-    let (gt_first, gt_last) = (gt.timestamp_ns[0], gt.timestamp_ns[gt.timestamp_ns.len() - 1]);
+/// The IMU samples inside the ground truth's span, `first..end`: an error naming both spans
+/// where there are fewer than two (no overlap, at either end), which [`align`] also gives.
+pub fn overlap(imu: &Imu, gt: &GroundTruth) -> Result<std::ops::Range<usize>> {
+    let (Some(&gt_first), Some(&gt_last)) = (gt.timestamp_ns.first(), gt.timestamp_ns.last()) else {
+        return Err(Error::file(&gt.source, "no ground-truth states"));
+    };
     let first = imu.timestamp_ns.partition_point(|&t| t < gt_first);
     let end = imu.timestamp_ns.partition_point(|&t| t <= gt_last);
     // Fewer than two IMU samples inside the ground truth's span is no overlap, whether the IMU
@@ -85,6 +88,12 @@ pub fn align(imu: &Imu, gt: &GroundTruth) -> Result<Aligned> {
             ),
         ));
     }
+    Ok(first..end)
+}
+
+/// Crops `imu` to the span of `gt` and interpolates `gt` at every kept IMU timestamp.
+pub fn align(imu: &Imu, gt: &GroundTruth) -> Result<Aligned> {
+    let std::ops::Range { start: first, end } = overlap(imu, gt)?;
     let stamps = &imu.timestamp_ns[first..end];
     let start_ns = stamps[0];
     let time_s: Vec<f64> = stamps.iter().map(|&t| (t - start_ns) as f64 * 1e-9).collect();

@@ -9,6 +9,7 @@ pub mod allan;
 pub mod calib;
 pub mod dataset;
 pub mod error;
+pub mod files;
 pub mod kinematics;
 pub mod metrics;
 pub mod outliers;

@@ -11,7 +11,7 @@ use driftlab_engine::calib::static_fit::{self, StaticKind};
 use driftlab_engine::calib::weights::{save_meta, GyroInput, ModelMeta, FORMAT, VERSION};
 use driftlab_engine::calib::NetInit;
 use driftlab_engine::calib::{imu_rows, Architecture, EpochReport, SensorCalibrator, TrainConfig, TrainObserver};
-use driftlab_engine::{Error, Prepared, Result, Sensor, Sequence};
+use driftlab_engine::{Error, Prepared, Result, Sensor, Sequence, Variant};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tch::nn::{self, OptimizerConfig, VarStore};
@@ -60,6 +60,22 @@ fn seq_tensors(p: &Prepared, gyro: Option<&SensorCalibrator>, device: Device) ->
         rotations: rotations_tensor(p).to_device(device),
         pgt_acc: vec3_tensor(&p.acc.pgt).to_device(device),
     })
+}
+
+/// The largest correction in the training data ([`ModelMeta::max_correction`]): `max |PGT −
+/// RAW|` over the training spans' intervals and the three axes.
+fn largest_correction(prepared: &[Prepared], spans: &[Span], sensor: Sensor) -> Option<f64> {
+    let mut largest: Option<f64> = None;
+    for span in spans {
+        let p = &prepared[span.seq];
+        let (Some(raw), Some(pgt)) = (p.signal(sensor, Variant::Raw), p.signal(sensor, Variant::Pgt)) else { continue };
+        let end = span.range.end.min(raw.len()).min(pgt.len());
+        for k in span.range.start.min(end)..end {
+            let d = (pgt[k] - raw[k]).amax();
+            largest = Some(largest.map_or(d, |l| l.max(d)));
+        }
+    }
+    largest.filter(|l| l.is_finite())
 }
 
 /// Training-set mean and standard deviation of each input channel.
@@ -273,6 +289,7 @@ pub fn train(
         cancelled: false,
         training_time_s: 0.0,
         weights_sha256: String::new(),
+        max_correction: largest_correction(&prepared, &train_spans, sensor),
     };
     drop(prepared);
 

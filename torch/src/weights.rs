@@ -109,6 +109,7 @@ pub(crate) mod tests {
             cancelled: false,
             training_time_s: 0.0,
             weights_sha256,
+            max_correction: None,
         }
     }
 

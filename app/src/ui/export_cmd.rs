@@ -155,6 +155,8 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         Ok(Output::Figure(format)) => Some((format, size(args, format)?)),
         Err(e) => return Err(e),
     };
+    // Never onto what it reads: refused before anything is loaded.
+    crate::cli::refuse_onto_inputs(&[("--out", Some(&args.out))], &args.dataset.iter().cloned().collect::<Vec<_>>())?;
     let mut app = DriftlabApp::new(Settings { dark: args.dark, ..Settings::default() });
     app.load_options.imu_topic = args.imu_topic.clone();
     app.load_options.pose_topic = args.pose_topic.clone();

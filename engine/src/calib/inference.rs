@@ -49,6 +49,8 @@ pub struct SensorCalibrator {
     /// The files it was read from, by name (`model.json`, `weights.safetensors`): what
     /// [`SensorCalibrator::save`] writes back. Empty for TorchScript and ensembles.
     files: Vec<(&'static str, Vec<u8>)>,
+    /// What its plausibility checks ([`SensorCalibrator::checked`]) warned of, until taken.
+    warnings: std::sync::Mutex<Vec<crate::error::Warning>>,
 }
 
 /// Prefix of the member folders of an ensemble (`seed0/`, `seed1/`, …) inside a sensor folder.
@@ -164,6 +166,7 @@ impl SensorCalibrator {
             weights_sha256: weights::sha256_hex(&meta_json),
             model: Model::Static(Box::new(meta)),
             files: vec![(META_FILE, meta_json)],
+            warnings: Default::default(),
         }
     }
 
@@ -191,6 +194,7 @@ impl SensorCalibrator {
             weights_sha256: weights::sha256_hex(shas.join("\n").as_bytes()),
             model: Model::Ensemble(members),
             files: Vec::new(),
+            warnings: Default::default(),
         })
     }
 
@@ -277,6 +281,7 @@ impl SensorCalibrator {
             weights_sha256: loaded.meta.weights_sha256.clone(),
             model: Model::Native(Box::new(loaded)),
             files: vec![(META_FILE, meta_json.to_vec()), (WEIGHTS_FILE, weights.to_vec())],
+            warnings: Default::default(),
         }
     }
 
@@ -290,6 +295,7 @@ impl SensorCalibrator {
             model: Model::Helper { path: path.to_path_buf(), meta: None },
             weights_sha256: weights::sha256_hex(&bytes),
             files: Vec::new(),
+            warnings: Default::default(),
         };
         calibrator.run(&[[0.0; 6]; 8])?;
         Ok(calibrator)
@@ -373,7 +379,7 @@ impl SensorCalibrator {
             #[cfg(target_arch = "wasm32")]
             Model::Helper { .. } => return Err(Error::Torch("libtorch does not run in the browser".into())),
         };
-        self.checked(out, inputs.len())
+        self.checked(out, inputs)
     }
 
     /// Its output on the rows `range` only (pure Rust), or `None` where it runs in the helper.
@@ -385,14 +391,97 @@ impl SensorCalibrator {
         }
     }
 
-    fn checked(&self, out: Vec<[f32; 3]>, n: usize) -> Result<Vec<[f32; 3]>> {
+    /// Its output on `inputs` (the rows it read), checked: one finite value per input, and
+    /// plausible. Refused, naming the calibrator: an output beyond the sensor's physical range
+    /// (per axis ±[`crate::dataset::GYRO_RANGE_RAD_S`] rad/s or ±[`crate::dataset::ACC_RANGE_M_S2`]
+    /// m/s², or the largest |RAW| of the input where that is larger: the loader keeps RAW up to a
+    /// wider range only where `sensor.yaml` declares it). Warned (see
+    /// [`SensorCalibrator::take_warnings`]): an output farther from its RAW input than
+    /// [`weights::FAR_FROM_INPUT`] times the largest correction of the network's training data
+    /// ([`ModelMeta::max_correction`]; skipped for static fits, TorchScript modules and networks
+    /// whose `model.json` does not record it), and a receptive field longer than the input.
+    fn checked(&self, out: Vec<[f32; 3]>, inputs: &[[f32; 6]]) -> Result<Vec<[f32; 3]>> {
+        let n = inputs.len();
         if out.len() != n {
             return Err(Error::file(self.source.display(), format!("{} outputs for {n} inputs; the contract is one per input", out.len())));
         }
         if out.iter().flatten().any(|x| !x.is_finite()) {
             return Err(Error::file(self.source.display(), "calibrator output holds NaN or infinite values"));
         }
+        let (first, range, unit, what) = match self.sensor {
+            Sensor::Gyro => (3, crate::dataset::GYRO_RANGE_RAD_S, "rad/s", "gyroscope"),
+            Sensor::Acc => (0, crate::dataset::ACC_RANGE_M_S2, "m/s²", "accelerometer"),
+        };
+        const AXES: [&str; 3] = ["x", "y", "z"];
+        let raw = |row: &[f32; 6], axis: usize| f64::from(row[first + axis]);
+        let largest_raw = inputs.iter().flat_map(|row| (0..3).map(move |a| raw(row, a).abs())).fold(0.0, f64::max);
+        let limit = range.max(largest_raw);
+        if let Some((k, axis, value)) =
+            out.iter().enumerate().flat_map(|(k, v)| (0..3).map(move |a| (k, a, f64::from(v[a])))).find(|(_, _, v)| v.abs() > limit)
+        {
+            return Err(Error::file(
+                self.source.display(),
+                format!(
+                    "calibrator output {value:.3e} {unit} (sample {}, axis {}) is beyond the {what}'s physical range of ±{limit} {unit}: not a plausible {}; its weights are wrong (scaled?) or it calibrates another sensor, so it is refused",
+                    k + 1,
+                    AXES[axis],
+                    if self.sensor == Sensor::Gyro { "angular rate" } else { "specific force" }
+                ),
+            ));
+        }
+        let mut warnings = Vec::new();
+        if let Some(meta) = self.meta() {
+            let rf = meta.architecture.receptive_field();
+            if u64::try_from(rf).is_ok_and(|rf| rf > n as u64) {
+                warnings.push(crate::error::Warning::new(
+                    self.source.display(),
+                    None,
+                    format!(
+                        "receptive field of {rf} samples, longer than the {n} samples calibrated: every output sees the first sample repeated where it was trained on history, so NN is not what the network was trained to give"
+                    ),
+                ));
+            }
+            if let Some(largest) = meta.max_correction.filter(|c| *c > 0.0) {
+                let far = out
+                    .iter()
+                    .zip(inputs)
+                    .enumerate()
+                    .flat_map(|(k, (v, row))| (0..3).map(move |a| (k, a, (f64::from(v[a]) - raw(row, a)).abs())))
+                    .fold(None, |best: Option<(usize, usize, f64)>, x| if best.is_some_and(|b| b.2 >= x.2) { best } else { Some(x) });
+                if let Some((k, axis, d)) = far.filter(|f| f.2 > weights::FAR_FROM_INPUT * largest) {
+                    warnings.push(crate::error::Warning::new(
+                        self.source.display(),
+                        None,
+                        format!(
+                            "NN − RAW reaches {d:.3e} {unit} (sample {}, axis {}), more than {} times the largest correction in the network's training data ({largest:.3e} {unit}): its output is far from anything it was trained to do",
+                            k + 1,
+                            AXES[axis],
+                            weights::FAR_FROM_INPUT
+                        ),
+                    ));
+                }
+            }
+        }
+        if !warnings.is_empty() {
+            let mut kept = self.warnings.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            for w in warnings {
+                // Bounded: an app that never takes them keeps the first few.
+                if kept.len() < 64 && !kept.contains(&w) {
+                    kept.push(w);
+                }
+            }
+        }
         Ok(out)
+    }
+
+    /// What its plausibility checks warned of since they were last taken (an ensemble's
+    /// members' too): outputs far from their inputs, a receptive field longer than the input.
+    pub fn take_warnings(&self) -> Vec<crate::error::Warning> {
+        let mut taken = std::mem::take(&mut *self.warnings.lock().unwrap_or_else(std::sync::PoisonError::into_inner));
+        if let Model::Ensemble(members) = &self.model {
+            taken.extend(members.iter().flat_map(SensorCalibrator::take_warnings));
+        }
+        taken
     }
 }
 
@@ -697,6 +786,12 @@ impl Calibrators {
         let of = |c: &Option<SensorCalibrator>| c.as_ref().filter(|c| c.members().len() > 1).map(SensorCalibrator::seeds);
         of(&self.gyro).or_else(|| of(&self.acc)).unwrap_or_default()
     }
+
+    /// What the calibrators' plausibility checks warned of since last taken (see
+    /// [`SensorCalibrator::take_warnings`]).
+    pub fn take_warnings(&self) -> Vec<crate::error::Warning> {
+        [&self.gyro, &self.acc].into_iter().flatten().flat_map(SensorCalibrator::take_warnings).collect()
+    }
 }
 
 /// The calibrated signals of an ensemble's mean and of each of its seeds (`per_seed` is empty
@@ -802,7 +897,7 @@ impl Calibration {
         if self.done < n {
             return Ok(false);
         }
-        *out = calibrator.checked(std::mem::take(out), n)?;
+        *out = calibrator.checked(std::mem::take(out), inputs)?;
         self.task += 1;
         self.done = 0;
         self.acc_inputs = None;

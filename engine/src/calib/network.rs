@@ -65,18 +65,65 @@ impl Architecture {
         }
     }
 
-    /// Past samples each output sees besides its own: `Σ (kernel − 1)·dilation` (510 by default).
+    /// Past samples each output sees besides its own: `Σ (kernel − 1)·dilation` (510 by
+    /// default). Saturates rather than overflows; [`Architecture::check`] refuses one over
+    /// [`MAX_RECEPTIVE_FIELD`], so for a checked architecture it is exact.
     pub fn receptive_field(&self) -> i64 {
-        self.dilations.iter().map(|d| (self.kernel - 1) * d).sum()
+        self.checked_receptive_field().and_then(|rf| i64::try_from(rf).ok()).unwrap_or(i64::MAX)
     }
 
-    /// Why the architecture cannot be built, if so.
+    /// The receptive field with checked arithmetic: `None` where it overflows (or a size is
+    /// negative).
+    pub fn checked_receptive_field(&self) -> Option<u64> {
+        let taps = u64::try_from(self.kernel.checked_sub(1)?).ok()?;
+        self.dilations.iter().try_fold(0u64, |sum, &d| sum.checked_add(taps.checked_mul(u64::try_from(d).ok()?)?))
+    }
+
+    /// Values of the widest layer's output for one block of [`BLOCK`] samples with the receptive
+    /// field's history: what the forward pass holds at a time, per layer.
+    fn block_values(&self) -> Option<u64> {
+        let widest = self.channels.iter().try_fold(INPUT_CHANNELS as u64, |m, &c| Some(m.max(u64::try_from(c).ok()?)))?;
+        (BLOCK as u64).checked_add(self.checked_receptive_field()?)?.checked_mul(widest)
+    }
+
+    /// Why the architecture cannot be built, if so. Every size is bounded before anything is
+    /// allocated for it: at most [`MAX_LAYERS`] layers of at most [`MAX_CHANNELS`] channels, a
+    /// kernel of at most [`MAX_KERNEL`] taps, a receptive field of at most
+    /// [`MAX_RECEPTIVE_FIELD`] samples, and at most [`MAX_BLOCK_VALUES`] values in one layer's
+    /// output for a block; arithmetic that would overflow is refused.
     pub fn check(&self) -> std::result::Result<(), String> {
         if self.channels.is_empty() || self.channels.len() != self.dilations.len() {
             return Err(format!("{} channel counts for {} dilations", self.channels.len(), self.dilations.len()));
         }
         if self.kernel < 1 || self.channels.iter().chain(&self.dilations).any(|&c| c < 1) {
             return Err("kernel, channels and dilations must be positive".into());
+        }
+        if self.channels.len() > MAX_LAYERS {
+            return Err(format!("{} layers, more than the {MAX_LAYERS} this build runs", self.channels.len()));
+        }
+        if let Some(&c) = self.channels.iter().find(|&&c| c > MAX_CHANNELS) {
+            return Err(format!("{c} channels in a layer, more than the {MAX_CHANNELS} this build runs"));
+        }
+        if self.kernel > MAX_KERNEL {
+            return Err(format!("kernel of {} taps, more than the {MAX_KERNEL} this build runs", self.kernel));
+        }
+        let Some(rf) = self.checked_receptive_field() else {
+            return Err(format!("the receptive field Σ (kernel − 1)·dilation overflows (dilations {:?}): not a size", self.dilations));
+        };
+        if rf > MAX_RECEPTIVE_FIELD {
+            return Err(format!(
+                "receptive field of {rf} samples (kernel {}, dilations {:?}), more than the {MAX_RECEPTIVE_FIELD} this build runs (about 11 minutes at 200 Hz)",
+                self.kernel, self.dilations
+            ));
+        }
+        match self.block_values() {
+            Some(values) if values <= MAX_BLOCK_VALUES => {}
+            _ => {
+                return Err(format!(
+                    "a block of {BLOCK} samples with the receptive field's {rf} of history through the widest layer holds more than {MAX_BLOCK_VALUES} values ({} MiB): too large to run",
+                    (MAX_BLOCK_VALUES * 4) >> 20
+                ))
+            }
         }
         if !(0.0..1.0).contains(&self.dropout) {
             return Err(format!("dropout {} outside [0, 1)", self.dropout));
@@ -87,6 +134,18 @@ impl Architecture {
         Ok(())
     }
 }
+
+/// Most dilated layers an architecture may have.
+pub const MAX_LAYERS: usize = 64;
+/// Most channels one layer may have.
+pub const MAX_CHANNELS: i64 = 4096;
+/// Most taps a kernel may have.
+pub const MAX_KERNEL: i64 = 1024;
+/// Longest receptive field, samples: 2¹⁷ (the default networks' is 510).
+pub const MAX_RECEPTIVE_FIELD: u64 = 1 << 17;
+/// Most values (f32) one layer's output may hold for a block: 2²⁴, 64 MiB (the default
+/// networks' widest holds 0.6 million).
+pub const MAX_BLOCK_VALUES: u64 = 1 << 24;
 
 /// Epsilon of batch normalisation (libtorch's default, with which the networks were trained).
 const BATCH_NORM_EPS: f32 = 1e-5;
@@ -257,6 +316,11 @@ impl Net {
         &self.architecture
     }
 
+    /// The normalisation its weights carry: `input_mean`, `input_std` and `output_scale`.
+    pub fn normalisation(&self) -> ([f32; 6], [f32; 6], [f32; 3]) {
+        (self.input_mean, self.input_std, self.output_scale)
+    }
+
     /// The calibrated signal of the samples `range` of `inputs` (rows of `ã` then `ω`, raw
     /// units, a whole recording oldest first). Each output depends on its own row and the
     /// receptive field's rows before it, the first row replicated before the start (libtorch's
@@ -405,5 +469,23 @@ mod tests {
         let mut later = inputs.clone();
         later[40] = [9.0; 6];
         assert_eq!(net.forward_range(&later, 0..40), whole[..40].to_vec());
+    }
+
+    #[test]
+    fn sizes_are_checked_before_anything_is_allocated() {
+        let with = |dilations: Vec<i64>| Architecture { dilations, ..Architecture::gyro() };
+        assert_eq!(Architecture::gyro().receptive_field(), 510);
+        assert!(Architecture::gyro().check().is_ok());
+        let err = with(vec![1, 4, 16, 1 << 62]).check().expect_err("overflows");
+        assert!(err.contains("overflows"), "{err}");
+        assert_eq!(with(vec![1, 4, 16, 1 << 62]).receptive_field(), i64::MAX, "saturates, never wraps");
+        let err = with(vec![1, 4, 16, 1_000_000]).check().expect_err("too long");
+        assert!(err.contains("receptive field of 6000126 samples"), "{err}");
+        assert!(with(vec![1, 4, 16, 1000]).check().is_ok(), "a long but bounded field runs");
+        let wide = Architecture { channels: vec![16, 32, 64, 4096], dilations: vec![1, 4, 16, 4000], ..Architecture::gyro() };
+        let err = wide.check().expect_err("too many values");
+        assert!(err.contains("too large to run"), "{err}");
+        let err = Architecture { channels: vec![16, 32, 64, 1 << 40], ..Architecture::gyro() }.check().expect_err("channels");
+        assert!(err.contains("channels in a layer"), "{err}");
     }
 }

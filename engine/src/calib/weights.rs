@@ -74,7 +74,23 @@ pub struct ModelMeta {
     pub training_time_s: f64,
     /// sha256 of `weights.safetensors`.
     pub weights_sha256: String,
+    /// The largest correction in the training data: `max |PGT − RAW|` over the training
+    /// samples and the three axes, in the sensor's unit (rad/s or m/s²). Inference warns where
+    /// the network's output lies more than [`FAR_FROM_INPUT`] times this from its input. Absent
+    /// in files written before it was recorded: that check is then skipped.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_correction: Option<f64>,
 }
+
+/// How many times the training data's largest correction ([`ModelMeta::max_correction`]) an
+/// output may lie from its input before inference warns that it is far from what the network
+/// was trained to do.
+pub const FAR_FROM_INPUT: f64 = 10.0;
+
+/// The largest `model.json` read (driftlab's are a few KiB).
+pub const META_LIMIT: u64 = 16 << 20;
+/// The largest `weights.safetensors` read (driftlab's default networks hold 0.5 MB).
+pub const WEIGHTS_LIMIT: u64 = 1 << 30;
 
 /// Temporary files are private (0600); a model folder is meant to be shared and committed.
 pub fn readable(path: &Path) -> Result<()> {
@@ -155,11 +171,82 @@ pub fn load_net(meta: ModelMeta, path: &str, weights: &[u8]) -> Result<LoadedNet
     if let Some(extra) = tensors.names().into_iter().find(|name| !used.contains(name)) {
         return Err(Error::file(path, format!("unexpected tensor {extra:?}: not a variable of this architecture")));
     }
+    check_normalisation(&meta, &net, path)?;
+    if let Some(c) = meta.max_correction.filter(|c| !(c.is_finite() && *c >= 0.0)) {
+        return Err(Error::file(path, format!("{META_FILE} gives a max_correction of {c}: not a size")));
+    }
     Ok(LoadedNet { net, meta })
 }
 
-/// The bytes of a model folder's `model.json` and `weights.safetensors`.
+/// Refuses weights whose normalisation (`input_mean`, `input_std`, `output_scale`) is not the
+/// one `model.json` records: the weights' copies are what inference uses, and a file that says
+/// otherwise describes another network. The weights hold f32, `model.json` f64: they agree
+/// within f32's rounding.
+fn check_normalisation(meta: &ModelMeta, net: &Net, path: &str) -> Result<()> {
+    let (mean, std, scale) = net.normalisation();
+    let pairs = [
+        ("input_mean", "input_mean", &meta.input_mean[..], &mean[..]),
+        ("input_std", "input_std", &meta.input_std[..], &std[..]),
+        ("output_scale", "architecture.output_scale", &meta.architecture.output_scale[..], &scale[..]),
+    ];
+    for (name, key, json, weights) in pairs {
+        for (i, (&j, &w)) in json.iter().zip(weights).enumerate() {
+            let w = f64::from(w);
+            if (j - w).abs() > 1e-6 * j.abs().max(w.abs()).max(1e-30) {
+                return Err(Error::file(
+                    path,
+                    format!(
+                        "{name}[{i}] is {w:.7e} in the weights but {key}[{i}] is {j:.7e} in {META_FILE}: the two disagree on normalisation, so they do not describe one network; refused"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The bytes of a model folder's `model.json` and `weights.safetensors`: regular files of at
+/// most [`META_LIMIT`] and [`WEIGHTS_LIMIT`] bytes (a device or FIFO is never read as weights).
 pub fn read_dir(dir: &Path) -> Result<(Vec<u8>, Vec<u8>)> {
-    let read = |path: PathBuf| std::fs::read(&path).map_err(|e| Error::io(path.display(), e));
-    Ok((read(dir.join(META_FILE))?, read(dir.join(WEIGHTS_FILE))?))
+    let read = |path: PathBuf, what: &str, limit: u64| -> Result<Vec<u8>> {
+        crate::files::check_input_file(&path, what, limit)?;
+        std::fs::read(&path).map_err(|e| Error::io(path.display(), e))
+    };
+    Ok((read(dir.join(META_FILE), "model.json", META_LIMIT)?, read(dir.join(WEIGHTS_FILE), "weights file", WEIGHTS_LIMIT)?))
+}
+
+/// Checks, before any of them is read, the files of a calibrator folder (`DIR/gyro/`,
+/// `DIR/acc/`, their `seedN/` members, or one sensor folder): each `model.json`,
+/// `weights.safetensors` and `model.pt` there must be a regular file of at most its stated
+/// size ([`META_LIMIT`], [`WEIGHTS_LIMIT`]).
+pub fn check_folder_files(dir: &Path) -> Result<()> {
+    let mut folders = vec![dir.to_path_buf()];
+    let mut k = 0;
+    // A calibrator folder nests two levels (sensor, seed); a few hundred folders at most.
+    while k < folders.len() && folders.len() < 1024 {
+        let here = folders[k].clone();
+        k += 1;
+        for (name, what, limit) in [
+            (META_FILE, "model.json", META_LIMIT),
+            (WEIGHTS_FILE, "weights file", WEIGHTS_LIMIT),
+            (super::inference::TORCHSCRIPT_FILE, "TorchScript module", WEIGHTS_LIMIT),
+        ] {
+            let path = here.join(name);
+            if std::fs::symlink_metadata(&path).is_ok() {
+                crate::files::check_input_file(&path, what, limit)?;
+            }
+        }
+        let Ok(entries) = std::fs::read_dir(&here) else { continue };
+        let mut subs: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok())
+            .filter(|e| {
+                let name = e.file_name().to_string_lossy().to_string();
+                (name == "gyro" || name == "acc" || name.starts_with(super::inference::SEED_PREFIX)) && e.path().is_dir()
+            })
+            .map(|e| e.path())
+            .collect();
+        subs.sort();
+        folders.extend(subs);
+    }
+    Ok(())
 }

@@ -1,7 +1,7 @@
 //! EuRoC ASL layout, from a folder, a `.zip` (read in place), or a folder of many sequences.
 
 use std::fs::File;
-use std::io::{Cursor, Read, Seek};
+use std::io::{BufRead, BufReader, Cursor, Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -11,6 +11,7 @@ use super::poses::{noise_floor, smooth_orientation, SMOOTH_ORIENTATION_ABOVE_RAD
 use super::table::{self, Rows, TimeUnit};
 use super::{differentiate, sensor_yaml, GroundTruth, GroundTruthKind, Imu, Sequence, Vec3};
 use crate::error::{Error, Result, Warning};
+use crate::files::{format_bytes, kind_of};
 use crate::progress::Observer;
 
 const IMU: &str = "mav0/imu0/data.csv";
@@ -23,8 +24,90 @@ const POSE_CSVS: [&str; 3] = ["mav0/mocap0/data.csv", "mav0/vicon0/data.csv", "m
 /// Physical range of IMU readings per axis, beyond which a value is a corrupt row, not motion:
 /// 35 rad/s (2000 °/s, the widest common MEMS gyroscope range) and 40 g. A `sensor.yaml` may
 /// declare wider ones (`gyroscope_range` in rad/s, `accelerometer_range` in m/s²).
-const GYRO_RANGE_RAD_S: f64 = 35.0;
-const ACC_RANGE_M_S2: f64 = 392.4; // 40 g
+pub const GYRO_RANGE_RAD_S: f64 = 35.0;
+/// See [`GYRO_RANGE_RAD_S`]: 40 g, m/s².
+pub const ACC_RANGE_M_S2: f64 = 392.4;
+
+/// Ground truth's physical range: a position farther than this, m, from the trajectory's median
+/// position (the median of each axis) is a corrupt row, not motion (a flight of an hour at 3 m/s
+/// stays within it).
+pub const GROUND_TRUTH_RADIUS_M: f64 = 10_000.0;
+/// Ground truth's physical range: a recorded speed above this, m/s, is a corrupt row.
+pub const GROUND_TRUTH_SPEED_M_S: f64 = 1000.0;
+
+/// The largest `sensor.yaml` read: EuRoC's are under 1 KiB.
+const YAML_LIMIT: u64 = 1 << 20;
+
+/// What one zip entry may inflate to before reading stops: a zip bomb (a few MB that inflate
+/// to gigabytes) is refused with the cap it hit, not read into memory. Both caps are
+/// configurable (the command line's `--max-inflate`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InflateLimit {
+    /// Bytes one entry may inflate to: by default 512 MiB (EuRoC's largest CSV is under 10 MB;
+    /// an hour at 200 Hz is about 80 MB).
+    pub bytes: u64,
+    /// Times its compressed size one entry may inflate to, checked once it has inflated past
+    /// [`InflateLimit::RATIO_FROM_BYTES`]: by default 100 (CSV text deflates 3 to 20 times).
+    pub ratio: u64,
+}
+
+impl Default for InflateLimit {
+    fn default() -> Self {
+        InflateLimit { bytes: 512 << 20, ratio: 100 }
+    }
+}
+
+impl InflateLimit {
+    /// Below this many inflated bytes the ratio is not checked (small files may compress well).
+    pub const RATIO_FROM_BYTES: u64 = 16 << 20;
+
+    /// The caps of a specification such as `2GiB`, `1000x` or `2GiB,1000x`: a size (bytes, or
+    /// with `KB`, `MB`, `GB`, `TB` in powers of 1000, `KiB`, `MiB`, `GiB`, `TiB` in powers of
+    /// 1024) and/or a ratio (`Nx`); what it does not give keeps its default.
+    pub fn parse(spec: &str) -> std::result::Result<InflateLimit, String> {
+        let mut limit = InflateLimit::default();
+        for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            if let Some(ratio) = part.strip_suffix(['x', 'X']) {
+                limit.ratio = ratio
+                    .trim()
+                    .parse::<u64>()
+                    .ok()
+                    .filter(|&r| r >= 1)
+                    .ok_or_else(|| format!("{part:?}: a ratio is a whole number of at least 1 before `x` (for example 1000x)"))?;
+                continue;
+            }
+            let digits = part.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(part.len());
+            let (number, unit) = part.split_at(digits);
+            if number.is_empty() {
+                return Err(format!("{part:?}: not a size (for example 2GiB) or a ratio (for example 1000x)"));
+            }
+            let scale: u64 = match unit.trim().to_ascii_lowercase().as_str() {
+                "" | "b" => 1,
+                "k" | "kb" => 1_000,
+                "m" | "mb" => 1_000_000,
+                "g" | "gb" => 1_000_000_000,
+                "t" | "tb" => 1_000_000_000_000,
+                "kib" => 1 << 10,
+                "mib" => 1 << 20,
+                "gib" => 1 << 30,
+                "tib" => 1 << 40,
+                other => {
+                    return Err(format!(
+                        "{part:?}: unknown unit {other:?} (B, KB, MB, GB, TB, KiB, MiB, GiB, TiB, or a ratio such as 1000x)"
+                    ))
+                }
+            };
+            let value: f64 =
+                number.parse().map_err(|_| format!("{part:?}: not a size (for example 2GiB) or a ratio (for example 1000x)"))?;
+            let bytes = value * scale as f64;
+            if !(1.0..u64::MAX as f64).contains(&bytes) {
+                return Err(format!("{part:?}: a size must be at least 1 byte"));
+            }
+            limit.bytes = bytes as u64;
+        }
+        Ok(limit)
+    }
+}
 
 /// How to read a sequence.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,6 +132,8 @@ pub struct LoadOptions {
     /// folder, zip or recording name before reading, so the others are never read (only a zip's
     /// directory is, to name what it holds); they are listed in [`Loaded::skipped`].
     pub only: Vec<String>,
+    /// What one zip entry may inflate to.
+    pub max_inflate: InflateLimit,
 }
 
 impl LoadOptions {
@@ -67,6 +152,7 @@ impl Default for LoadOptions {
             imu_topic: None,
             pose_topic: None,
             only: Vec::new(),
+            max_inflate: InflateLimit::default(),
         }
     }
 }
@@ -90,7 +176,7 @@ pub fn load(path: &Path, options: &LoadOptions, observer: &dyn Observer) -> Resu
         observer.progress(i as u64, total, &name);
         let result = match target {
             Target::Recording(path) => read_recording(&path, options, &Within { observer, i: i as u64, total }),
-            target => target.open().and_then(|mut source| read_sequence(source.as_mut(), options)),
+            target => target.open(options.max_inflate).and_then(|mut source| read_sequence(source.as_mut(), options)),
         };
         match result {
             Ok(seq) => loaded.sequences.push(seq),
@@ -194,10 +280,10 @@ impl Target {
             Target::Recording(path) => path.display().to_string(),
         }
     }
-    fn open(self) -> Result<Box<dyn Source>> {
+    fn open(self, limit: InflateLimit) -> Result<Box<dyn Source>> {
         Ok(match self {
             Target::Dir(dir) => Box::new(DirSource { dir }),
-            Target::Zip { path, prefix } => Box::new(ZipSource::open(&path, prefix)?),
+            Target::Zip { path, prefix } => Box::new(ZipSource::open(&path, prefix, limit)?),
             Target::Recording(path) => return Err(Error::file(path.display(), "a ROS recording, not a EuRoC layout")),
         })
     }
@@ -279,15 +365,17 @@ pub fn load_zip_bytes(name: &str, bytes: Vec<u8>, options: &LoadOptions) -> Resu
         }
         return recording_bytes(&path, bytes, options).map(|seq| Loaded { sequences: vec![seq], ..Loaded::default() });
     }
-    let archive = zip::ZipArchive::new(Cursor::new(Arc::<[u8]>::from(bytes)))
+    let bytes = Arc::<[u8]>::from(bytes);
+    let archive = zip::ZipArchive::new(Cursor::new(bytes.clone()))
         .map_err(|e| Error::file(name, format!("not a readable zip archive (truncated or corrupt?): {e}")))?;
+    refuse_duplicate_entries(name, Cursor::new(bytes), &archive)?;
     let mut loaded = Loaded::default();
     let (prefixes, skipped): (Vec<String>, Vec<String>) =
         mav0_prefixes(&path, &archive)?.into_iter().partition(|prefix| options.wants(&zip_sequence_name(&path, prefix)));
     loaded.skipped = skipped.iter().map(|prefix| zip_sequence_name(&path, prefix)).collect();
     let total = prefixes.len();
     for prefix in prefixes {
-        let mut source = ZipSource { path: path.clone(), prefix, archive: archive.clone() };
+        let mut source = ZipSource { path: path.clone(), prefix, archive: archive.clone(), limit: options.max_inflate };
         match read_sequence(&mut source, options) {
             Ok(seq) => loaded.sequences.push(seq),
             Err(e) if total == 1 => return Err(e),
@@ -339,7 +427,55 @@ fn zip_sequence_name(path: &Path, prefix: &str) -> String {
 
 fn open_zip(path: &Path) -> Result<zip::ZipArchive<File>> {
     let file = File::open(path).map_err(|e| Error::io(path.display(), e))?;
-    zip::ZipArchive::new(file).map_err(|e| Error::file(path.display(), format!("not a readable zip archive (truncated or corrupt?): {e}")))
+    let archive = zip::ZipArchive::new(file)
+        .map_err(|e| Error::file(path.display(), format!("not a readable zip archive (truncated or corrupt?): {e}")))?;
+    let again = File::open(path).map_err(|e| Error::io(path.display(), e))?;
+    refuse_duplicate_entries(&path.display().to_string(), again, &archive)?;
+    Ok(archive)
+}
+
+/// Entries read from a central directory before giving up on it (the zip format allows 65535
+/// without zip64; EuRoC's largest holds about 7500).
+const MAX_ENTRIES: usize = 10_000_000;
+
+/// Refuses an archive that names one file twice: the zip reader keeps only the last of them
+/// (its directory is a map by name), so which one was meant would be a silent guess. Walks the
+/// central directory from `archive`'s start in `reader` (a second handle on the same bytes).
+fn refuse_duplicate_entries<R: Read + Seek, A: Read + Seek>(shown: &str, reader: R, archive: &zip::ZipArchive<A>) -> Result<()> {
+    let mut reader = BufReader::new(reader);
+    if reader.seek(SeekFrom::Start(archive.central_directory_start())).is_err() {
+        return Ok(());
+    }
+    let mut seen: std::collections::HashMap<Vec<u8>, usize> = std::collections::HashMap::new();
+    let mut header = [0u8; 46];
+    for index in 0..MAX_ENTRIES {
+        // A central directory header: signature 0x02014b50, then the lengths of the name, the
+        // extra field and the comment at bytes 28, 30 and 32.
+        if reader.read_exact(&mut header).is_err() || header[..4] != [0x50, 0x4b, 0x01, 0x02] {
+            break;
+        }
+        let field = |at: usize| u16::from_le_bytes([header[at], header[at + 1]]) as usize;
+        let mut name = vec![0u8; field(28)];
+        if reader.read_exact(&mut name).is_err() {
+            break;
+        }
+        let skip = (field(30) + field(32)) as i64;
+        if reader.seek_relative(skip).is_err() {
+            break;
+        }
+        if let Some(first) = seen.insert(name.clone(), index) {
+            return Err(Error::file(
+                shown,
+                format!(
+                    "holds two entries named {} (entries {} and {} of its directory): an archive names each file once, and which of them is meant cannot be told; refused",
+                    String::from_utf8_lossy(&name),
+                    first + 1,
+                    index + 1
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Files of one sequence, addressed relative to the folder that holds `mav0/`.
@@ -348,11 +484,29 @@ trait Source {
     fn name(&self) -> String;
     /// How to name `rel` to the user.
     fn display(&self, rel: &str) -> String;
-    /// Contents of `rel`, or `None` if absent.
-    fn read(&mut self, rel: &str) -> Result<Option<Vec<u8>>>;
+    /// Whether `rel` is there.
+    fn exists(&mut self, rel: &str) -> bool;
+    /// The contents of `rel` as a stream, or `None` if absent. Reading errors come out as
+    /// `io::Error`s whose words say what went wrong (a zip entry's cap, a corrupt entry).
+    fn open(&mut self, rel: &str) -> Result<Option<Box<dyn BufRead + '_>>>;
     /// File names directly inside folder `rel`.
     fn list(&mut self, rel: &str) -> Vec<String>;
 }
+
+/// Reads `rel` whole where it is at most `limit` bytes (a `sensor.yaml`); `None` if absent.
+fn read_small(source: &mut dyn Source, rel: &str, limit: u64) -> Result<Option<Vec<u8>>> {
+    let shown = source.display(rel);
+    let Some(reader) = source.open(rel)? else { return Ok(None) };
+    let mut bytes = Vec::new();
+    reader.take(limit + 1).read_to_end(&mut bytes).map_err(|e| Error::file(&shown, e.to_string()))?;
+    if bytes.len() as u64 > limit {
+        return Err(Error::file(shown, format!("larger than {}: not a sensor description", format_bytes(limit))));
+    }
+    Ok(Some(bytes))
+}
+
+/// Bytes read from a file or zip entry at a time.
+const READ_BUFFER: usize = 64 << 10;
 
 struct DirSource {
     dir: PathBuf,
@@ -365,13 +519,24 @@ impl Source for DirSource {
     fn display(&self, rel: &str) -> String {
         self.dir.join(rel).display().to_string()
     }
-    fn read(&mut self, rel: &str) -> Result<Option<Vec<u8>>> {
+    fn exists(&mut self, rel: &str) -> bool {
+        self.dir.join(rel).exists()
+    }
+    fn open(&mut self, rel: &str) -> Result<Option<Box<dyn BufRead + '_>>> {
         let path = self.dir.join(rel);
-        match std::fs::read(&path) {
-            Ok(bytes) => Ok(Some(bytes)),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(Error::io(path.display(), e)),
+        match std::fs::metadata(&path) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(Error::io(path.display(), e)),
+            Ok(meta) if !meta.is_file() => {
+                return Err(Error::file(
+                    path.display(),
+                    format!("{}, not a regular file: a recording's files are read, never a device, FIFO or folder", kind_of(&meta)),
+                ))
+            }
+            Ok(_) => {}
         }
+        let file = File::open(&path).map_err(|e| Error::io(path.display(), e))?;
+        Ok(Some(Box::new(BufReader::with_capacity(READ_BUFFER, file))))
     }
     fn list(&mut self, rel: &str) -> Vec<String> {
         let mut names: Vec<String> = std::fs::read_dir(self.dir.join(rel))
@@ -389,12 +554,52 @@ struct ZipSource<R> {
     path: PathBuf,
     prefix: String,
     archive: zip::ZipArchive<R>,
+    limit: InflateLimit,
 }
 
 impl ZipSource<File> {
-    fn open(path: &Path, prefix: String) -> Result<Self> {
-        Ok(ZipSource { path: path.to_path_buf(), prefix, archive: open_zip(path)? })
+    fn open(path: &Path, prefix: String, limit: InflateLimit) -> Result<Self> {
+        Ok(ZipSource { path: path.to_path_buf(), prefix, archive: open_zip(path)?, limit })
     }
+}
+
+/// A zip entry's inflated bytes, stopped at the caps of [`InflateLimit`] with the words of the
+/// cap it hit, and with a corrupt entry said as such.
+struct Capped<R> {
+    entry: R,
+    inflated: u64,
+    compressed: u64,
+    limit: InflateLimit,
+}
+
+impl<R: Read> Read for Capped<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.entry.read(buf).map_err(|e| std::io::Error::new(e.kind(), format!("zip entry is corrupt or truncated: {e}")))?;
+        self.inflated += n as u64;
+        let limit = self.limit;
+        if self.inflated > limit.bytes {
+            return Err(std::io::Error::other(format!(
+                "inflates past {}, the cap on what one zip entry may inflate to: a zip bomb, or a file genuinely that large; to read it, raise the cap (--max-inflate {})",
+                format_bytes(limit.bytes),
+                next_size(limit.bytes)
+            )));
+        }
+        if self.inflated > InflateLimit::RATIO_FROM_BYTES && self.inflated > limit.ratio.saturating_mul(self.compressed.max(1)) {
+            return Err(std::io::Error::other(format!(
+                "inflates to more than {} times its compressed size of {}, the cap on a zip entry's compression ratio (checked past {}): a zip bomb, or a file that genuinely compresses that well; to read it, raise the cap (--max-inflate {}x)",
+                limit.ratio,
+                format_bytes(self.compressed),
+                format_bytes(InflateLimit::RATIO_FROM_BYTES),
+                limit.ratio.saturating_mul(10)
+            )));
+        }
+        Ok(n)
+    }
+}
+
+/// A size four times `bytes`, as `--max-inflate` takes it (`2GiB`).
+fn next_size(bytes: u64) -> String {
+    format_bytes(bytes.saturating_mul(4)).replace(' ', "")
 }
 
 impl<R: Read + Seek> Source for ZipSource<R> {
@@ -404,17 +609,23 @@ impl<R: Read + Seek> Source for ZipSource<R> {
     fn display(&self, rel: &str) -> String {
         format!("{}!{}{rel}", self.path.display(), self.prefix)
     }
-    fn read(&mut self, rel: &str) -> Result<Option<Vec<u8>>> {
+    fn exists(&mut self, rel: &str) -> bool {
+        self.archive.index_for_name(&format!("{}{rel}", self.prefix)).is_some()
+    }
+    fn open(&mut self, rel: &str) -> Result<Option<Box<dyn BufRead + '_>>> {
         let name = format!("{}{rel}", self.prefix);
         let display = self.display(rel);
-        let mut entry = match self.archive.by_name(&name) {
+        let limit = self.limit;
+        let entry = match self.archive.by_name(&name) {
             Ok(entry) => entry,
             Err(zip::result::ZipError::FileNotFound) => return Ok(None),
             Err(e) => return Err(Error::file(display, format!("cannot read zip entry: {e}"))),
         };
-        let mut bytes = Vec::with_capacity(entry.size().min(1 << 30) as usize);
-        entry.read_to_end(&mut bytes).map_err(|e| Error::file(&display, format!("zip entry is corrupt or truncated: {e}")))?;
-        Ok(Some(bytes))
+        if entry.is_dir() {
+            return Err(Error::file(display, "a folder in the zip, not a file"));
+        }
+        let compressed = entry.compressed_size();
+        Ok(Some(Box::new(BufReader::with_capacity(READ_BUFFER, Capped { entry, inflated: 0, compressed, limit }))))
     }
     fn list(&mut self, rel: &str) -> Vec<String> {
         let dir = format!("{}{rel}/", self.prefix);
@@ -432,12 +643,13 @@ impl<R: Read + Seek> Source for ZipSource<R> {
 
 fn read_sequence(source: &mut dyn Source, options: &LoadOptions) -> Result<Sequence> {
     let mut warnings = Vec::new();
-    let imu_yaml = source.read(IMU_SENSOR)?;
+    let imu_yaml = read_small(source, IMU_SENSOR, YAML_LIMIT)?;
     let range = imu_range(&source.display(IMU_SENSOR), imu_yaml.as_deref())?;
-    let imu = match source.read(IMU)? {
-        Some(bytes) => Some(read_imu(&source.display(IMU), &bytes, &range, &mut warnings)?),
+    let imu_path = source.display(IMU);
+    let imu = match source.open(IMU)? {
+        Some(reader) => Some(read_imu(&imu_path, reader, &range, &mut warnings)?),
         None => {
-            warnings.push(Warning::new(source.display(IMU), None, "no IMU data: only ground-truth statistics (biases) can be shown"));
+            warnings.push(Warning::new(imu_path, None, "no IMU data: only ground-truth statistics (biases) can be shown"));
             None
         }
     };
@@ -479,8 +691,8 @@ fn imu_range(path: &str, yaml: Option<&[u8]>) -> Result<ImuRange> {
 /// Reads `imu0/data.csv`: timestamp [ns] and w_RS_S xyz, a_RS_S xyz. Rows with a value beyond
 /// `range` are skipped and warned: one corrupt number (`1e308`, a 1000 rad/s spike) would
 /// otherwise dominate every mean and variance of the sequence.
-pub(crate) fn read_imu(path: &str, bytes: &[u8], range: &ImuRange, warnings: &mut Vec<Warning>) -> Result<Imu> {
-    let rows = table::parse(path, bytes, 6, TimeUnit::NanosecondsOrInferred, warnings)?;
+pub(crate) fn read_imu(path: &str, reader: impl BufRead, range: &ImuRange, warnings: &mut Vec<Warning>) -> Result<Imu> {
+    let rows = table::Table::new(path, reader).parse(6, TimeUnit::NanosecondsOrInferred, warnings)?;
     imu_from_rows(path, rows, range, warnings)
 }
 
@@ -568,24 +780,30 @@ fn read_ground_truth(
     candidates.extend(POSE_CSVS.iter().map(|s| s.to_string()));
     let mut positions_only: Option<String> = None;
     for rel in candidates {
-        let Some(bytes) = source.read(&rel)? else { continue };
+        if !source.exists(&rel) {
+            continue;
+        }
         let path = source.display(&rel);
         // The state file and TUM files hold IMU poses; the marker folders hold the marker's.
         let marker_dir = POSE_CSVS.contains(&rel.as_str()).then(|| rel.trim_end_matches("/data.csv").to_string());
-        if marker_dir.is_some() && table::first_row_width(&bytes) == Some(4) {
-            warnings.push(Warning::new(
-                &path,
-                None,
-                "positions only (no orientation, as EuRoC's leica0 prism): not usable as ground truth, since PGT angular rate and body-frame acceleration need the orientation; skipped",
-            ));
-            positions_only.get_or_insert(path);
-            continue;
+        if marker_dir.is_some() {
+            let Some(reader) = source.open(&rel)? else { continue };
+            if table::Table::new(&path, reader).first_row_width()? == Some(4) {
+                warnings.push(Warning::new(
+                    &path,
+                    None,
+                    "positions only (no orientation, as EuRoC's leica0 prism): not usable as ground truth, since PGT angular rate and body-frame acceleration need the orientation; skipped",
+                ));
+                positions_only.get_or_insert(path);
+                continue;
+            }
         }
         let body_from_sensor = match &marker_dir {
             Some(dir) => Some(marker_extrinsics(source, dir, warnings)?),
             None => None,
         };
-        let gt = parse_ground_truth(&path, &bytes, rel.ends_with(".txt"), options, body_from_sensor.as_ref(), warnings)?;
+        let Some(reader) = source.open(&rel)? else { continue };
+        let gt = parse_ground_truth(&path, reader, rel.ends_with(".txt"), options, body_from_sensor.as_ref(), warnings)?;
         warn_slow_ground_truth(&path, &gt, imu_rate_hz, warnings);
         return Ok(gt);
     }
@@ -619,7 +837,7 @@ pub(crate) fn warn_slow_ground_truth(path: &str, gt: &GroundTruth, imu_rate_hz: 
 fn marker_extrinsics(source: &mut dyn Source, dir: &str, warnings: &mut Vec<Warning>) -> Result<Isometry3<f64>> {
     let rel = format!("{dir}/sensor.yaml");
     let path = source.display(&rel);
-    let found = match source.read(&rel)? {
+    let found = match read_small(source, &rel, YAML_LIMIT)? {
         Some(bytes) => sensor_yaml::body_from_sensor(&path, &bytes)?,
         None => None,
     };
@@ -661,13 +879,14 @@ pub(crate) fn marker_to_imu(path: &str, found: Option<Isometry3<f64>>, warnings:
 /// from the IMU positions (the lever arm's `ω × r` included); the noise floor left in PGT is warned.
 pub(crate) fn parse_ground_truth(
     path: &str,
-    bytes: &[u8],
+    reader: impl BufRead,
     tum: bool,
     options: &LoadOptions,
     body_from_sensor: Option<&Isometry3<f64>>,
     warnings: &mut Vec<Warning>,
 ) -> Result<GroundTruth> {
-    let width = table::first_row_width(bytes).ok_or_else(|| Error::file(path, "no data rows"))?;
+    let mut table = table::Table::new(path, reader);
+    let width = table.first_row_width()?.ok_or_else(|| Error::file(path, "no data rows"))?;
     let (unit, layout) = match (tum, width) {
         (true, 8) => (TimeUnit::Seconds, GroundTruthLayout::Tum),
         (true, n) => return Err(Error::file(path, format!("TUM pose file: expected 8 fields (t tx ty tz qx qy qz qw), found {n}"))),
@@ -680,7 +899,7 @@ pub(crate) fn parse_ground_truth(
             ))
         }
     };
-    let rows = table::parse(path, bytes, width - 1, unit, warnings)?;
+    let rows = table.parse(width - 1, unit, warnings)?;
     ground_truth_from_rows(path, rows, layout, options, body_from_sensor, warnings)
 }
 
@@ -711,6 +930,8 @@ pub(crate) fn ground_truth_from_rows(
         GroundTruthLayout::State | GroundTruthLayout::PoseVelocity => GroundTruthKind::Full,
         GroundTruthLayout::Pose8 | GroundTruthLayout::Tum => GroundTruthKind::PoseOnly,
     };
+    let mut rows = rows;
+    skip_implausible_states(path, &mut rows, matches!(layout, GroundTruthLayout::State | GroundTruthLayout::PoseVelocity), warnings);
     if rows.len() < 2 {
         return Err(Error::file(path, "fewer than two ground-truth states"));
     }
@@ -796,6 +1017,51 @@ pub(crate) fn ground_truth_from_rows(
     })
 }
 
+/// Skips, with a warning naming their lines, the ground-truth rows beyond its physical range:
+/// a position farther than [`GROUND_TRUTH_RADIUS_M`] from the median position (the median of
+/// each axis, which a few corrupt rows cannot move), or a recorded speed (columns 7 to 9, where
+/// `has_velocity`) above [`GROUND_TRUTH_SPEED_M_S`]. One position of `1e300` would otherwise
+/// turn every position error of the sequence into infinity.
+fn skip_implausible_states(path: &str, rows: &mut Rows, has_velocity: bool, warnings: &mut Vec<Warning>) {
+    let n = rows.len();
+    if n == 0 {
+        return;
+    }
+    let median = |axis: usize| {
+        let mut values: Vec<f64> = (0..n).map(|i| rows.row(i)[axis]).collect();
+        *values.select_nth_unstable_by(n / 2, f64::total_cmp).1
+    };
+    let centre = Vec3::new(median(0), median(1), median(2));
+    let mut first_bad: Option<String> = None;
+    let number = |x: f64| if x.abs() >= 1e6 { format!("{x:e}") } else { format!("{x}") };
+    let dropped = rows.retain(|r| {
+        let position = Vec3::new(r[0], r[1], r[2]);
+        let far = (position - centre).norm() > GROUND_TRUTH_RADIUS_M;
+        let speed = if has_velocity { Vec3::new(r[7], r[8], r[9]).norm() } else { 0.0 };
+        let fast = speed > GROUND_TRUTH_SPEED_M_S;
+        if (far || fast) && first_bad.is_none() {
+            first_bad = Some(if far {
+                format!("position ({}, {}, {}) m", number(r[0]), number(r[1]), number(r[2]))
+            } else {
+                format!("speed {} m/s", number(speed))
+            });
+        }
+        !(far || fast)
+    });
+    if let (Some(&first), Some(example)) = (dropped.first(), first_bad) {
+        let k = dropped.len();
+        let plural = if k == 1 { "" } else { "s" };
+        warnings.push(Warning::new(
+            path,
+            Some(first as usize),
+            format!(
+                "skipped {k} row{plural} beyond ground truth's physical range (positions within {GROUND_TRUTH_RADIUS_M} m of the median position, speeds up to {GROUND_TRUTH_SPEED_M_S} m/s): line{plural} {}; first {example}",
+                table::list_lines(dropped.iter().map(|&l| l as usize)),
+            ),
+        ));
+    }
+}
+
 /// Writes `seq` in the EuRoC ASL layout under `dir` (`mav0/imu0/data.csv` and
 /// `mav0/state_groundtruth_estimate0/data.csv`: 17 columns with biases, else 8-column poses),
 /// numbers in shortest round-trip form so that loading gives back the same values.
@@ -853,4 +1119,58 @@ pub fn write(seq: &Sequence, dir: &Path) -> Result<()> {
         s.push('\n');
     }
     write_file(&format!("{STATE_DIR}/data.csv"), s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inflate_caps_parse_sizes_and_ratios() {
+        let parse = |s: &str| InflateLimit::parse(s);
+        assert_eq!(parse("2GiB"), Ok(InflateLimit { bytes: 2 << 30, ..InflateLimit::default() }));
+        assert_eq!(parse("1000x"), Ok(InflateLimit { ratio: 1000, ..InflateLimit::default() }));
+        assert_eq!(parse("800MB, 50x"), Ok(InflateLimit { bytes: 800_000_000, ratio: 50 }));
+        assert_eq!(parse("1.5KiB").map(|l| l.bytes), Ok(1536));
+        assert!(parse("0x").is_err() && parse("lots").is_err() && parse("2 furlongs").is_err() && parse("0").is_err());
+        assert_eq!(next_size(512 << 20), "2GiB");
+    }
+
+    /// A zip of `entries` (stored), in memory.
+    fn zip(entries: &[(&str, &[u8])]) -> Vec<u8> {
+        use std::io::Write;
+        let mut buf = Cursor::new(Vec::new());
+        let mut zip = zip::ZipWriter::new(&mut buf);
+        let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        for (name, bytes) in entries {
+            zip.start_file(*name, options).expect("entry");
+            zip.write_all(bytes).expect("write");
+        }
+        zip.finish().expect("finish");
+        buf.into_inner()
+    }
+
+    #[test]
+    fn an_entry_stops_at_its_cap_with_the_cap_named() {
+        let rows: String = (0..200_000i64).map(|k| format!("{},0,0,0,0,0,9.81\n", 1_000_000 + k * 5_000_000)).collect();
+        let gt = "1,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n2,0,0,0,1,0,0,0,0,0,0,0,0,0,0,0,0\n";
+        let bytes = zip(&[(IMU, rows.as_bytes()), ("mav0/state_groundtruth_estimate0/data.csv", gt.as_bytes())]);
+        let options = LoadOptions { max_inflate: InflateLimit { bytes: 1 << 20, ratio: 100 }, ..LoadOptions::default() };
+        let err = load_zip_bytes("rows.zip", bytes.clone(), &options).expect_err("past the size");
+        assert!(err.to_string().starts_with("rows.zip!mav0/imu0/data.csv: inflates past 1 MiB"), "{err}");
+        assert!(err.to_string().contains("--max-inflate 4MiB"), "{err}");
+        let loaded = load_zip_bytes("rows.zip", bytes, &LoadOptions::default()).expect("within the default caps");
+        assert_eq!(loaded.sequences[0].imu.as_ref().map(|i| i.timestamp_ns.len()), Some(200_000));
+    }
+
+    #[test]
+    fn a_name_given_twice_is_refused() {
+        let mut bytes = zip(&[(IMU, b"1,0,0,0,0,0,0\n"), ("mav0/imu0/data.cs_", b"2,0,0,0,0,0,0\n")]);
+        let at = bytes.windows(18).position(|w| w == b"mav0/imu0/data.cs_").expect("the local name");
+        bytes[at + 17] = b'v';
+        let at = bytes.windows(18).rposition(|w| w == b"mav0/imu0/data.cs_").expect("the central name");
+        bytes[at + 17] = b'v';
+        let err = load_zip_bytes("two.zip", bytes, &LoadOptions::default()).expect_err("two of a name");
+        assert!(err.to_string().contains("two.zip: holds two entries named mav0/imu0/data.csv (entries 1 and 2"), "{err}");
+    }
 }

@@ -15,7 +15,10 @@ mod sensor_yaml;
 pub mod synthetic;
 pub mod table;
 
-pub use euroc::{load, load_sequence, load_zip_bytes, write as write_euroc, LoadOptions, Loaded};
+pub use euroc::{
+    load, load_sequence, load_zip_bytes, write as write_euroc, InflateLimit, LoadOptions, Loaded, ACC_RANGE_M_S2, GROUND_TRUTH_RADIUS_M,
+    GROUND_TRUTH_SPEED_M_S, GYRO_RANGE_RAD_S,
+};
 pub use poses::{differentiate, noise_floor, smooth_orientation, PgtNoiseFloor, SMOOTH_ORIENTATION_ABOVE_RAD_S};
 
 use nalgebra::{UnitQuaternion, Vector3};

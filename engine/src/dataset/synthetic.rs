@@ -54,6 +54,12 @@ impl SensorErrors {
     }
 }
 
+/// Most samples one synthetic flight may have: 2²³ (8.4 million, 11.6 hours at 200 Hz).
+/// Generating, evaluating and recording hold every sample several times over, so a flight's
+/// memory grows with its length; [`SyntheticConfig::check`] refuses longer ones before anything
+/// is allocated for them.
+pub const MAX_SAMPLES: u64 = 1 << 23;
+
 /// Everything that defines a synthetic sequence; the same config gives the same sequence.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SyntheticConfig {
@@ -74,6 +80,36 @@ pub struct SyntheticConfig {
 }
 
 impl SyntheticConfig {
+    /// The samples [`generate`] makes of it (at least 3), or `None` where its duration or rate
+    /// is not a positive finite number.
+    pub fn samples(&self) -> Option<u64> {
+        let valid = |x: f64| x.is_finite() && x > 0.0;
+        if !(valid(self.duration_s) && valid(self.rate_hz)) {
+            return None;
+        }
+        let n = (self.duration_s * self.rate_hz).round().max(3.0);
+        // f64 holds every integer up to 2^53 exactly, far beyond MAX_SAMPLES.
+        (n < 9.0e15).then_some(n as u64).or(Some(u64::MAX))
+    }
+
+    /// Why it cannot be generated, if so: a duration or rate that is not a positive finite
+    /// number, or more than [`MAX_SAMPLES`] samples.
+    pub fn check(&self) -> std::result::Result<(), String> {
+        let Some(n) = self.samples() else {
+            return Err(format!("a flight needs a positive duration and rate, not {} s at {} Hz", self.duration_s, self.rate_hz));
+        };
+        if n > MAX_SAMPLES {
+            return Err(format!(
+                "{} s at {} Hz is {} samples, more than the {MAX_SAMPLES} one synthetic flight may have ({:.1} hours at 200 Hz): its memory grows with every sample",
+                self.duration_s,
+                self.rate_hz,
+                if n == u64::MAX { "too many".to_string() } else { n.to_string() },
+                MAX_SAMPLES as f64 / 200.0 / 3600.0
+            ));
+        }
+        Ok(())
+    }
+
     /// A 120 s flight of one simulated ADIS16448: EuRoC's noise densities and random walks
     /// (`imu0/sensor.yaml`), per-mille scale and misalignment errors, and a turn-on bias that is
     /// the unit's own plus a per-flight part. The unit's own is the mean of what EuRoC's

@@ -3,8 +3,27 @@
 //!
 //! Hand-written rather than the `csv` crate: the rows are all numbers, and the rules for what
 //! to skip (headers, spreadsheet junk, a truncated last line) need the raw line anyway.
+//!
+//! Read as a stream ([`Table`]): rows are parsed as their lines arrive, and the text is never held
+//! whole. What reading holds besides the kept rows is bounded: one line of at most
+//! [`MAX_LINE_BYTES`], split into at most the row's fields and [`EXTRA_FIELDS`] more, and the
+//! first [`UNIT_SAMPLE_ROWS`] data lines while the time unit is settled. The kept rows' vectors
+//! grow by doubling and are trimmed when the file ends, so memory while reading stays under twice
+//! the parsed rows plus that constant.
+
+use std::collections::VecDeque;
+use std::io::BufRead;
 
 use crate::error::{Error, Result, Warning};
+
+/// Longest line of a table, bytes: a row of 17 numbers needs under 500, a header about as
+/// much. A longer line is refused (binary data, or a row of runaway fields), not held.
+pub const MAX_LINE_BYTES: usize = 64 << 10;
+
+/// Fields a line may have beyond its row's (the timestamp and `width` values) before splitting
+/// stops and the row is refused: a line of a million commas is never split into a million
+/// fields.
+pub const EXTRA_FIELDS: usize = 2;
 
 /// Unit of the first column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,107 +90,254 @@ impl Rows {
 
 /// How many fields the first data row has: tells 17-column state files from 8-column poses.
 pub fn first_row_width(text: &[u8]) -> Option<usize> {
-    lines(text).find_map(|(_, line)| {
-        let fields: Vec<&str> = split(line).collect();
-        let numeric = fields.first().is_some_and(|f| parse_f64(f).is_some());
-        numeric.then_some(fields.len())
-    })
+    Table::new("", text).first_row_width().ok().flatten()
 }
 
-/// Parses `text` (the contents of `path`) into rows of one timestamp and `width` values.
-///
-/// Skipped with a warning: comment/header lines (`#`, `%`, or a first field that is not a
-/// number), rows whose values are all empty (spreadsheet junk), rows with a NaN or infinite
-/// value, and a truncated last line. Refused with file, line and reason: text in a number
-/// field of a data row, a data row with the wrong number of fields, a file with no data row.
-/// Duplicate timestamps keep the first row (warned); a timestamp that goes backwards is refused.
-/// [`TimeUnit::NanosecondsOrInferred`] first settles the unit from the stamps (see [`infer_unit`]).
+/// Parses `text` (the contents of `path`) into rows of one timestamp and `width` values: a
+/// [`Table`] over the bytes (see [`Table::parse`]).
 pub fn parse(path: &str, text: &[u8], width: usize, unit: TimeUnit, warnings: &mut Vec<Warning>) -> Result<Rows> {
-    let unit = match unit {
-        TimeUnit::NanosecondsOrInferred => settle_unit(path, text, warnings)?,
-        unit => unit,
-    };
-    let mut rows = Rows {
-        width,
-        timestamp_ns: Vec::with_capacity(text.len() / 64),
-        values: Vec::with_capacity(text.len() / 64 * width),
-        lines: Vec::with_capacity(text.len() / 64),
-    };
-    let mut skipped = Skipped::default();
-    let total_lines = text.split(|&b| b == b'\n').count();
-    let mut fields: Vec<&str> = Vec::with_capacity(width + 1);
-    for (line_no, line) in lines(text) {
-        fields.clear();
-        fields.extend(split(line));
-        let Some(first) = fields.first() else { continue };
-        if first.starts_with('#') || first.starts_with('%') {
-            continue;
+    Table::new(path, text).parse(width, unit, warnings)
+}
+
+/// One line of a table as read: its 1-based number, its text (`\r` and surrounding white space
+/// trimmed), and whether a newline ended it (only the last line of a file may lack one).
+#[derive(Debug)]
+struct Line {
+    number: usize,
+    text: String,
+    terminated: bool,
+}
+
+/// A numeric text table read as a stream from `reader` (`path` names it in messages): lines are
+/// read one at a time, at most [`MAX_LINE_BYTES`] each, and comment and junk lines are counted,
+/// not kept.
+pub struct Table<R> {
+    path: String,
+    reader: R,
+    /// The line being read.
+    buf: Vec<u8>,
+    /// Lines read so far, blank ones included.
+    line_number: usize,
+    /// Data lines read ahead of [`Table::parse`] (the first row's width, the time unit's sample).
+    ahead: VecDeque<Line>,
+    skipped: Skipped,
+    /// Fields a data row has, once [`Table::parse`] knows: words an overlong line's error.
+    fields: Option<usize>,
+}
+
+impl<R: BufRead> Table<R> {
+    /// A table to read from `reader`.
+    pub fn new(path: &str, reader: R) -> Table<R> {
+        Table {
+            path: path.to_string(),
+            reader,
+            buf: Vec::new(),
+            line_number: 0,
+            ahead: VecDeque::new(),
+            skipped: Skipped::default(),
+            fields: None,
         }
-        if first.is_empty() || parse_f64(first).is_none() {
-            skipped.junk(line_no, line);
-            continue;
-        }
-        if fields[1..].iter().all(|f| f.is_empty()) {
-            skipped.junk(line_no, line);
-            continue;
-        }
-        if fields.len() != width + 1 {
-            let is_last = line_no + 1 >= total_lines && !text.ends_with(b"\n");
-            if is_last && fields.len() < width + 1 {
-                warnings.push(Warning::new(
-                    path,
-                    Some(line_no),
-                    format!("truncated last line ({} of {} fields): skipped", fields.len(), width + 1),
-                ));
-                continue;
-            }
-            return Err(Error::parse(path, line_no, format!("expected {} fields, found {}", width + 1, fields.len())));
-        }
-        let timestamp_ns =
-            parse_time(first, unit).ok_or_else(|| Error::parse(path, line_no, format!("timestamp `{first}` is not a valid time")))?;
-        let start = rows.values.len();
-        let mut finite = true;
-        for (column, field) in fields[1..].iter().enumerate() {
-            match parse_f64(field) {
-                Some(v) => {
-                    finite &= v.is_finite();
-                    rows.values.push(v);
+    }
+
+    /// The next non-blank line from the reader, or `None` at the end.
+    fn read_line(&mut self) -> Result<Option<Line>> {
+        loop {
+            self.buf.clear();
+            let terminated = loop {
+                let available = match self.reader.fill_buf() {
+                    Ok(bytes) => bytes,
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                    Err(e) => return Err(Error::file(&self.path, e.to_string())),
+                };
+                if available.is_empty() {
+                    break false;
                 }
-                None => {
-                    return Err(Error::parse(path, line_no, format!("field {} (`{field}`) is not a number", column + 2)));
+                let room = MAX_LINE_BYTES + 1 - self.buf.len();
+                let (taken, newline) = match available.iter().take(room).position(|&b| b == b'\n') {
+                    Some(i) => (i, true),
+                    None => (available.len().min(room), false),
+                };
+                self.buf.extend_from_slice(&available[..taken]);
+                self.reader.consume(taken + usize::from(newline));
+                if newline {
+                    break true;
                 }
+                if self.buf.len() > MAX_LINE_BYTES {
+                    return Err(self.overlong());
+                }
+            };
+            if !terminated && self.buf.is_empty() {
+                return Ok(None);
+            }
+            self.line_number += 1;
+            let raw = self.buf.strip_suffix(b"\r").unwrap_or(&self.buf);
+            // Invalid UTF-8 comes out as an empty-looking junk line rather than an error, so
+            // that binary garbage is reported.
+            let text = std::str::from_utf8(raw).unwrap_or("\u{fffd}").trim();
+            if !text.is_empty() {
+                return Ok(Some(Line { number: self.line_number, text: text.to_string(), terminated }));
+            }
+            if !terminated {
+                return Ok(None);
             }
         }
-        if !finite {
-            rows.values.truncate(start);
-            skipped.non_finite(line_no);
-            continue;
+    }
+
+    /// Why the line being read is refused: past [`MAX_LINE_BYTES`], with the fields seen in it.
+    fn overlong(&self) -> Error {
+        let line = self.line_number + 1;
+        let text = String::from_utf8_lossy(&self.buf);
+        let seen = split(&text).count();
+        match self.fields {
+            Some(fields) if seen > fields + EXTRA_FIELDS => Error::parse(
+                &self.path,
+                line,
+                format!(
+                    "expected {fields} fields, found more than {} (a line longer than {} bytes): not a row of this table",
+                    fields + EXTRA_FIELDS,
+                    MAX_LINE_BYTES
+                ),
+            ),
+            _ => Error::parse(
+                &self.path,
+                line,
+                format!(
+                    "a line longer than {MAX_LINE_BYTES} bytes ({seen} field{} in its first {MAX_LINE_BYTES}): not a text table of numbers (binary data?)",
+                    if seen == 1 { "" } else { "s" }
+                ),
+            ),
         }
-        if let Some(&last) = rows.timestamp_ns.last() {
-            if timestamp_ns == last {
+    }
+
+    /// The next data line (a first field that is a number, and some other field), comment lines
+    /// dropped and junk lines counted on the way; read-ahead lines first.
+    fn next_data(&mut self) -> Result<Option<Line>> {
+        if let Some(line) = self.ahead.pop_front() {
+            return Ok(Some(line));
+        }
+        while let Some(line) = self.read_line()? {
+            match classify(&line.text) {
+                Class::Comment => {}
+                Class::Junk => self.skipped.junk(line.number, &line.text),
+                Class::Data => return Ok(Some(line)),
+            }
+        }
+        Ok(None)
+    }
+
+    /// Reads ahead until `n` data lines wait (fewer at the end of the file).
+    fn read_ahead(&mut self, n: usize) -> Result<()> {
+        let mut read = VecDeque::new();
+        std::mem::swap(&mut read, &mut self.ahead);
+        while read.len() < n {
+            match self.next_data()? {
+                Some(line) => read.push_back(line),
+                None => break,
+            }
+        }
+        self.ahead = read;
+        Ok(())
+    }
+
+    /// How many fields the first data row has (`None` for a table without one): tells 17-column
+    /// state files from 8-column poses. Reads only up to that row.
+    pub fn first_row_width(&mut self) -> Result<Option<usize>> {
+        self.read_ahead(1)?;
+        Ok(self.ahead.front().map(|line| split(&line.text).take(MAX_LINE_BYTES).count()))
+    }
+
+    /// Parses the table into rows of one timestamp and `width` values.
+    ///
+    /// Skipped with a warning: comment/header lines (`#`, `%`, or a first field that is not a
+    /// number), rows whose values are all empty (spreadsheet junk), rows with a NaN or infinite
+    /// value, and a truncated last line. Refused with file, line and reason: text in a number
+    /// field of a data row, a data row with the wrong number of fields (splitting stops
+    /// [`EXTRA_FIELDS`] past the row's), a line longer than [`MAX_LINE_BYTES`], a file with no
+    /// data row, and whatever error the reader gives (a zip entry's cap, a corrupt entry).
+    /// Duplicate timestamps keep the first row (warned); a timestamp that goes backwards is
+    /// refused. [`TimeUnit::NanosecondsOrInferred`] first settles the unit from the stamps of
+    /// the first [`UNIT_SAMPLE_ROWS`] rows (see [`infer_unit`]).
+    pub fn parse(mut self, width: usize, unit: TimeUnit, warnings: &mut Vec<Warning>) -> Result<Rows> {
+        let expected = width + 1;
+        self.fields = Some(expected);
+        let unit = match unit {
+            TimeUnit::NanosecondsOrInferred => {
+                self.read_ahead(UNIT_SAMPLE_ROWS)?;
+                settle_unit(&self.path, &self.ahead, warnings)?
+            }
+            unit => unit,
+        };
+        let path = self.path.clone();
+        let mut rows = Rows { width, ..Rows::default() };
+        while let Some(line) = self.next_data()? {
+            let line_no = line.number;
+            let fields: Vec<&str> = split(&line.text).take(expected + EXTRA_FIELDS + 1).collect();
+            let first = fields[0];
+            if fields.len() != expected {
+                if !line.terminated && fields.len() < expected {
+                    warnings.push(Warning::new(
+                        &path,
+                        Some(line_no),
+                        format!("truncated last line ({} of {expected} fields): skipped", fields.len()),
+                    ));
+                    continue;
+                }
+                let found = if fields.len() > expected + EXTRA_FIELDS {
+                    format!("more than {}", expected + EXTRA_FIELDS)
+                } else {
+                    fields.len().to_string()
+                };
+                return Err(Error::parse(&path, line_no, format!("expected {expected} fields, found {found}")));
+            }
+            let timestamp_ns =
+                parse_time(first, unit).ok_or_else(|| Error::parse(&path, line_no, format!("timestamp `{first}` is not a valid time")))?;
+            let start = rows.values.len();
+            let mut finite = true;
+            for (column, field) in fields[1..].iter().enumerate() {
+                match parse_f64(field) {
+                    Some(v) => {
+                        finite &= v.is_finite();
+                        rows.values.push(v);
+                    }
+                    None => {
+                        return Err(Error::parse(&path, line_no, format!("field {} (`{field}`) is not a number", column + 2)));
+                    }
+                }
+            }
+            if !finite {
                 rows.values.truncate(start);
-                skipped.duplicate(line_no);
+                self.skipped.non_finite(line_no);
                 continue;
             }
-            if timestamp_ns < last {
-                return Err(Error::parse(
-                    path,
-                    line_no,
-                    format!(
-                        "timestamp {timestamp_ns} ns goes back {:.6} s from the previous row: timestamps must increase",
-                        (last - timestamp_ns) as f64 * 1e-9
-                    ),
-                ));
+            if let Some(&last) = rows.timestamp_ns.last() {
+                if timestamp_ns == last {
+                    rows.values.truncate(start);
+                    self.skipped.duplicate(line_no);
+                    continue;
+                }
+                if timestamp_ns < last {
+                    return Err(Error::parse(
+                        &path,
+                        line_no,
+                        format!(
+                            "timestamp {timestamp_ns} ns goes back {:.6} s from the previous row: timestamps must increase",
+                            (last - timestamp_ns) as f64 * 1e-9
+                        ),
+                    ));
+                }
             }
+            rows.timestamp_ns.push(timestamp_ns);
+            rows.lines.push(u32::try_from(line_no).unwrap_or(u32::MAX));
         }
-        rows.timestamp_ns.push(timestamp_ns);
-        rows.lines.push(line_no as u32);
+        std::mem::take(&mut self.skipped).report(&path, warnings);
+        if rows.is_empty() {
+            return Err(Error::file(&path, format!("no data rows (expected a timestamp and {width} numbers per row)")));
+        }
+        rows.timestamp_ns.shrink_to_fit();
+        rows.values.shrink_to_fit();
+        rows.lines.shrink_to_fit();
+        Ok(rows)
     }
-    skipped.report(path, warnings);
-    if rows.is_empty() {
-        return Err(Error::file(path, format!("no data rows (expected a timestamp and {width} numbers per row)")));
-    }
-    Ok(rows)
 }
 
 /// How many data rows [`settle_unit`] looks at: enough for a robust median step.
@@ -179,20 +345,14 @@ const UNIT_SAMPLE_ROWS: usize = 1000;
 
 /// The unit of a file declaring nanoseconds, from its first data rows (see [`infer_unit`]);
 /// a conversion is warned, an ambiguous file refused.
-fn settle_unit(path: &str, text: &[u8], warnings: &mut Vec<Warning>) -> Result<TimeUnit> {
-    let mut stamps: Vec<(usize, &str, f64)> = Vec::new();
-    for (line_no, line) in lines(text) {
-        let mut fields = split(line);
-        let Some(first) = fields.next() else { continue };
-        let Some(value) = parse_f64(first).filter(|v| v.is_finite()) else { continue };
-        if fields.all(|f| f.is_empty()) {
-            continue;
-        }
-        stamps.push((line_no, first, value));
-        if stamps.len() == UNIT_SAMPLE_ROWS {
-            break;
-        }
-    }
+fn settle_unit(path: &str, ahead: &VecDeque<Line>, warnings: &mut Vec<Warning>) -> Result<TimeUnit> {
+    let stamps: Vec<(usize, &str, f64)> = ahead
+        .iter()
+        .filter_map(|line| {
+            let first = split(&line.text).next()?;
+            parse_f64(first).filter(|v| v.is_finite()).map(|value| (line.number, first, value))
+        })
+        .collect();
     let mut steps: Vec<f64> = stamps.windows(2).map(|w| w[1].2 - w[0].2).collect();
     if steps.is_empty() {
         return Ok(TimeUnit::Nanoseconds);
@@ -257,13 +417,38 @@ pub fn infer_unit(first: f64, median_step: f64) -> std::result::Result<TimeUnit,
     }
 }
 
-/// Counts skipped rows, to report each kind once with its first line.
+/// Counts skipped rows, to report each kind once with its first lines (a bounded record: a
+/// file of a billion junk lines costs no more than one of ten).
 #[derive(Default)]
 struct Skipped {
-    junk: Vec<usize>,
+    junk: LineList,
     junk_example: String,
-    non_finite: Vec<usize>,
-    duplicate: Vec<usize>,
+    non_finite: LineList,
+    duplicate: LineList,
+}
+
+/// The first [`LISTED_LINES`] line numbers of a kind, and how many there were in all.
+#[derive(Default)]
+struct LineList {
+    first: Vec<usize>,
+    count: usize,
+}
+
+impl LineList {
+    fn push(&mut self, line: usize) {
+        if self.first.len() < LISTED_LINES {
+            self.first.push(line);
+        }
+        self.count += 1;
+    }
+    /// As [`list_lines`] writes them.
+    fn list(&self) -> String {
+        let mut text = self.first.iter().map(usize::to_string).collect::<Vec<_>>().join(", ");
+        if self.count > self.first.len() {
+            text.push_str(&format!(", … ({} in all)", self.count));
+        }
+        text
+    }
 }
 
 /// At most this many line numbers are listed in one warning.
@@ -281,7 +466,7 @@ pub fn list_lines(lines: impl IntoIterator<Item = usize>) -> String {
 
 impl Skipped {
     fn junk(&mut self, line: usize, text: &str) {
-        if self.junk.is_empty() {
+        if self.junk.count == 0 {
             self.junk_example = text.chars().take(40).collect();
         }
         self.junk.push(line);
@@ -294,42 +479,48 @@ impl Skipped {
     }
     fn report(self, path: &str, warnings: &mut Vec<Warning>) {
         let plural = |n: usize| if n == 1 { "" } else { "s" };
-        if let Some(&first) = self.junk.first() {
-            let n = self.junk.len();
+        if let Some(&first) = self.junk.first.first() {
+            let n = self.junk.count;
             warnings.push(Warning::new(
                 path,
                 Some(first),
                 format!("skipped {n} line{} that are not data rows (first: `{}`)", plural(n), self.junk_example),
             ));
         }
-        if let Some(&first) = self.non_finite.first() {
-            let n = self.non_finite.len();
+        if let Some(&first) = self.non_finite.first.first() {
+            let n = self.non_finite.count;
             warnings.push(Warning::new(
                 path,
                 Some(first),
-                format!(
-                    "skipped {n} row{} with NaN or infinite values (line{} {})",
-                    plural(n),
-                    plural(n),
-                    list_lines(self.non_finite.iter().copied())
-                ),
+                format!("skipped {n} row{} with NaN or infinite values (line{} {})", plural(n), plural(n), self.non_finite.list()),
             ));
         }
-        if let Some(&first) = self.duplicate.first() {
-            let n = self.duplicate.len();
+        if let Some(&first) = self.duplicate.first.first() {
+            let n = self.duplicate.count;
             warnings.push(Warning::new(path, Some(first), format!("skipped {n} row{} repeating the previous timestamp", plural(n))));
         }
     }
 }
 
-/// Lines with their 1-based numbers, `\r` trimmed, blank lines dropped. Invalid UTF-8 lines
-/// come out as an empty-looking junk line rather than an error, so binary garbage is reported.
-fn lines(text: &[u8]) -> impl Iterator<Item = (usize, &str)> {
-    text.split(|&b| b == b'\n').enumerate().filter_map(|(i, raw)| {
-        let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
-        let line = std::str::from_utf8(raw).unwrap_or("\u{fffd}").trim();
-        (!line.is_empty()).then_some((i + 1, line))
-    })
+/// What a line of a table is, whatever the table's width and time unit.
+enum Class {
+    /// A header or comment: a first field starting with `#` or `%`.
+    Comment,
+    /// Not a data row: a first field that is not a number, or no other non-empty field.
+    Junk,
+    Data,
+}
+
+fn classify(text: &str) -> Class {
+    let mut fields = split(text);
+    let Some(first) = fields.next() else { return Class::Comment };
+    if first.starts_with('#') || first.starts_with('%') {
+        Class::Comment
+    } else if first.is_empty() || parse_f64(first).is_none() || fields.all(|f| f.is_empty()) {
+        Class::Junk
+    } else {
+        Class::Data
+    }
 }
 
 /// Fields of a line: commas if it has any, white space otherwise (runs of it count once).
@@ -457,5 +648,57 @@ mod tests {
         let rows = parse("f.csv", b"1,2,3\n1,2,3\n2,3,4\n3,4", 2, TimeUnit::Nanoseconds, &mut w).expect("parses");
         assert_eq!(rows.len(), 2);
         assert_eq!(w.len(), 2, "{w:?}");
+    }
+
+    #[test]
+    fn runaway_lines_are_refused_without_being_held() {
+        // A line of commas: refused at its row's width + EXTRA_FIELDS fields, and past
+        // MAX_LINE_BYTES without reading the rest.
+        let mut w = Vec::new();
+        let err = parse("f.csv", b"1,2,3\n2,1,1,1,1,1,1,1\n", 2, TimeUnit::Nanoseconds, &mut w).expect_err("too many fields");
+        assert_eq!(err.to_string(), "f.csv:2: expected 3 fields, found more than 5");
+        let commas = vec![b','; 3 * MAX_LINE_BYTES];
+        let err = parse("f.csv", &commas, 6, TimeUnit::NanosecondsOrInferred, &mut w).expect_err("runaway fields");
+        assert!(err.to_string().starts_with("f.csv:1: expected 7 fields, found more than 9"), "{err}");
+        let nul = vec![0u8; 3 * MAX_LINE_BYTES];
+        let err = parse("f.csv", &nul, 6, TimeUnit::Nanoseconds, &mut w).expect_err("binary");
+        assert!(err.to_string().contains("longer than 65536 bytes") && err.to_string().contains("binary data"), "{err}");
+        // A line just under the limit is still read (as junk here).
+        let mut text = b"1,2,3\n2,3,4\n#".to_vec();
+        text.extend(std::iter::repeat_n(b'x', MAX_LINE_BYTES - 1));
+        text.extend(b"\n3,4,5\n");
+        assert_eq!(parse("f.csv", &text, 2, TimeUnit::Nanoseconds, &mut w).expect("parses").len(), 3);
+    }
+
+    #[test]
+    fn skipped_lines_are_counted_not_kept() {
+        let mut text = String::from("1,1\n");
+        for _ in 0..50 {
+            text.push_str("1,1\n");
+        }
+        text.push_str("2,2\n");
+        let mut w = Vec::new();
+        let rows = parse("f.csv", text.as_bytes(), 1, TimeUnit::Nanoseconds, &mut w).expect("parses");
+        assert_eq!(rows.len(), 2);
+        assert_eq!(w.len(), 1);
+        assert_eq!(w[0].to_string(), "f.csv:2: skipped 50 rows repeating the previous timestamp");
+        let mut text = String::from("1,1\n");
+        for k in 0..30 {
+            text.push_str(&format!("{},nan\n", k + 2));
+        }
+        let err = parse("f.csv", format!("{text}40,1\n").as_bytes(), 1, TimeUnit::Nanoseconds, &mut w).map(|r| r.len());
+        assert_eq!(err.expect("parses"), 2);
+        assert!(w.last().expect("warned").message.ends_with("lines 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, … (30 in all))"), "{:?}", w.last());
+    }
+
+    #[test]
+    fn a_stream_reads_like_its_bytes() {
+        let text = b"#t,a\n1,5\n\n2,6\r\n3,7";
+        let reader = std::io::BufReader::with_capacity(3, &text[..]);
+        let mut table = Table::new("s.csv", reader);
+        assert_eq!(table.first_row_width().expect("reads"), Some(2));
+        let rows = table.parse(1, TimeUnit::Nanoseconds, &mut Vec::new()).expect("parses");
+        assert_eq!(rows.timestamp_ns, [1, 2, 3]);
+        assert_eq!(rows.lines, [2, 4, 5]);
     }
 }

@@ -5,7 +5,10 @@
 //! signal, error and drift plots.
 //!
 //! The data is streamed to the file in chunks of [`RecordOptions::chunk_rows`] rows, one entity
-//! at a time, so that a recording never holds a second copy of a sequence in memory.
+//! at a time, so that a recording never holds a second copy of a sequence in memory. It is
+//! written to a temporary file beside the destination and renamed onto it only when whole
+//! ([`Recorder::finish`]): a failed or cancelled recording, a full disk included, leaves no
+//! partial `.rrd` behind, and a full disk is said as such.
 //!
 //! Entity tree, per sequence `<seq>` (variants absent from the sequence are left out):
 //! - `<seq>/signals/{acc,gyro}/{raw,nn,pb,pgt}/{x,y,z}`: the signals, one row per IMU interval;
@@ -25,6 +28,7 @@
 //! PB and NN.
 
 mod blueprint;
+mod sink;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -104,6 +108,20 @@ pub struct Recorder {
     options: RecordOptions,
     sequences: Vec<SequenceSummary>,
     layouts: Vec<blueprint::SequenceLayout>,
+    /// The temporary file the recording goes to until it is whole.
+    pending: crate::files::PendingFile,
+    finisher: sink::Finisher,
+}
+
+/// The error of a recording whose writing failed: "disk full" with the path, or the reason.
+fn write_failure(path: &Path, failure: sink::Failure) -> Error {
+    match failure {
+        sink::Failure::DiskFull => Error::file(
+            path.display(),
+            "disk full (no space left on the device): the recording is not written, and no partial file is left; free some space or write elsewhere",
+        ),
+        sink::Failure::Other(why) => Error::file(path.display(), format!("cannot write the recording: {why}")),
+    }
 }
 
 impl std::fmt::Debug for Recorder {
@@ -121,13 +139,16 @@ impl Recorder {
         if options.chunk_rows == 0 {
             return Err(Error::file(path.display(), "chunk rows must be positive"));
         }
+        let pending = crate::files::PendingFile::create(path)?;
+        let (sink, finisher) = sink::sink(pending.writer()?).map_err(|f| write_failure(path, f))?;
         let stream = rerun::RecordingStreamBuilder::new(APPLICATION_ID)
             .recording_name(name)
             // The user asked for this file: ignore the RERUN environment switch.
             .enabled(true)
-            .save(path)
+            .buffered()
             .map_err(|e| Error::file(path.display(), format!("cannot start the recording: {e}")))?;
-        Ok(Recorder { stream, path: path.to_path_buf(), options, sequences: Vec::new(), layouts: Vec::new() })
+        stream.set_sink(Box::new(sink));
+        Ok(Recorder { stream, path: path.to_path_buf(), options, sequences: Vec::new(), layouts: Vec::new(), pending, finisher })
     }
 
     /// The file being written.
@@ -152,6 +173,7 @@ impl Recorder {
         let step = display_step(prepared.aligned.median_dt_s(), self.options.display_rate_hz);
         let mut writer = SequenceWriter {
             stream: &self.stream,
+            finisher: &self.finisher,
             path: &self.path,
             time_s: &prepared.aligned.time_s,
             chunk_rows: self.options.chunk_rows,
@@ -257,15 +279,22 @@ impl Recorder {
 
     /// Sends the blueprint (the viewer's layout for every added sequence), writes everything to
     /// the file and closes it.
+    /// The file is put in place only here, once whole; on any failure (a full disk included)
+    /// the temporary file is removed and the destination is untouched.
     pub fn finish(self) -> Result<RecordingSummary> {
-        let Recorder { stream, path, sequences, layouts, .. } = self;
+        let Recorder { stream, path, sequences, layouts, pending, finisher, .. } = self;
         if !layouts.is_empty() {
             blueprint::send(&stream, &layouts).map_err(|e| Error::file(path.display(), format!("cannot write the blueprint: {e}")))?;
         }
-        stream.flush_blocking().map_err(|e| Error::file(path.display(), format!("cannot write the recording: {e}")))?;
-        // Dropping the last handle closes the file sink, which writes the footer and joins its thread.
+        let flushed = stream.flush_blocking();
+        if let Some(failure) = finisher.failure() {
+            return Err(write_failure(&path, failure));
+        }
+        flushed.map_err(|e| Error::file(path.display(), format!("cannot write the recording: {e}")))?;
+        // The last handle: the batcher hands over what it holds, and the sink is dropped.
         drop(stream);
-        let bytes = std::fs::metadata(&path).map_err(|e| Error::io(path.display(), e))?.len();
+        finisher.finish().map_err(|f| write_failure(&path, f))?;
+        let bytes = pending.commit()?;
         Ok(RecordingSummary { path, bytes, sequences })
     }
 
@@ -401,6 +430,7 @@ impl<'a> OrientationIntegrator<'a> {
 /// Writes one sequence's entities, chunk by chunk.
 struct SequenceWriter<'a> {
     stream: &'a RecordingStream,
+    finisher: &'a sink::Finisher,
     path: &'a Path,
     time_s: &'a [f64],
     chunk_rows: usize,
@@ -440,11 +470,14 @@ impl SequenceWriter<'_> {
         ]
     }
 
+    /// Stops on a cancel, and on a failed write (a full disk): nothing more would reach the file.
     fn check_cancel(&self) -> Result<()> {
         if self.observer.cancelled() {
-            Err(Error::Cancelled)
-        } else {
-            Ok(())
+            return Err(Error::Cancelled);
+        }
+        match self.finisher.failure() {
+            Some(failure) => Err(write_failure(self.path, failure)),
+            None => Ok(()),
         }
     }
 

@@ -1,30 +1,17 @@
-//! Writing reports without ever leaving a half-written file: a temporary file beside the
-//! target, flushed to disk, then renamed over it.
+//! Writing reports without ever leaving a half-written file or replacing what is not a regular
+//! file: see [`crate::files`], whose rules [`write_atomic`] follows.
 
-use std::io::Write;
 use std::path::Path;
 
 use super::{tables, Report};
 use crate::error::{Error, Result};
 
 /// Writes `bytes` to `path` atomically: on any failure (a full disk included) the previous
-/// contents of `path`, if any, are untouched and the temporary file is removed.
+/// contents of `path`, if any, are untouched and the temporary file is removed. A symbolic link
+/// is followed (its target replaced), a device, FIFO or standard stream written through (see
+/// [`crate::files::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::Builder::new().prefix(".driftlab-").suffix(".tmp").tempfile_in(dir).map_err(|e| Error::io(dir.display(), e))?;
-    tmp.write_all(bytes).and_then(|()| tmp.as_file().sync_all()).map_err(|e| Error::io(path.display(), e))?;
-    // A temporary file is private (0600); the export should read like any other file.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let mode = std::fs::metadata(path).map_or(0o644, |m| m.permissions().mode() & 0o777);
-        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(mode)).map_err(|e| Error::io(path.display(), e))?;
-    }
-    tmp.persist(path).map_err(|e| Error::io(path.display(), e.error))?;
-    Ok(())
+    crate::files::write_atomic(path, bytes)
 }
 
 /// Writes every table of `report` as `<dir>/<name>.csv` (the folder is created if needed).
