@@ -14,7 +14,7 @@ ROSBAGS_VERSION := 0.11.9
 ROSBAGS := .tools/rosbags/bin/python
 EVO_VERSION := 1.38.1
 EVO := .tools/evo/bin/evo_ape
-APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libvulkan1 libxkbcommon-x11-0 libgl1 xvfb xauth xdotool imagemagick chromium poppler-utils texlive-latex-base texlive-latex-recommended
+APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libvulkan1 libxkbcommon-x11-0 libgl1 xvfb xauth xdotool imagemagick chromium poppler-utils parallel texlive-latex-base texlive-latex-recommended
 
 .PHONY: run test setup apt bench lint web serve-web clean-tools
 WEB_PORT ?= 8080

@@ -72,7 +72,49 @@ pub fn run(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize
         println!("{:>10.1} {:>10} {:>12.0} {:>12.0} {:>14.2} {:>12.1}", length, n, ms(tg), ms(te), te.as_secs_f64() * 1e6 / n as f64, peak);
         length *= 2.0;
     }
-    allan(heap, repeat)
+    allan(heap, repeat)?;
+    fleet_merge(heap, repeat)
+}
+
+/// `driftlab merge` of 10 000 one-recording summaries against the goal of 1 s and 500 MB:
+/// parsing every file, the test over the fleet (Holm over 60 000 cells) and writing its JSON.
+/// The summaries are copies of one real evaluation's, their biases and checksums varied.
+fn fleet_merge(heap: &PeakAlloc, repeat: usize) -> Result<()> {
+    use driftlab_engine::fleet::{merge, MergeRule, SummaryFile};
+    const N: usize = 10_000;
+    let seq = synthetic::generate(&synthetic::SyntheticConfig { duration_s: 20.0, ..synthetic::SyntheticConfig::adis16448(1) });
+    let prepared = Prepared::new(&seq)?;
+    let e = evaluate(&seq, &prepared, &EvalOptions::default());
+    let one = SummaryFile::of(std::slice::from_ref(&seq), std::slice::from_ref(&e), Some("unit"));
+    let files: Vec<(String, Vec<u8>)> = (0..N)
+        .map(|i| {
+            let mut file = one.clone();
+            let s = &mut file.sequences[0];
+            s.name = format!("r{i:05}");
+            s.checksums.ground_truth_sha256 = format!("{i:064x}");
+            s.checksums.imu_sha256 = Some(format!("{i:064x}"));
+            // A deterministic spread of biases (a fixed low-discrepancy sequence).
+            let shift = ((i as f64 * 0.618_033_988_75).fract() - 0.5) * 1e-3;
+            for m in [&mut s.biases.provided, &mut s.biases.raw_error].into_iter().flat_map(|m| [&mut m.gyro, &mut m.acc]).flatten() {
+                m.mean.iter_mut().for_each(|x| *x += shift);
+            }
+            Ok((format!("out/r{i:05}.json"), serde_json::to_vec(&file)?))
+        })
+        .collect::<Result<_>>()?;
+    let bytes: usize = files.iter().map(|(_, b)| b.len()).sum();
+    let (t, peak, out) = measure(heap, repeat, || {
+        let parsed = files.iter().map(|(p, b)| Ok((p.clone(), SummaryFile::parse(p, b)?))).collect::<Result<Vec<_>>>()?;
+        let fleet = merge(&parsed, &MergeRule::default())?;
+        Ok(serde_json::to_vec(&fleet)?.len())
+    })?;
+    println!(
+        "merge: {N} summaries ({:.1} MB) parsed, tested and written ({:.1} MB of JSON): {:.0} ms (goal < 1000 ms), peak heap {:.1} MiB (goal < 500 MB)",
+        bytes as f64 / 1e6,
+        out as f64 / 1e6,
+        ms(t),
+        peak
+    );
+    Ok(())
 }
 
 /// Fitting the static calibrators (bias and affine, both sensors) on the whole recording,

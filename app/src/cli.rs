@@ -48,6 +48,8 @@ enum Command {
     Record(crate::record::RecordArgs),
     /// Train a calibrator (gyroscope: DIG; accelerometer: Liu et al.) and write its model folder.
     Train(crate::train::TrainArgs),
+    /// The bias-outlier test over summaries of recordings evaluated apart (`eval --summary`).
+    Merge(crate::merge::MergeArgs),
 }
 
 #[derive(clap::Args)]
@@ -164,6 +166,13 @@ struct EvalArgs {
     /// The per-sequence bias tested for outliers: the provided bias, RAW − PGT, or NN − PGT.
     #[arg(long, value_enum, default_value_t = BiasSourceArg::Provided)]
     bias_source: BiasSourceArg,
+    /// Write each sequence's summary for `driftlab merge` here (`-` for standard output): its
+    /// mean biases, unit, time and checksums. A recording that fails to load is then an error.
+    #[arg(long, value_name = "OUT.json")]
+    summary: Option<PathBuf>,
+    /// The unit (physical IMU) these recordings were made with, for the summary.
+    #[arg(long, value_name = "LABEL", requires = "summary")]
+    unit: Option<String>,
 }
 
 /// Which networks fill NN: by default the bundled set made for each sequence's IMU (EuRoC's
@@ -237,13 +246,25 @@ impl NnArgs {
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
-enum BiasSourceArg {
+pub(crate) enum BiasSourceArg {
     /// The ground truth's provided biases.
     Provided,
     /// The mean of RAW − PGT.
+    #[value(alias = "raw_error")]
     RawError,
     /// The mean of NN − PGT: where the calibrator leaves bias behind.
+    #[value(alias = "nn_error")]
     NnError,
+}
+
+impl From<BiasSourceArg> for BiasSource {
+    fn from(a: BiasSourceArg) -> BiasSource {
+        match a {
+            BiasSourceArg::Provided => BiasSource::Provided,
+            BiasSourceArg::RawError => BiasSource::RawError,
+            BiasSourceArg::NnError => BiasSource::NnError,
+        }
+    }
 }
 
 #[derive(clap::Args)]
@@ -367,6 +388,7 @@ pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
         #[cfg(feature = "rerun")]
         Command::Record(args) => crate::record::main(&args),
         Command::Train(args) => crate::train::main(&args),
+        Command::Merge(args) => crate::merge::run(&args),
     };
     finish(result)
 }
@@ -391,6 +413,12 @@ fn bench_calib(args: &BenchArgs) -> Result<()> {
 
 /// Loads what the arguments name, printing what was skipped or failed.
 pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
+    load_sources_checked(sources, false)
+}
+
+/// [`load_sources`]; with `strict`, a recording that failed to load or has nothing to evaluate
+/// is an error naming it, not skipped (a scheduler then retries the job).
+fn load_sources_checked(sources: &Sources, strict: bool) -> Result<Vec<Sequence>> {
     let mut sequences = Vec::new();
     // Found in the dataset but left unread because --sequence did not name them.
     let mut unread = Vec::new();
@@ -404,6 +432,10 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
             ..LoadOptions::default()
         };
         let loaded = dataset::load(path, &options, &Bar::new("loading")).with_context(|| format!("loading {}", path.display()))?;
+        if strict && !loaded.failed.is_empty() {
+            let failed: Vec<String> = loaded.failed.iter().map(|(what, why)| format!("{what}: {why}")).collect();
+            bail!("{} recording{} failed: {}", failed.len(), if failed.len() == 1 { "" } else { "s" }, failed.join("; "));
+        }
         for (what, why) in &loaded.failed {
             eprintln!("skipped {what}: {why}");
         }
@@ -455,9 +487,13 @@ pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
         }
         _ => true,
     });
-    if sequences.is_empty() && no_overlap.len() == 1 {
+    if (strict || sequences.is_empty()) && no_overlap.len() == 1 {
         let (name, e) = no_overlap.remove(0);
         bail!("{name}: {e}");
+    }
+    if strict && !no_overlap.is_empty() {
+        let failed: Vec<String> = no_overlap.iter().map(|(name, e)| format!("{name}: {e}")).collect();
+        bail!("{} recordings failed: {}", failed.len(), failed.join("; "));
     }
     for (name, e) in &no_overlap {
         eprintln!("skipped {name}: {e}");
@@ -547,16 +583,13 @@ fn eval(args: &EvalArgs) -> Result<()> {
         ("--markdown", args.markdown.as_deref()),
         ("--latex", args.latex.as_deref()),
         ("--csv", args.csv.as_deref()),
+        ("--summary", args.summary.as_deref()),
     ];
     refuse_onto_inputs(&outputs, &[args.sources.inputs(), args.nn.inputs()].concat())?;
-    let sequences = load_sources(&args.sources)?;
+    let sequences = load_sources_checked(&args.sources, args.summary.is_some())?;
     let mut calibrate = calibrator_hook(&args.nn)?;
     let mut report = Report::evaluate(&sequences, &EvalOptions::default(), &mut calibrate, &Bar::new("evaluating"))?;
-    let source = match args.bias_source {
-        BiasSourceArg::Provided => BiasSource::Provided,
-        BiasSourceArg::RawError => BiasSource::RawError,
-        BiasSourceArg::NnError => BiasSource::NnError,
-    };
+    let source = args.bias_source.into();
     if !(args.alpha > 0.0 && args.alpha < 1.0) {
         bail!("--alpha {} is not a probability between 0 and 1", args.alpha);
     }
@@ -585,7 +618,11 @@ fn eval(args: &EvalArgs) -> Result<()> {
         let written = report::write_csv_dir(&report, dir)?;
         eprintln!("wrote {} tables to {}", written.len(), dir.display());
     }
-    if args.json.is_none() && args.markdown.is_none() && args.latex.is_none() && args.csv.is_none() {
+    if let Some(path) = &args.summary {
+        let summary = driftlab_engine::fleet::SummaryFile::of(&sequences, &report.sequences, args.unit.as_deref());
+        output(path, &serde_json::to_string_pretty(&summary)?)?;
+    }
+    if args.json.is_none() && args.markdown.is_none() && args.latex.is_none() && args.csv.is_none() && args.summary.is_none() {
         print_summary(&report);
     }
     Ok(())
@@ -878,7 +915,8 @@ fn print_allan(results: &[AllanSequence]) {
     );
 }
 
-fn output(path: &Path, text: &str) -> Result<()> {
+/// Writes `text` to `path` atomically, or to standard output for `-`.
+pub(crate) fn output(path: &Path, text: &str) -> Result<()> {
     if path.as_os_str() == "-" {
         std::io::stdout().write_all(text.as_bytes()).context("writing to standard output")?;
     } else {

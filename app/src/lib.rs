@@ -7,6 +7,8 @@ pub mod bench;
 pub mod cli;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod figures;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod merge;
 #[cfg(feature = "rerun")]
 pub mod record;
 #[cfg(feature = "rerun")]

@@ -10,6 +10,7 @@ pub mod calib;
 pub mod dataset;
 pub mod error;
 pub mod files;
+pub mod fleet;
 pub mod kinematics;
 pub mod metrics;
 pub mod outliers;

@@ -295,38 +295,16 @@ impl Report {
     /// Tests every (sequence, axis) cell of the bias `rule` examines against the other
     /// sequences, and flags those whose Holm-adjusted p-value is below `rule.alpha`.
     pub fn flag_bias_outliers(&mut self, rule: &OutlierRule) {
-        let keys: Vec<(Sensor, usize, String)> =
-            Sensor::ALL.iter().flat_map(|&s| (0..3).map(move |a| (s, a, format!("{}.{}", s.key(), ["x", "y", "z"][a])))).collect();
-        let mut members: Vec<Vec<usize>> = Vec::new();
-        let mut axes: Vec<Vec<f64>> = Vec::new();
-        for (sensor, axis, _) in &keys {
-            let (idx, values): (Vec<usize>, Vec<f64>) =
-                self.sequences.iter().enumerate().filter_map(|(i, e)| examined(e, rule.source, *sensor).map(|m| (i, m[*axis]))).unzip();
-            members.push(idx);
-            axes.push(values);
-        }
-        let results = crate::outliers::test_family(&axes, rule.alpha);
-        for e in &mut self.sequences {
+        let values: Vec<[Option<f64>; 6]> = self.sequences.iter().map(|e| examined_axes(e, rule.source)).collect();
+        let (flags, most) =
+            crate::outliers::flag_entries(&values, &[(0..values.len()).collect()], rule.alpha, crate::outliers::Adjustment::Holm);
+        for (e, f) in self.sequences.iter_mut().zip(flags) {
             let b = &mut e.biases;
-            b.outlier_axes.clear();
-            b.tests.clear();
-            b.p_adjusted = keys.iter().map(|(_, _, k)| (k.clone(), None)).collect();
+            b.outlier = !f.outlier_axes.is_empty();
+            b.outlier_axes = f.outlier_axes;
+            b.p_adjusted = f.p_adjusted;
+            b.tests = f.tests;
         }
-        for (((_, _, key), idx), result) in keys.iter().zip(&members).zip(results.iter()) {
-            let Some(cells) = result else { continue };
-            for (&i, cell) in idx.iter().zip(cells) {
-                let b = &mut self.sequences[i].biases;
-                b.p_adjusted.insert(key.clone(), Some(cell.p_adjusted));
-                b.tests.insert(key.clone(), *cell);
-                if cell.flagged {
-                    b.outlier_axes.insert(key.clone(), cell.p_adjusted);
-                }
-            }
-        }
-        for e in &mut self.sequences {
-            e.biases.outlier = !e.biases.outlier_axes.is_empty();
-        }
-        let most = axes.iter().map(Vec::len).max().unwrap_or(0);
         self.bias_outliers_untested = (most < MIN_SEQUENCES).then(|| {
             format!(
                 "nothing tested: {most} sequence{} with a {}; the test needs at least {MIN_SEQUENCES} (the others' spread needs two)",
@@ -337,6 +315,12 @@ impl Report {
         self.outlier_rule = *rule;
         self.bias_outlier_rule = rule.describe();
     }
+}
+
+/// The six values `source` examines, in [`crate::outliers::AXIS_KEYS`]' order.
+pub fn examined_axes(e: &Evaluation, source: BiasSource) -> [Option<f64>; 6] {
+    let (g, a) = (examined(e, source, Sensor::Gyro), examined(e, source, Sensor::Acc));
+    std::array::from_fn(|k| if k < 3 { g.map(|v| v[k]) } else { a.map(|v| v[k - 3]) })
 }
 
 /// The per-axis bias of `sensor` that `source` examines, where the sequence has it.
