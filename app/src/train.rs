@@ -1,6 +1,6 @@
 //! `driftlab train`: trains a calibrator (METHOD.md §5) in the `driftlab-torch` helper and
 //! writes its model folder, with a progress bar; Ctrl-C stops after the current epoch and keeps
-//! the best checkpoint.
+//! the best checkpoint. Its seed loop ([`train_seeds`]) and [`parse_seeds`] are the app's too.
 
 use std::path::{Path, PathBuf};
 
@@ -8,7 +8,7 @@ use anyhow::{bail, Context, Result};
 use driftlab_engine::calib::helper::{self, SequenceRef, TrainRequest};
 use driftlab_engine::calib::static_fit::{self, StaticKind};
 use driftlab_engine::calib::{
-    Architecture, Calibrators, Engine, EpochReport, NetInit, SensorCalibrator, TrainConfig, TrainObserver, SEED_PREFIX,
+    Architecture, Calibrators, Engine, EpochReport, ModelMeta, NetInit, SensorCalibrator, TrainConfig, TrainObserver, SEED_PREFIX,
 };
 use driftlab_engine::progress::CancelFlag;
 use driftlab_engine::{Sensor, Sequence};
@@ -111,6 +111,13 @@ struct Progress {
     cancel: CancelFlag,
 }
 
+impl Drop for Progress {
+    // A seed's bar goes once its training ends, as it ends: its summary line replaces it.
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
+    }
+}
+
 impl TrainObserver for Progress {
     fn epoch(&self, r: &EpochReport) {
         self.bar.set_length(r.epochs as u64);
@@ -159,20 +166,22 @@ pub fn write_for_helper(sequences: &[&Sequence], dir: &Path) -> Result<Vec<Seque
         .collect()
 }
 
-/// The seeds of `--seeds`: `0-4`, `0,3,7`, or both (`0-2,9`).
+/// The seeds of a spec such as `--seeds` or the app's seeds field: `0-4`, `0,3,7`, or both
+/// (`0-2,9`), each once, in the order named.
 pub fn parse_seeds(spec: &str) -> Result<Vec<u64>> {
     let mut seeds = Vec::new();
     for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
         let range = match part.split_once('-') {
             Some((a, b)) => {
-                let (a, b): (u64, u64) = (a.trim().parse()?, b.trim().parse()?);
+                let range = || format!("seeds {part}: not a range of seeds");
+                let (a, b): (u64, u64) = (a.trim().parse().with_context(range)?, b.trim().parse().with_context(range)?);
                 if b < a || b - a >= 1000 {
-                    bail!("--seeds {part}: a range from low to high, at most 1000 seeds");
+                    bail!("seeds {part}: a range from low to high, at most 1000 seeds");
                 }
                 a..=b
             }
             None => {
-                let s: u64 = part.parse().with_context(|| format!("--seeds {part}: not a seed"))?;
+                let s: u64 = part.parse().with_context(|| format!("seeds {part}: not a seed"))?;
                 s..=s
             }
         };
@@ -183,9 +192,78 @@ pub fn parse_seeds(spec: &str) -> Result<Vec<u64>> {
         }
     }
     if seeds.is_empty() {
-        bail!("--seeds {spec:?} names no seed");
+        bail!("seeds {spec:?}: names no seed");
     }
     Ok(seeds)
+}
+
+/// One seed's training in a run of several: which, and the helper's request for it.
+pub struct SeedRun {
+    /// Its place in the run, from 0.
+    pub index: usize,
+    /// Seeds in the run.
+    pub count: usize,
+    /// The seed.
+    pub seed: u64,
+    /// What the helper is asked: this seed's folder and the gyroscope it reads.
+    pub request: TrainRequest,
+}
+
+/// What a run of seeds left.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SeedsTrained {
+    /// The seeds trained, in order; a cancelled seed counts (its last checkpoint is kept).
+    pub trained: Vec<u64>,
+    /// Seeds asked for.
+    pub count: usize,
+    /// Whether the run was cancelled.
+    pub cancelled: bool,
+}
+
+impl SeedsTrained {
+    /// What a cancel left, where it left fewer seeds than asked.
+    pub fn cancel_note(&self) -> Option<String> {
+        (self.cancelled && self.count > 1 && self.trained.len() < self.count)
+            .then(|| format!("cancelled: {} of {} seeds trained; the ensemble holds those", self.trained.len(), self.count))
+    }
+}
+
+/// Trains `template` once per seed, in turn, in the helper. With `ensemble`, seed k writes
+/// `template.out/seedk/` and, where `template.gyro` (the gyroscope folder the accelerometer
+/// reads) is an ensemble too, reads its `seedk/`: each accelerometer seed learns on the output
+/// of the gyroscope seed it will be averaged with. Otherwise one seed writes `template.out`.
+/// `observe` makes each seed's observer: its cancel stops that seed after the current epoch
+/// (its checkpoint kept) and starts no other, so the folder holds the seeds trained so far.
+/// `done` hears of each seed as it ends. A seed that fails is an error naming it.
+pub fn train_seeds<O: TrainObserver>(
+    template: &TrainRequest,
+    seeds: &[u64],
+    ensemble: bool,
+    mut observe: impl FnMut(&SeedRun) -> O,
+    mut done: impl FnMut(&SeedRun, &ModelMeta),
+) -> Result<SeedsTrained> {
+    if seeds.is_empty() || (!ensemble && seeds.len() > 1) {
+        bail!("{} seeds: one network, or an ensemble of at least one", seeds.len());
+    }
+    let mut trained = SeedsTrained { trained: Vec::new(), count: seeds.len(), cancelled: false };
+    for (index, &seed) in seeds.iter().enumerate() {
+        let member = |dir: &Path| if ensemble { dir.join(format!("{SEED_PREFIX}{seed}")) } else { dir.to_path_buf() };
+        let gyro = template.gyro.as_deref().map(|g| if member(g).is_dir() { member(g) } else { g.to_path_buf() });
+        let request =
+            TrainRequest { config: TrainConfig { seed, ..template.config.clone() }, gyro, out: member(&template.out), ..template.clone() };
+        let run = SeedRun { index, count: seeds.len(), seed, request };
+        let observer = observe(&run);
+        let result = helper::train(&run.request, &observer);
+        trained.cancelled = observer.cancelled();
+        drop(observer);
+        let meta = result.with_context(|| format!("training the {} calibrator (seed {seed})", template.sensor.key()))?;
+        trained.trained.push(seed);
+        done(&run, &meta);
+        if trained.cancelled {
+            break;
+        }
+    }
+    Ok(trained)
 }
 
 /// Runs `driftlab train`.
@@ -256,38 +334,32 @@ pub fn main(args: &TrainArgs) -> Result<()> {
         eprintln!("\ncancelling after this epoch; the best checkpoints stay");
         flag.cancel();
     });
-    let gyro_dir = args.out.join(Sensor::Gyro.key());
     let sensor_dir = args.out.join(sensor.key());
-    for (i, &seed) in seeds.iter().enumerate() {
-        let out = if ensemble { sensor_dir.join(format!("{SEED_PREFIX}{seed}")) } else { sensor_dir.clone() };
-        // Accelerometer seed k reads gyroscope seed k where the gyroscope is an ensemble too.
-        let gyro_of_seed = gyro_dir.join(format!("{SEED_PREFIX}{seed}"));
-        let gyro = if sensor == Sensor::Acc && !args.raw_gyro && gyro_dir.is_dir() {
-            let dir = if ensemble && gyro_of_seed.is_dir() { gyro_of_seed } else { gyro_dir.clone() };
+    let gyro_dir = args.out.join(Sensor::Gyro.key());
+    let template = TrainRequest {
+        sensor,
+        architecture: Architecture::for_sensor(sensor),
+        config: config.clone(),
+        train: train_refs,
+        validation: val_refs,
+        gyro: (sensor == Sensor::Acc && !args.raw_gyro && gyro_dir.is_dir()).then_some(gyro_dir),
+        out: sensor_dir.clone(),
+        threads: Some(threads),
+    };
+    let observe = |run: &SeedRun| {
+        if let Some(dir) = &run.request.gyro {
             eprintln!("the accelerometer network reads the angular rate calibrated by {}", dir.display());
-            Some(dir)
-        } else {
-            None
-        };
+        }
         eprintln!(
-            "training the {} calibrator{} on {} ({} epochs, seed {seed}, start {}, {threads} libtorch threads) into {}",
+            "training the {} calibrator{} on {} ({} epochs, seed {}, start {}, {threads} libtorch threads) into {}",
             sensor.key(),
-            if ensemble { format!(", seed {} of {}", i + 1, seeds.len()) } else { String::new() },
+            if ensemble { format!(", seed {} of {}", run.index + 1, run.count) } else { String::new() },
             args.train.join(", "),
             config.epochs,
+            run.seed,
             config.init.key(),
-            out.display()
+            run.request.out.display()
         );
-        let request = TrainRequest {
-            sensor,
-            architecture: Architecture::for_sensor(sensor),
-            config: TrainConfig { seed, ..config.clone() },
-            train: train_refs.clone(),
-            validation: val_refs.clone(),
-            gyro,
-            out: out.clone(),
-            threads: Some(threads),
-        };
         let bar = ProgressBar::new(config.epochs as u64);
         bar.set_style(
             ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed_precise} {msg}")
@@ -295,18 +367,17 @@ pub fn main(args: &TrainArgs) -> Result<()> {
                 .progress_chars("=> "),
         );
         bar.set_prefix(if ensemble {
-            format!("train {} seed {seed} ({}/{})", sensor.key(), i + 1, seeds.len())
+            format!("train {} seed {} ({}/{})", sensor.key(), run.seed, run.index + 1, run.count)
         } else {
             format!("train {}", sensor.key())
         });
-        let progress = Progress { bar, cancel: cancel.clone() };
-        let result = helper::train(&request, &progress);
-        progress.bar.finish_and_clear();
-        let meta = result.with_context(|| format!("training the {} calibrator (seed {seed})", sensor.key()))?;
+        Progress { bar, cancel: cancel.clone() }
+    };
+    let done = |run: &SeedRun, meta: &ModelMeta| {
         let val = meta.final_validation_loss.map_or("no validation data".to_string(), |v| format!("final validation loss {v:.5}"));
         println!(
             "{}: {} epochs in {:.0} s ({:.3} s/epoch), window {} samples; final training loss {:.5}, {val}; kept epoch {} (loss {:.5}){}",
-            out.display(),
+            run.request.out.display(),
             meta.epochs,
             meta.training_time_s,
             meta.training_time_s / meta.epochs.max(1) as f64,
@@ -316,12 +387,10 @@ pub fn main(args: &TrainArgs) -> Result<()> {
             meta.best_loss,
             if meta.cancelled { "; cancelled" } else { "" }
         );
-        if cancel.is_cancelled() {
-            if ensemble && i + 1 < seeds.len() {
-                eprintln!("cancelled: {} of {} seeds trained; the ensemble holds those", i + 1, seeds.len());
-            }
-            break;
-        }
+    };
+    let trained = train_seeds(&template, &seeds, ensemble, observe, done)?;
+    if let Some(note) = trained.cancel_note() {
+        eprintln!("{note}");
     }
     if ensemble {
         let loaded = SensorCalibrator::load(&sensor_dir, sensor).with_context(|| format!("reading back {}", sensor_dir.display()))?;

@@ -97,3 +97,46 @@ fn a_model_folder_or_its_zip_dropped_on_the_window_replaces_the_networks() {
     assert!(h.state().backend.loaded().iter().all(|c| c.source.contains("synthetic_model.zip")), "{:?}", h.state().backend.loaded());
     assert_eq!(h.state().workspace.entries.len(), 1, "a model is not a sequence");
 }
+
+/// A network whose output lies far from its input (its `model.json` says its training data's
+/// largest correction was tiny) is a warning on every sequence it calibrates in the window, as
+/// on the command line: the sequence's warnings name the network and the reason.
+#[test]
+fn a_dropped_network_far_from_its_input_is_warned_of_on_the_sequence() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        std::env::set_var("XDG_RUNTIME_DIR", dir);
+    }
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let far = dir.path().join("far");
+    for sensor in ["gyro", "acc"] {
+        let (from, to) = (assets().join("synthetic").join(sensor), far.join(sensor));
+        std::fs::create_dir_all(&to).expect("mkdir");
+        std::fs::copy(from.join("weights.safetensors"), to.join("weights.safetensors")).expect("copy");
+        let mut meta: serde_json::Value = serde_json::from_slice(&std::fs::read(from.join("model.json")).expect("read")).expect("JSON");
+        if sensor == "gyro" {
+            meta["max_correction"] = serde_json::json!(1e-6);
+        }
+        std::fs::write(to.join("model.json"), serde_json::to_vec_pretty(&meta).expect("JSON")).expect("write");
+    }
+    let mut app = DriftlabApp::new(Settings { view: ViewKind::Signals, ..Settings::default() });
+    app.open_synthetic(vec![SyntheticConfig { duration_s: 30.0, ..SyntheticConfig::adis16448(1) }]);
+    app.wait_idle(Duration::from_secs(600));
+    let far_warning = |app: &DriftlabApp| {
+        app.workspace.entries[0]
+            .evaluation
+            .warnings
+            .iter()
+            .any(|w| w.contains("far/gyro") && w.contains("more than 10 times the largest correction"))
+    };
+    assert!(!far_warning(&app), "the bundled networks stay near their inputs");
+    let mut h = Harness::builder()
+        .with_size(egui::Vec2::new(1280.0, 800.0))
+        .with_context_setup(driftlab::ui::fonts::install)
+        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app);
+    drop_and_settle(&mut h, &far);
+    let errors: Vec<_> = h.state().messages.iter().filter(|m| m.level == Level::Error).collect();
+    assert!(errors.is_empty(), "{errors:?}");
+    assert!(far_warning(h.state()), "{:?}", h.state().workspace.entries[0].evaluation.warnings);
+}

@@ -7,7 +7,8 @@ use std::path::Path;
 use std::sync::{Arc, Mutex, PoisonError};
 
 use anyhow::Context as _;
-use driftlab_engine::calib::{CalibratorKind, Calibrators, SensorCalibrator};
+use driftlab_engine::calib::{CalibratorKind, Calibrators, ModelMeta, SensorCalibrator, TrainConfig};
+use driftlab_engine::error::Warning;
 use driftlab_engine::provenance::{bundled_set_for, BundledSet, DataSpan};
 use driftlab_engine::{Prepared, Sensor, Sequence};
 
@@ -67,6 +68,34 @@ pub struct TrainRequest {
     pub learning_rate: f64,
 }
 
+/// What a training run left.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trained {
+    /// The new model: where several seeds were asked, their ensemble's (the mean of their outputs).
+    pub info: CalibratorInfo,
+    /// The seeds trained, in order (a cancelled one counts: its last weights are kept).
+    pub seeds: Vec<u64>,
+    /// How many seeds were asked for.
+    pub asked: usize,
+    /// Set when cancelled: what was kept.
+    pub cancelled: Option<String>,
+}
+
+impl Trained {
+    /// What the panel says of it once it fills NN.
+    pub fn summary(&self) -> String {
+        let seeds = self.seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+        let seeds = if self.seeds.len() == 1 { format!("seed {seeds}") } else { format!("seeds {seeds}") };
+        let what = match (&self.cancelled, self.asked) {
+            (Some(note), 1) => format!("{note}: {} fills NN", self.info.name),
+            (Some(note), _) => format!("{note} ({seeds}), which fill NN"),
+            (None, 1) => format!("trained {}", self.info.name),
+            (None, _) => format!("trained {} ({seeds}): NN is the mean of their outputs", self.info.name),
+        };
+        format!("{what} — evaluation updated")
+    }
+}
+
 /// The calibrators the app can load, apply and train. Every method runs on a worker thread
 /// (natively; in steps on the web) except [`CalibratorBackend::status`],
 /// [`CalibratorBackend::loaded`], [`CalibratorBackend::sets`], [`CalibratorBackend::choose_nn`]
@@ -102,6 +131,12 @@ pub trait CalibratorBackend: Send + Sync {
     fn compared(&self, _sequence: &Sequence) -> Vec<Compared> {
         Vec::new()
     }
+    /// What the calibrators' plausibility checks warned of since last asked (outputs far from
+    /// their inputs, a receptive field longer than the sequence): the sequence just calibrated
+    /// shows them with its loading warnings.
+    fn take_warnings(&self) -> Vec<Warning> {
+        Vec::new()
+    }
     /// Fills NN of the sensors that have a calibrator for `sequence`, or says why NN is missing,
     /// and keeps every compared set's outputs ([`CalibratorBackend::compared`]).
     fn apply(&self, sequence: &Sequence, prepared: &mut Prepared) -> anyhow::Result<()> {
@@ -117,9 +152,22 @@ pub trait CalibratorBackend: Send + Sync {
         }
         Ok(())
     }
-    /// Trains a calibrator, reporting progress and the loss (with
-    /// [`JobObserver::push_curve`]) and stopping when cancelled.
-    fn train(&self, sequences: &[Arc<SequenceData>], request: &TrainRequest, observer: &JobObserver) -> anyhow::Result<CalibratorInfo>;
+    /// Trains one calibrator per seed of `seeds`, in turn: one seed is one network, several an
+    /// ensemble (`seedN/`), whose mean fills NN and whose spread the comparison shows. Reports
+    /// progress (which seed, which epoch) and each seed's loss (with
+    /// [`JobObserver::push_curve`], its epochs counted from 1 again); a cancel stops within the
+    /// current seed and keeps the seeds trained so far as the ensemble.
+    fn train_seeds(
+        &self,
+        sequences: &[Arc<SequenceData>],
+        request: &TrainRequest,
+        seeds: &[u64],
+        observer: &JobObserver,
+    ) -> anyhow::Result<Trained>;
+    /// Trains one calibrator of the default seed, as [`CalibratorBackend::train_seeds`] does.
+    fn train(&self, sequences: &[Arc<SequenceData>], request: &TrainRequest, observer: &JobObserver) -> anyhow::Result<CalibratorInfo> {
+        self.train_seeds(sequences, request, &[TrainConfig::default().seed], observer).map(|t| t.info)
+    }
 }
 
 /// Why NN is empty with [`NoCalibrators`].
@@ -150,7 +198,7 @@ impl CalibratorBackend for NoCalibrators {
     fn serving(&self, _: &Sequence) -> Result<Arc<Calibrators>, String> {
         Err(NO_BACKEND.to_string())
     }
-    fn train(&self, _: &[Arc<SequenceData>], _: &TrainRequest, _: &JobObserver) -> anyhow::Result<CalibratorInfo> {
+    fn train_seeds(&self, _: &[Arc<SequenceData>], _: &TrainRequest, _: &[u64], _: &JobObserver) -> anyhow::Result<Trained> {
         anyhow::bail!("cannot train: {NO_BACKEND}")
     }
 }
@@ -254,6 +302,9 @@ fn set_name(path: &str) -> String {
     }
 }
 
+/// One detail of a network's training, from its metadata.
+type Detail = fn(&ModelMeta) -> Option<String>;
+
 fn info(c: &SensorCalibrator, origin: &str) -> CalibratorInfo {
     let sensor = c.sensor();
     let kind = c.kind();
@@ -263,17 +314,31 @@ fn info(c: &SensorCalibrator, origin: &str) -> CalibratorInfo {
         (_, Sensor::Gyro) => "DIG gyroscope (Brossard et al.)",
         (_, Sensor::Acc) => "mean–variance accelerometer (Liu et al.)",
     };
-    let members = c.members().len();
-    let name = if members > 1 { format!("{name}, ensemble of {members} seeds") } else { name.to_string() };
+    let members = c.members();
+    // An ensemble's members are others than itself: one seed that a cancel kept is an ensemble too.
+    let ensemble = members.first().is_some_and(|m| !std::ptr::eq(m, c));
+    let name = match members.len() {
+        1 if ensemble => format!("{name}, ensemble of 1 seed"),
+        1 => name.to_string(),
+        n => format!("{name}, ensemble of {n} seeds"),
+    };
     let mut details = vec![("weights sha256".to_string(), c.weights_sha256().chars().take(16).collect())];
     let trained_on = |spans: &[DataSpan]| spans.iter().map(|s| s.sequence.clone()).collect::<Vec<_>>().join(", ");
-    match (c.meta(), c.static_meta()) {
+    // A network's training, or each seed's of an ensemble (one value per seed, in its order).
+    let metas: Vec<&ModelMeta> = members.iter().filter_map(SensorCalibrator::meta).collect();
+    let per_seed: [(&str, Detail); 3] = [
+        ("epochs (best)", |m| Some(format!("{} ({})", m.epochs, m.best_epoch))),
+        ("final training loss", |m| Some(format!("{:.4e}", m.final_train_loss))),
+        ("final validation loss", |m| m.final_validation_loss.map(|v| format!("{v:.4e}"))),
+    ];
+    match (metas.first(), c.static_meta()) {
         (Some(m), _) => {
             details.push(("trained on".into(), trained_on(&m.train)));
-            details.push(("epochs (best)".into(), format!("{} ({})", m.epochs, m.best_epoch)));
-            details.push(("final training loss".into(), format!("{:.4e}", m.final_train_loss)));
-            if let Some(v) = m.final_validation_loss {
-                details.push(("final validation loss".into(), format!("{v:.4e}")));
+            for (key, value) in per_seed {
+                let values: Vec<String> = metas.iter().filter_map(|m| value(m)).collect();
+                if !values.is_empty() {
+                    details.push((key.into(), values.join("; ")));
+                }
             }
         }
         (None, Some(m)) => details.push(("trained on".into(), trained_on(&m.train))),
@@ -282,7 +347,7 @@ fn info(c: &SensorCalibrator, origin: &str) -> CalibratorInfo {
         }
         (None, None) => {}
     }
-    if members > 1 {
+    if ensemble {
         details.push(("seeds".into(), c.seeds().iter().map(u64::to_string).collect::<Vec<_>>().join(", ")));
     }
     let source = if origin.is_empty() { c.source().display().to_string() } else { origin.to_string() };
@@ -292,6 +357,15 @@ fn info(c: &SensorCalibrator, origin: &str) -> CalibratorInfo {
 impl CalibratorBackend for NnCalibrators {
     fn status(&self) -> Result<(), String> {
         self.status.clone()
+    }
+    fn take_warnings(&self) -> Vec<Warning> {
+        let nets = self.nets();
+        [nets.recordings.ok(), nets.synthetic.ok()]
+            .into_iter()
+            .flatten()
+            .chain(nets.user.into_iter().map(|(_, c, _)| c))
+            .flat_map(|c| c.take_warnings())
+            .collect()
     }
     fn loaded(&self) -> Vec<CalibratorInfo> {
         let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
@@ -364,27 +438,51 @@ impl CalibratorBackend for NnCalibrators {
             Vec::new()
         }
     }
-    /// Trains a calibrator in the `driftlab-torch` helper on the chosen sequences (the paper's
-    /// split: first 90 s train, the rest validate) into a folder under the system's temporary
-    /// directory, then holds it as [`TRAINED`] (replacing the last one trained), which fills NN. The accelerometer network reads the angular
-    /// rate of the gyroscope network serving those sequences (bundled, loaded or trained), saved
-    /// beside it; a new gyroscope network drops the accelerometer network, which read the
-    /// previous one. A helper that crashes or runs out of memory is an error; the app goes on.
+    /// Trains a calibrator per seed in the `driftlab-torch` helper on the chosen sequences (the
+    /// paper's split: first 90 s train, the rest validate), one seed after the other by the
+    /// command line's loop, into a folder under the system's temporary directory (several seeds:
+    /// `seedN/` each), then holds it as [`TRAINED`] (replacing the last one trained), which fills
+    /// NN. The accelerometer network reads the angular rate of the gyroscope network serving
+    /// those sequences (bundled, loaded or trained), saved beside it (an ensemble's seed k read
+    /// by accelerometer seed k); a new gyroscope network drops the accelerometer network, which
+    /// read the previous one. A helper that crashes or runs out of memory is an error; the app
+    /// goes on.
     #[cfg(not(target_arch = "wasm32"))]
-    fn train(&self, sequences: &[Arc<SequenceData>], request: &TrainRequest, observer: &JobObserver) -> anyhow::Result<CalibratorInfo> {
-        use driftlab_engine::calib::helper::{self, TrainRequest as HelperRequest};
-        use driftlab_engine::calib::{Architecture, EpochReport, TrainConfig, TrainObserver};
+    fn train_seeds(
+        &self,
+        sequences: &[Arc<SequenceData>],
+        request: &TrainRequest,
+        seeds: &[u64],
+        observer: &JobObserver,
+    ) -> anyhow::Result<Trained> {
+        use driftlab_engine::calib::helper::TrainRequest as HelperRequest;
+        use driftlab_engine::calib::{Architecture, EpochReport, TrainObserver, SEED_PREFIX};
         use driftlab_engine::progress::Observer;
 
-        /// Feeds the panel's progress bar and loss curve, and its cancel button, to training.
-        struct Feed<'a>(&'a JobObserver);
+        /// Feeds the panel's progress bar (seed and epoch), loss curve and cancel button to one
+        /// seed's training.
+        struct Feed<'a> {
+            observer: &'a JobObserver,
+            /// The seed's place in the run, how many seeds, and its folder's name.
+            index: u64,
+            count: u64,
+            folder: String,
+        }
+        impl Feed<'_> {
+            fn report(&self, epoch: usize, epochs: usize, what: &str) {
+                let seed =
+                    if self.count > 1 { format!("seed {} of {} ({}) · ", self.index + 1, self.count, self.folder) } else { String::new() };
+                let epochs = epochs as u64;
+                self.observer.progress(self.index * epochs + epoch as u64, self.count * epochs, &format!("{seed}{what}"));
+            }
+        }
         impl TrainObserver for Feed<'_> {
             fn epoch(&self, r: &EpochReport) {
-                self.0.progress(r.epoch as u64, r.epochs as u64, &format!("epoch {} of {}: loss {:.4e}", r.epoch, r.epochs, r.train_loss));
-                self.0.push_curve(r.epoch as f64, r.train_loss);
+                self.report(r.epoch, r.epochs, &format!("epoch {} of {}: loss {:.4e}", r.epoch, r.epochs, r.train_loss));
+                self.observer.push_curve(r.epoch as f64, r.train_loss);
             }
             fn cancelled(&self) -> bool {
-                Observer::cancelled(self.0)
+                Observer::cancelled(self.observer)
             }
         }
 
@@ -394,6 +492,7 @@ impl CalibratorBackend for NnCalibrators {
             .map(|s| &s.sequence)
             .collect();
         anyhow::ensure!(!train.is_empty(), "choose at least one loaded sequence with IMU data to train on");
+        anyhow::ensure!(!seeds.is_empty(), "choose at least one seed to train");
         let config = TrainConfig { epochs: request.epochs as usize, learning_rate: request.learning_rate, ..TrainConfig::default() };
         let stamp = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
         let root = std::env::temp_dir().join(format!("driftlab-trained-{stamp}"));
@@ -410,7 +509,7 @@ impl CalibratorBackend for NnCalibrators {
             Sensor::Gyro => None,
         };
         let data = tempfile::tempdir().context("a temporary folder for the training data")?;
-        let helper_request = HelperRequest {
+        let template = HelperRequest {
             sensor,
             architecture: Architecture::for_sensor(sensor),
             config,
@@ -421,22 +520,28 @@ impl CalibratorBackend for NnCalibrators {
             // One libtorch thread: the UI keeps a core.
             threads: Some(1),
         };
-        let what = match sensor {
-            Sensor::Gyro => "training the gyroscope calibrator",
-            Sensor::Acc => "training the accelerometer calibrator",
+        let observe = |run: &crate::train::SeedRun| {
+            let feed = Feed { observer, index: run.index as u64, count: run.count as u64, folder: format!("{SEED_PREFIX}{}", run.seed) };
+            feed.report(0, request.epochs as usize, "starting");
+            feed
         };
-        helper::train(&helper_request, &Feed(observer)).context(what)?;
+        let ran = crate::train::train_seeds(&template, seeds, seeds.len() > 1, observe, |_, _| ())?;
         let trained = Calibrators::load(&root).with_context(|| format!("loading the trained model from {}", root.display()))?;
         let new = match sensor {
             Sensor::Gyro => trained.gyro.as_ref(),
             Sensor::Acc => trained.acc.as_ref(),
         };
-        let first = new.map(|c| info(c, "")).context("training wrote no model")?;
+        let info = new.map(|c| info(c, "")).context("training wrote no model")?;
+        let cancelled = ran.cancelled.then(|| match ran.cancel_note() {
+            Some(note) => note,
+            None if ran.count == 1 => "cancelled: stopped early, with the latest weights kept".to_string(),
+            None => format!("cancelled within the last seed: all {} seeds kept, the last with its latest weights", ran.count),
+        });
         self.add(TRAINED, trained)?;
-        Ok(first)
+        Ok(Trained { info, seeds: ran.trained, asked: ran.count, cancelled })
     }
     #[cfg(target_arch = "wasm32")]
-    fn train(&self, _: &[Arc<SequenceData>], _: &TrainRequest, _: &JobObserver) -> anyhow::Result<CalibratorInfo> {
+    fn train_seeds(&self, _: &[Arc<SequenceData>], _: &TrainRequest, _: &[u64], _: &JobObserver) -> anyhow::Result<Trained> {
         anyhow::bail!("{NO_TRAINING_WEB}")
     }
 }

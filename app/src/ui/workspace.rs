@@ -95,6 +95,8 @@ pub fn evaluate_sequence(sequence: Sequence, calibrators: &dyn CalibratorBackend
             if let Err(e) = calibrators.apply(&sequence, &mut prepared) {
                 return Err(format!("{}: calibrator: {e:#}", sequence.name));
             }
+            let mut sequence = sequence;
+            sequence.warnings.extend(calibrators.take_warnings());
             Ok(evaluate_prepared(sequence, prepared))
         }
         None => Ok(evaluate_prepared_none(sequence)),
@@ -246,13 +248,16 @@ impl Opening {
                 Ok(false) => self.calibrating = Some(c),
                 Ok(true) => {
                     self.done += 1;
-                    let Calibrating { sequence, mut prepared, work } = *c;
+                    let Calibrating { mut sequence, mut prepared, work } = *c;
                     let filled = match work {
                         Work::Nn { set, calibration } => set.fill(&mut prepared, calibration.finish()),
                         Work::Compared(_) => Ok(()),
                     };
                     match filled {
-                        Ok(()) => self.out.sequences.push(evaluate_prepared(sequence, prepared)),
+                        Ok(()) => {
+                            sequence.warnings.extend(self.calibrators.take_warnings());
+                            self.out.sequences.push(evaluate_prepared(sequence, prepared))
+                        }
                         Err(e) => self.out.failed.push(format!("{name}: calibrator: {e}")),
                     }
                 }

@@ -1,19 +1,21 @@
 //! Calibrators: the calibrator sets held (with their models' metadata), which of them fills NN,
 //! loading a model folder as another set (a folder natively, a zip of one or its files
 //! anywhere) and removing one, and training with a live loss curve, progress and cancel
-//! (natively: training needs libtorch, which the browser has not). Every set is compared on
-//! every sequence it calibrates (the “Calibrators compared” figure).
+//! (natively: training needs libtorch, which the browser has not), of one seed or of several in
+//! turn as an ensemble. Every set is compared on every sequence it calibrates (the “Calibrators
+//! compared” figure).
 
 use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use driftlab_engine::calib::TrainConfig;
 use driftlab_engine::{Sensor, Variant};
 use egui::{RichText, Ui};
 use egui_plot::{Legend, Plot, PlotPoint};
 
 use crate::ui::app::{Level, Message};
-use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest, BUNDLED, NO_TRAINING_WEB};
+use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest, Trained, BUNDLED, NO_TRAINING_WEB};
 use crate::ui::inbox::{self, ModelFiles};
 use crate::ui::jobs::Job;
 use crate::ui::plot;
@@ -23,10 +25,10 @@ use crate::ui::workspace::{SequenceData, Workspace};
 pub enum Training {
     /// No run.
     Idle,
-    /// Running, with its job (progress, loss curve, cancel).
-    Running(Job<anyhow::Result<CalibratorInfo>>),
-    /// The last run ended with a calibrator.
-    Done(CalibratorInfo),
+    /// Running, with its job (progress, loss curve, cancel) and the seeds it trains.
+    Running(Job<anyhow::Result<Trained>>, Vec<u64>),
+    /// The last run ended with a calibrator (a cancelled one too: it keeps what it trained).
+    Done(Trained),
     /// The last run failed (or was cancelled): why.
     Failed(String),
 }
@@ -46,6 +48,9 @@ pub struct CalibratorsView {
     pub messages: Vec<Message>,
     /// Training form: sensor, epochs, learning rate, sequences.
     pub request: TrainRequest,
+    /// Training form: the seeds, as the command line's `--seeds` (`0`, `0-4`, `0,3,7`); more than
+    /// one trains an ensemble.
+    pub seeds: String,
     /// Set when NN changed and every sequence should be evaluated again.
     pub reevaluate: bool,
 }
@@ -59,6 +64,7 @@ impl Default for CalibratorsView {
             queued: VecDeque::new(),
             messages: Vec::new(),
             request: TrainRequest { sensor: Sensor::Gyro, sequences: Vec::new(), epochs: 100, learning_rate: 0.01 },
+            seeds: TrainConfig::default().seed.to_string(),
             reevaluate: false,
         }
     }
@@ -94,6 +100,52 @@ const WEB: bool = cfg!(target_arch = "wasm32");
 /// The button that loads a model folder from a zip or its files: the one way in a browser.
 pub const LOAD_ZIP: &str = "Load model folder (.zip)…";
 
+/// What Cancel does to a run of several seeds.
+pub const CANCEL_KEEPS: &str = "Cancel stops within the current seed and keeps the seeds trained so far as the ensemble";
+
+/// The seeds a spec names, by the command line's rule, or why it names none.
+pub fn seeds_of(spec: &str) -> Result<Vec<u64>, String> {
+    #[cfg(not(target_arch = "wasm32"))]
+    return crate::train::parse_seeds(spec).map_err(|e| format!("{e:#}"));
+    // Nothing trains in the browser, so nothing reads the seeds there.
+    #[cfg(target_arch = "wasm32")]
+    {
+        let _ = spec;
+        Err(NO_TRAINING_WEB.to_string())
+    }
+}
+
+/// What the seeds field's spec will train, in words.
+fn seeds_summary(seeds: &[u64]) -> String {
+    match seeds {
+        [one] => format!("one network, seed {one}"),
+        _ => {
+            let list = seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+            format!(
+                "an ensemble of {} seeds ({list}), trained one after the other: NN is their mean, “Calibrators compared” \
+                 shows their spread",
+                seeds.len()
+            )
+        }
+    }
+}
+
+/// A run's loss points cut where the epochs start again (at each new seed), one curve per seed.
+fn per_seed_curves(curve: &[[f64; 2]]) -> Vec<Vec<PlotPoint>> {
+    let mut out: Vec<Vec<PlotPoint>> = Vec::new();
+    let mut last = f64::INFINITY;
+    for &[x, y] in curve {
+        if x <= last {
+            out.push(Vec::new());
+        }
+        last = x;
+        if let Some(c) = out.last_mut() {
+            c.push(PlotPoint::new(x, y));
+        }
+    }
+    out
+}
+
 impl CalibratorsView {
     /// Checks running jobs and starts queued loads; call every frame.
     pub fn poll(&mut self) {
@@ -125,12 +177,12 @@ impl CalibratorsView {
                 self.start(next);
             }
         }
-        if let Training::Running(job) = &mut self.training {
+        if let Training::Running(job, _) = &mut self.training {
             if let Some(result) = job.poll() {
                 self.training = match result {
-                    Ok(info) => {
+                    Ok(trained) => {
                         self.reevaluate = true;
-                        Training::Done(info)
+                        Training::Done(trained)
                     }
                     Err(e) => Training::Failed(format!("{e:#}")),
                 };
@@ -142,7 +194,7 @@ impl CalibratorsView {
 
     /// Whether a load or training job is running or waiting.
     pub fn busy(&self) -> bool {
-        self.loading.is_some() || !self.queued.is_empty() || matches!(self.training, Training::Running(_))
+        self.loading.is_some() || !self.queued.is_empty() || matches!(self.training, Training::Running(..))
     }
 
     /// Loads the model folder at `path` (`gyro/`, `acc/`) on a worker, after those before it.
@@ -170,13 +222,22 @@ impl CalibratorsView {
         self.loading = Some((name, job));
     }
 
-    /// Starts a training run on a worker.
+    /// Starts a training run on a worker: one network per seed of the seeds field, in turn.
     pub fn start_training(&mut self, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, repaint: Option<egui::Context>) {
+        let seeds = match seeds_of(&self.seeds) {
+            Ok(seeds) => seeds,
+            Err(why) => {
+                self.training = Training::Failed(why);
+                return;
+            }
+        };
         let backend = backend.clone();
         let sequences: Vec<Arc<SequenceData>> =
             ws.entries.iter().filter(|e| self.request.sequences.iter().any(|n| n == e.name())).cloned().collect();
         let request = self.request.clone();
-        self.training = Training::Running(Job::start("training", repaint, move |obs| backend.train(&sequences, &request, obs)));
+        let asked = seeds.clone();
+        let job = Job::start("training", repaint, move |obs| backend.train_seeds(&sequences, &request, &asked, obs));
+        self.training = Training::Running(job, seeds);
     }
 
     /// The sets held, one row per model (one per kind of data it serves, or one for all), one
@@ -308,6 +369,20 @@ impl CalibratorsView {
             let l = ui.label("learning rate");
             ui.add(egui::DragValue::new(&mut self.request.learning_rate).range(1e-5..=1.0).speed(0.001)).labelled_by(l.id);
         });
+        let seeds = seeds_of(&self.seeds);
+        ui.horizontal(|ui| {
+            let l = ui.label("seeds");
+            ui.add(egui::TextEdit::singleline(&mut self.seeds).desired_width(90.0).hint_text("0-4"))
+                .labelled_by(l.id)
+                .on_hover_text("one network per seed, as `driftlab train --seeds`: 0, 0-4, 0,3,7");
+            // The browser trains nothing, and says so below.
+            if !WEB {
+                match &seeds {
+                    Ok(seeds) => ui.label(RichText::new(seeds_summary(seeds)).weak()),
+                    Err(why) => ui.label(RichText::new(why).color(ui.visuals().error_fg_color)),
+                };
+            }
+        });
         ui.horizontal_wrapped(|ui| {
             ui.label("train on");
             for e in &ws.entries {
@@ -326,53 +401,78 @@ impl CalibratorsView {
             }
         });
         ui.horizontal(|ui| {
-            let running = matches!(self.training, Training::Running(_));
-            let can_start = status.is_ok() && !WEB && !running && !self.request.sequences.is_empty();
+            let running = matches!(self.training, Training::Running(..));
+            let can_start = status.is_ok() && !WEB && !running && !self.request.sequences.is_empty() && seeds.is_ok();
             let start = ui.add_enabled(can_start, egui::Button::new("Start training"));
-            let start = match &status {
+            let start = match (&status, &seeds) {
                 _ if WEB => start.on_disabled_hover_text(NO_TRAINING_WEB),
-                Err(why) => start.on_disabled_hover_text(why.as_str()),
-                Ok(()) => start.on_disabled_hover_text("choose the sequences to train on"),
+                (Err(why), _) | (_, Err(why)) => start.on_disabled_hover_text(why.as_str()),
+                (Ok(()), Ok(_)) => start.on_disabled_hover_text("choose the sequences to train on"),
             };
             if start.clicked() {
                 self.start_training(backend, ws, Some(ui.ctx().clone()));
             }
-            if let Training::Running(job) = &self.training {
-                if ui.add_enabled(!job.is_cancelling(), egui::Button::new("Cancel training")).clicked() {
+            if let Training::Running(job, seeds) = &self.training {
+                let cancel = ui.add_enabled(!job.is_cancelling(), egui::Button::new("Cancel training"));
+                let cancel = if seeds.len() > 1 { cancel.on_hover_text(CANCEL_KEEPS) } else { cancel };
+                if cancel.clicked() {
                     job.cancel();
+                }
+                if seeds.len() > 1 {
+                    ui.label(
+                        RichText::new(if job.is_cancelling() { "cancelling: the seeds trained so far stay" } else { CANCEL_KEEPS }).weak(),
+                    );
                 }
             }
         });
         if WEB {
             ui.label(RichText::new(NO_TRAINING_WEB).color(ui.visuals().warn_fg_color));
         }
-        let curve: Vec<PlotPoint> = match &self.training {
-            Training::Running(job) => {
+        let (curves, seeds): (Vec<Vec<PlotPoint>>, &[u64]) = match &self.training {
+            Training::Running(job, seeds) => {
                 let p = job.progress();
                 ui.add(egui::ProgressBar::new(p.fraction()).show_percentage().text(p.what.clone()));
-                p.curve.iter().map(|&[x, y]| PlotPoint::new(x, y)).collect()
+                (per_seed_curves(&p.curve), seeds)
             }
-            Training::Done(info) => {
-                ui.label(format!("trained {} — evaluation updated", info.name));
-                Vec::new()
+            Training::Done(trained) => {
+                let text = RichText::new(trained.summary());
+                ui.label(if trained.cancelled.is_some() { text.color(ui.visuals().warn_fg_color) } else { text });
+                (Vec::new(), &[])
             }
             Training::Failed(why) => {
                 ui.label(RichText::new(why).color(ui.visuals().error_fg_color));
-                Vec::new()
+                (Vec::new(), &[])
             }
-            Training::Idle => Vec::new(),
+            Training::Idle => (Vec::new(), &[]),
         };
-        ui.label(RichText::new("training loss").strong());
+        ui.label(RichText::new(if seeds.len() > 1 { "training loss, one curve per seed" } else { "training loss" }).strong());
         Plot::new("training-loss")
             .height(ui.available_height().max(240.0))
             .x_axis_label("epoch")
-            .default_x_bounds(0.0, f64::from(self.request.epochs))
-            .default_y_bounds(0.0, 1.0)
+            // Fitted to the loss as it comes, whatever its scale, over all the epochs asked
+            // (0 to 1 until there is a loss).
+            .include_x(0.0)
+            .include_x(f64::from(self.request.epochs))
+            .include_y(0.0)
+            .include_y(if curves.is_empty() { 1.0 } else { 0.0 })
             .y_axis_label("loss")
             .legend(Legend::default())
             .show(ui, |plot_ui| {
-                if !curve.is_empty() {
-                    plot_ui.line(plot::line("training loss", curve, plot::variant_color(Variant::Nn, dark), 1.6));
+                let nn = plot::variant_color(Variant::Nn, dark);
+                // By the seeds asked, so a seed's colour stays as the others come.
+                let n = seeds.len().max(curves.len());
+                for (k, curve) in curves.into_iter().enumerate() {
+                    // NN's colour, from its darkest shade to its lightest over the seeds, so each
+                    // seed's curve stays apart from the others.
+                    let t = if n > 1 { k as f32 / (n - 1) as f32 } else { 0.5 };
+                    let (from, to) =
+                        if dark { (egui::Color32::WHITE, egui::Color32::BLACK) } else { (egui::Color32::BLACK, egui::Color32::WHITE) };
+                    let color = if t < 0.5 { nn.lerp_to_gamma(from, 0.5 - t) } else { nn.lerp_to_gamma(to, 0.9 * (t - 0.5)) };
+                    let name = match seeds.get(k) {
+                        Some(seed) if seeds.len() > 1 => format!("seed {seed}"),
+                        _ => "training loss".to_string(),
+                    };
+                    plot_ui.line(plot::line(&name, curve, color, 1.6));
                 }
             });
     }
