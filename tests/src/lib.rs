@@ -27,3 +27,45 @@ pub fn euroc_sequence(name: &str) -> Option<PathBuf> {
         ok
     })
 }
+
+/// Gives the window a private runtime folder where none is set: winit and wgpu want one, and a
+/// private one keeps the tests from touching the user's.
+pub fn private_runtime_dir() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        std::env::set_var("XDG_RUNTIME_DIR", dir);
+    }
+}
+
+/// Every text drawn in a frame, with the rectangle it covers.
+pub fn texts_at(output: &egui::FullOutput) -> Vec<(String, egui::Rect)> {
+    fn walk(shape: &egui::Shape, out: &mut Vec<(String, egui::Rect)>) {
+        match shape {
+            egui::Shape::Text(t) => out.push((t.galley.text().to_string(), t.visual_bounding_rect())),
+            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, out)),
+            _ => {}
+        }
+    }
+    let mut out = Vec::new();
+    output.shapes.iter().for_each(|c| walk(&c.shape, &mut out));
+    out
+}
+
+/// Every text drawn in a frame.
+pub fn texts(output: &egui::FullOutput) -> Vec<String> {
+    texts_at(output).into_iter().map(|(text, _)| text).collect()
+}
+
+/// Draws until the work that a change of the calibrator sets started (a load, the evaluation
+/// again of every sequence) is done, for at most 10 minutes.
+pub fn settle(h: &mut egui_kittest::Harness<'static, driftlab::ui::DriftlabApp>) {
+    use std::time::{Duration, Instant};
+    let start = Instant::now();
+    h.run_steps(2);
+    while (h.state().busy() || h.state().calibrators.reevaluate) && start.elapsed() < Duration::from_secs(600) {
+        h.state_mut().wait_idle(Duration::from_secs(600));
+        std::thread::sleep(Duration::from_millis(20));
+        h.run_steps(1);
+    }
+}

@@ -5,7 +5,7 @@
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use driftlab::ui::app::{DriftlabApp, Level};
 use driftlab::ui::state::{Settings, ViewKind};
@@ -49,22 +49,12 @@ fn weights_of(set: &str) -> Vec<String> {
 /// Drops `path` on the window and draws until the load and the evaluation after it are done.
 fn drop_and_settle(h: &mut Harness<'static, DriftlabApp>, path: &Path) {
     h.input_mut().dropped_files.push(Arc::new(Dropped(path.to_path_buf())));
-    let start = Instant::now();
-    h.run_steps(2);
-    while (h.state().busy() || h.state().calibrators.reevaluate) && start.elapsed() < Duration::from_secs(600) {
-        h.state_mut().wait_idle(Duration::from_secs(600));
-        std::thread::sleep(Duration::from_millis(20));
-        h.run_steps(1);
-    }
+    driftlab_tests::settle(h);
 }
 
 #[test]
 fn a_model_folder_or_its_zip_dropped_on_the_window_replaces_the_networks() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
+    driftlab_tests::private_runtime_dir();
     let mut app = DriftlabApp::new(Settings { view: ViewKind::Signals, ..Settings::default() });
     app.open_synthetic(vec![SyntheticConfig { duration_s: 30.0, ..SyntheticConfig::adis16448(1) }]);
     app.wait_idle(Duration::from_secs(600));
@@ -103,11 +93,7 @@ fn a_model_folder_or_its_zip_dropped_on_the_window_replaces_the_networks() {
 /// on the command line: the sequence's warnings name the network and the reason.
 #[test]
 fn a_dropped_network_far_from_its_input_is_warned_of_on_the_sequence() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
+    driftlab_tests::private_runtime_dir();
     let dir = tempfile::tempdir().expect("a temporary folder");
     let far = dir.path().join("far");
     for sensor in ["gyro", "acc"] {

@@ -11,16 +11,13 @@ use driftlab::ui::state::{Settings, ViewKind};
 use driftlab::ui::DriftlabApp;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
 use driftlab_engine::outliers::BiasSource;
+use driftlab_tests::texts_at;
 use egui::accesskit::Role;
 use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::Harness;
 
 fn app_with(configs: Vec<SyntheticConfig>) -> DriftlabApp {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
+    driftlab_tests::private_runtime_dir();
     let n = configs.len();
     let mut app = DriftlabApp::new(Settings { view: ViewKind::Biases, ..Settings::default() });
     app.open_synthetic(configs);
@@ -105,28 +102,12 @@ fn the_sequence_list_marks_in_sample_nn() {
     assert_eq!(h.query_all_by_label("in-sample").count(), 1, "one badge, on synthetic_11");
 }
 
-/// Every text drawn in the last frame, with where it was drawn.
-fn texts(output: &egui::FullOutput) -> Vec<(String, egui::Rect)> {
-    fn walk(shape: &egui::Shape, out: &mut Vec<(String, egui::Rect)>) {
-        match shape {
-            egui::Shape::Text(t) => out.push((t.galley.text().to_string(), t.visual_bounding_rect())),
-            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, out)),
-            _ => {}
-        }
-    }
-    let mut out = Vec::new();
-    for clipped in &output.shapes {
-        walk(&clipped.shape, &mut out);
-    }
-    out
-}
-
 #[test]
 fn the_window_names_every_sequence_beside_the_panels() {
     let names: Vec<String> = flights(1..=8).iter().map(|c| c.name.clone()).collect();
     let mut h = harness(app_with(flights(1..=8)));
     h.run_steps(4);
-    let drawn = texts(h.output());
+    let drawn = texts_at(h.output());
     for name in &names {
         // The sequence list, the table, and beside the panels (once per row of panels).
         let n = drawn.iter().filter(|(t, _)| t == name).count();
@@ -143,7 +124,7 @@ fn exports_name_every_sequence_and_keep_their_text_inside_at_every_preset() {
             let settings = Settings { dark, ..app.settings.clone() };
             let h = driftlab::ui::export::figure_harness_at(ViewKind::Biases, &app.workspace, 0, &settings, 0.0, &size, false)
                 .expect("offscreen");
-            let drawn = texts(h.output());
+            let drawn = texts_at(h.output());
             for name in &names {
                 assert!(drawn.iter().any(|(t, _)| t == name), "{preset}: {name} is not named");
             }

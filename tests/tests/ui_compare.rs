@@ -4,7 +4,7 @@
 //! comparison; with the bundled networks alone the figure says how to get a comparison.
 
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use driftlab::ui::export::FigureSize;
 use driftlab::ui::state::{Settings, ViewKind};
@@ -13,6 +13,7 @@ use driftlab_engine::calib::static_fit::{self, StaticKind};
 use driftlab_engine::calib::SensorCalibrator;
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::{Sensor, Variant};
+use driftlab_tests::{settle, texts};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 
@@ -31,11 +32,7 @@ fn fit(dir: &Path, kind: StaticKind, flight: &SyntheticConfig) {
 }
 
 fn app() -> DriftlabApp {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
+    driftlab_tests::private_runtime_dir();
     let mut app = DriftlabApp::new(Settings { view: ViewKind::Calibrators, ..Settings::default() });
     app.open_synthetic(flights());
     app.wait_idle(Duration::from_secs(600));
@@ -49,30 +46,6 @@ fn harness(app: DriftlabApp) -> Harness<'static, DriftlabApp> {
         .with_max_steps(64)
         .with_context_setup(driftlab::ui::fonts::install)
         .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
-}
-
-/// Draws until the evaluation a change of the sets started is done.
-fn settle(h: &mut Harness<'static, DriftlabApp>) {
-    let start = Instant::now();
-    h.run_steps(2);
-    while (h.state().busy() || h.state().calibrators.reevaluate) && start.elapsed() < Duration::from_secs(600) {
-        h.state_mut().wait_idle(Duration::from_secs(600));
-        h.run_steps(1);
-    }
-}
-
-/// Every text drawn in the last frame.
-fn texts(output: &egui::FullOutput) -> Vec<String> {
-    fn walk(shape: &egui::Shape, out: &mut Vec<String>) {
-        match shape {
-            egui::Shape::Text(t) => out.push(t.galley.text().to_string()),
-            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, out)),
-            _ => {}
-        }
-    }
-    let mut out = Vec::new();
-    output.shapes.iter().for_each(|c| walk(&c.shape, &mut out));
-    out
 }
 
 /// Equal but for the last bits (NN's AOE and the comparison's are computed apart).

@@ -11,17 +11,9 @@ use egui::accesskit::Role;
 use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::Harness;
 
-fn private_runtime_dir() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
-}
-
 /// Three short synthetic flights, evaluated.
 fn small_app(view: ViewKind) -> DriftlabApp {
-    private_runtime_dir();
+    driftlab_tests::private_runtime_dir();
     let mut app = DriftlabApp::new(Settings { view, ..Settings::default() });
     let configs = (1..=3).map(|s| SyntheticConfig { duration_s: 40.0, ..SyntheticConfig::adis16448(s) }).collect();
     app.open_synthetic(configs);
@@ -432,7 +424,7 @@ fn a_job_can_be_started_and_cancelled() {
 
 #[test]
 fn a_bad_file_shows_its_line_and_reason_and_does_not_crash() {
-    private_runtime_dir();
+    driftlab_tests::private_runtime_dir();
     let dir = tempfile::tempdir().expect("tempdir");
     let seq = dir.path().join("broken_seq");
     std::fs::create_dir_all(seq.join("mav0/imu0")).expect("mkdir");

@@ -17,12 +17,7 @@ fn snapshot_dir() -> PathBuf {
 
 /// The app on the built-in default, every worker finished.
 fn default_app(settings: Settings) -> DriftlabApp {
-    // winit and wgpu want a runtime folder; a private one keeps tests from touching the user's.
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
+    driftlab_tests::private_runtime_dir();
     let mut app = DriftlabApp::new(settings);
     app.open_default();
     app.wait_idle(Duration::from_secs(600));

@@ -17,6 +17,7 @@ use driftlab_engine::calib::helper;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
 use driftlab_engine::report::Metric;
 use driftlab_engine::Variant;
+use driftlab_tests::{settle, texts};
 use egui::accesskit::Role;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
@@ -34,11 +35,7 @@ fn helper_built() -> bool {
 
 /// One short synthetic flight, evaluated, with the Calibrators panel shown.
 fn app() -> DriftlabApp {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
+    driftlab_tests::private_runtime_dir();
     let mut app = DriftlabApp::new(Settings { view: ViewKind::Calibrators, ..Settings::default() });
     app.open_synthetic(vec![SyntheticConfig { duration_s: 20.0, ..SyntheticConfig::adis16448(1) }]);
     app.wait_idle(Duration::from_secs(600));
@@ -54,20 +51,6 @@ fn harness(app: DriftlabApp) -> Harness<'static, DriftlabApp> {
         .with_context_setup(driftlab::ui::fonts::install)
         .wgpu()
         .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
-}
-
-/// Every text drawn in the last frame.
-fn texts(output: &egui::FullOutput) -> Vec<String> {
-    fn walk(shape: &egui::Shape, out: &mut Vec<String>) {
-        match shape {
-            egui::Shape::Text(t) => out.push(t.galley.text().to_string()),
-            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, out)),
-            _ => {}
-        }
-    }
-    let mut out = Vec::new();
-    output.shapes.iter().for_each(|c| walk(&c.shape, &mut out));
-    out
 }
 
 /// Writes the window as drawn now for a person to look at (not compared with anything).
@@ -123,16 +106,6 @@ fn until_trained(h: &mut Harness<'static, DriftlabApp>, mut each: impl FnMut(&mu
         assert!(start.elapsed() < Duration::from_secs(900), "training still runs after 15 minutes: {what}");
         each(h, &what);
         std::thread::sleep(Duration::from_millis(20));
-        h.run_steps(1);
-    }
-}
-
-/// Draws until the evaluation the new set started is done.
-fn settle(h: &mut Harness<'static, DriftlabApp>) {
-    let start = Instant::now();
-    h.run_steps(2);
-    while (h.state().busy() || h.state().calibrators.reevaluate) && start.elapsed() < Duration::from_secs(600) {
-        h.state_mut().wait_idle(Duration::from_secs(600));
         h.run_steps(1);
     }
 }

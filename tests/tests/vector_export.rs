@@ -11,17 +11,9 @@ use driftlab::ui::state::{Settings, ViewKind};
 use driftlab::ui::DriftlabApp;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
 
-fn private_runtime_dir() {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        let dir = std::env::temp_dir().join(format!("driftlab-xdg-{}", std::process::id()));
-        let _ = std::fs::create_dir_all(&dir);
-        std::env::set_var("XDG_RUNTIME_DIR", dir);
-    }
-}
-
 /// Three short synthetic flights (the biases figure compares sequences).
 fn small_app() -> DriftlabApp {
-    private_runtime_dir();
+    driftlab_tests::private_runtime_dir();
     let mut app = DriftlabApp::new(Settings::default());
     let configs = (1..=3).map(|s| SyntheticConfig { duration_s: 40.0, ..SyntheticConfig::adis16448(s) }).collect();
     app.open_synthetic(configs);
