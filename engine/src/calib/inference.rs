@@ -359,7 +359,7 @@ impl SensorCalibrator {
         }
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir.display(), e))?;
         for (name, bytes) in &self.files {
-            crate::report::write_atomic(&dir.join(name), bytes)?;
+            crate::files::write_atomic(&dir.join(name), bytes)?;
             weights::readable(&dir.join(name))?;
         }
         Ok(())

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use super::config::TrainConfig;
 use super::network::{Architecture, Net};
 use crate::error::{Error, Result};
-use crate::report::write_atomic;
+use crate::files::write_atomic;
 
 /// File name of the metadata inside a model folder.
 pub const META_FILE: &str = "model.json";

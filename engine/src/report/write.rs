@@ -6,13 +6,7 @@ use std::path::Path;
 use super::{tables, Report};
 use crate::error::{Error, Result};
 
-/// Writes `bytes` to `path` atomically: on any failure (a full disk included) the previous
-/// contents of `path`, if any, are untouched and the temporary file is removed. A symbolic link
-/// is followed (its target replaced), a device, FIFO or standard stream written through (see
-/// [`crate::files::write_atomic`]).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    crate::files::write_atomic(path, bytes)
-}
+pub use crate::files::write_atomic;
 
 /// Writes every table of `report` as `<dir>/<name>.csv` (the folder is created if needed).
 pub fn write_csv_dir(report: &Report, dir: &Path) -> Result<Vec<std::path::PathBuf>> {
