@@ -700,32 +700,24 @@ pub(crate) fn read_imu(path: &str, reader: impl BufRead, range: &ImuRange, warni
 /// beyond `range` skipped, gaps said.
 pub(crate) fn imu_from_rows(path: &str, mut rows: Rows, range: &ImuRange, warnings: &mut Vec<Warning>) -> Result<Imu> {
     const AXES: [&str; 6] = ["ω_x", "ω_y", "ω_z", "a_x", "a_y", "a_z"];
-    let mut first_bad = None;
-    let dropped = rows.retain(|r| {
-        let limit = |k: usize| if k < 3 { range.gyro_rad_s } else { range.acc_m_s2 };
-        let bad = (0..6).find(|&k| r[k].abs() > limit(k));
-        if let (Some(k), None) = (bad, &first_bad) {
-            // `1e308`, not 309 digits.
-            let value = if r[k].abs() >= 1e6 { format!("{:e}", r[k]) } else { r[k].to_string() };
-            first_bad = Some(format!("{} = {value} {}", AXES[k], if k < 3 { "rad/s" } else { "m/s²" }));
-        }
-        bad.is_none()
-    });
-    if let (Some(&first), Some(example)) = (dropped.first(), first_bad) {
-        let n = dropped.len();
-        let plural = if n == 1 { "" } else { "s" };
-        warnings.push(Warning::new(
-            path,
-            Some(first as usize),
-            format!(
-                "skipped {n} row{plural} with a value beyond the physical range (per axis |ω| ≤ {} rad/s, |a| ≤ {} m/s²{}): line{plural} {}; first {example}",
-                range.gyro_rad_s,
-                range.acc_m_s2,
-                if range.declared { ", as imu0/sensor.yaml declares" } else { "" },
-                table::list_lines(dropped.iter().map(|&l| l as usize)),
-            ),
-        ));
-    }
+    let rule = format!(
+        "with a value beyond the physical range (per axis |ω| ≤ {} rad/s, |a| ≤ {} m/s²{})",
+        range.gyro_rad_s,
+        range.acc_m_s2,
+        if range.declared { ", as imu0/sensor.yaml declares" } else { "" },
+    );
+    let beyond = |r: &[f64]| (0..6).find(|&k| r[k].abs() > if k < 3 { range.gyro_rad_s } else { range.acc_m_s2 });
+    skip_rows(
+        path,
+        &mut rows,
+        &rule,
+        warnings,
+        |r| beyond(r).is_some(),
+        |r| {
+            let k = beyond(r).unwrap_or(0);
+            format!("{} = {} {}", AXES[k], number(r[k]), if k < 3 { "rad/s" } else { "m/s²" })
+        },
+    );
     if rows.len() < 2 {
         return Err(Error::file(path, "fewer than two IMU samples"));
     }
@@ -1032,31 +1024,63 @@ fn skip_implausible_states(path: &str, rows: &mut Rows, has_velocity: bool, warn
         *values.select_nth_unstable_by(n / 2, f64::total_cmp).1
     };
     let centre = Vec3::new(median(0), median(1), median(2));
-    let mut first_bad: Option<String> = None;
-    let number = |x: f64| if x.abs() >= 1e6 { format!("{x:e}") } else { format!("{x}") };
-    let dropped = rows.retain(|r| {
-        let position = Vec3::new(r[0], r[1], r[2]);
-        let far = (position - centre).norm() > GROUND_TRUTH_RADIUS_M;
-        let speed = if has_velocity { Vec3::new(r[7], r[8], r[9]).norm() } else { 0.0 };
-        let fast = speed > GROUND_TRUTH_SPEED_M_S;
-        if (far || fast) && first_bad.is_none() {
-            first_bad = Some(if far {
+    let rule = format!(
+        "beyond ground truth's physical range (positions within {GROUND_TRUTH_RADIUS_M} m of the median position, speeds up to {GROUND_TRUTH_SPEED_M_S} m/s)"
+    );
+    let far = |r: &[f64]| (Vec3::new(r[0], r[1], r[2]) - centre).norm() > GROUND_TRUTH_RADIUS_M;
+    let speed = |r: &[f64]| if has_velocity { Vec3::new(r[7], r[8], r[9]).norm() } else { 0.0 };
+    skip_rows(
+        path,
+        rows,
+        &rule,
+        warnings,
+        |r| far(r) || speed(r) > GROUND_TRUTH_SPEED_M_S,
+        |r| {
+            if far(r) {
                 format!("position ({}, {}, {}) m", number(r[0]), number(r[1]), number(r[2]))
             } else {
-                format!("speed {} m/s", number(speed))
-            });
+                format!("speed {} m/s", number(speed(r)))
+            }
+        },
+    );
+}
+
+/// A value as a warning quotes it: `1e308`, not 309 digits.
+fn number(x: f64) -> String {
+    if x.abs() >= 1e6 {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// Drops the rows that are `bad`, with one warning naming `path`, the `rule` they break, every
+/// line dropped, and the first of them as `describe` says it (called once).
+fn skip_rows(
+    path: &str,
+    rows: &mut Rows,
+    rule: &str,
+    warnings: &mut Vec<Warning>,
+    mut bad: impl FnMut(&[f64]) -> bool,
+    describe: impl Fn(&[f64]) -> String,
+) {
+    let mut first_bad = None;
+    let dropped = rows.retain(|r| {
+        let drop = bad(r);
+        if drop && first_bad.is_none() {
+            first_bad = Some(describe(r));
         }
-        !(far || fast)
+        !drop
     });
     if let (Some(&first), Some(example)) = (dropped.first(), first_bad) {
-        let k = dropped.len();
-        let plural = if k == 1 { "" } else { "s" };
+        let n = dropped.len();
+        let plural = if n == 1 { "" } else { "s" };
         warnings.push(Warning::new(
             path,
             Some(first as usize),
             format!(
-                "skipped {k} row{plural} beyond ground truth's physical range (positions within {GROUND_TRUTH_RADIUS_M} m of the median position, speeds up to {GROUND_TRUTH_SPEED_M_S} m/s): line{plural} {}; first {example}",
-                table::list_lines(dropped.iter().map(|&l| l as usize)),
+                "skipped {n} row{plural} {rule}: line{plural} {}; first {example}",
+                table::list_lines(dropped.iter().map(|&l| l as usize))
             ),
         ));
     }
@@ -1072,7 +1096,7 @@ pub fn write(seq: &Sequence, dir: &Path) -> Result<()> {
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent).map_err(|e| Error::io(parent.display(), e))?;
         }
-        crate::report::write_atomic(&path, text.as_bytes())
+        crate::files::write_atomic(&path, text.as_bytes())
     };
     if let Some(imu) = &seq.imu {
         let mut s = String::from("#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
