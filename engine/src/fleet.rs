@@ -25,7 +25,7 @@ use sha2::{Digest, Sha256};
 
 use crate::dataset::Sequence;
 use crate::error::{Error, Result};
-use crate::outliers::{self, Adjustment, BiasSource, EntryFlags, OutlierRule, MIN_SEQUENCES};
+use crate::outliers::{self, Adjustment, BiasSource, OutlierRule, MIN_SEQUENCES};
 use crate::provenance::NnInSample;
 use crate::report::{BiasReport, Cell, Evaluation, Table};
 use crate::signals::Sensor;
@@ -469,7 +469,7 @@ pub fn merge(summaries: &[(String, SummaryFile)], rule: &MergeRule) -> Result<Fl
     }
     let (flags, most) = outliers::flag_entries(&values, &families, rule.alpha, rule.adjust);
     for (e, f) in entries.iter_mut().zip(flags) {
-        apply(&mut e.biases, f);
+        e.biases.set_flags(f);
     }
     let what = match rule.grouping {
         Grouping::Fleet => "recordings",
@@ -486,13 +486,6 @@ pub fn merge(summaries: &[(String, SummaryFile)], rule: &MergeRule) -> Result<Fl
         recordings: recordings.len(),
         driftlab_versions: dedup(summaries.iter().map(|(_, f)| f.driftlab_version.clone())),
     })
-}
-
-fn apply(b: &mut BiasReport, f: EntryFlags) {
-    b.outlier = !f.outlier_axes.is_empty();
-    b.outlier_axes = f.outlier_axes;
-    b.p_adjusted = f.p_adjusted;
-    b.tests = f.tests;
 }
 
 fn dedup(items: impl Iterator<Item = String>) -> Vec<String> {

@@ -164,6 +164,16 @@ pub struct BiasReport {
     pub tests: BTreeMap<String, crate::outliers::CellResult>,
 }
 
+impl BiasReport {
+    /// Takes the outlier test's result for this sequence (or unit) in.
+    pub fn set_flags(&mut self, f: crate::outliers::EntryFlags) {
+        self.outlier = !f.outlier_axes.is_empty();
+        self.outlier_axes = f.outlier_axes;
+        self.p_adjusted = f.p_adjusted;
+        self.tests = f.tests;
+    }
+}
+
 /// Time series behind the drift figures (not part of the JSON report).
 #[derive(Debug, Clone, Default)]
 pub struct Curves {
@@ -299,11 +309,7 @@ impl Report {
         let (flags, most) =
             crate::outliers::flag_entries(&values, &[(0..values.len()).collect()], rule.alpha, crate::outliers::Adjustment::Holm);
         for (e, f) in self.sequences.iter_mut().zip(flags) {
-            let b = &mut e.biases;
-            b.outlier = !f.outlier_axes.is_empty();
-            b.outlier_axes = f.outlier_axes;
-            b.p_adjusted = f.p_adjusted;
-            b.tests = f.tests;
+            e.biases.set_flags(f);
         }
         self.bias_outliers_untested = (most < MIN_SEQUENCES).then(|| {
             format!(
