@@ -480,6 +480,24 @@ pub fn tick_axis_hints<'a>(font: egui::FontId) -> egui_plot::AxisHints<'a> {
     egui_plot::AxisHints::new_x().formatter(step_ticks).label_spacing(0.0..=1.0).tick_label_font(font)
 }
 
+/// A chart of `rows` rows, row i at y = i, against an x axis from `lo` to `hi` ticked every
+/// `step` in `font` ([`tick_axis`]): fixed, no margin, nothing the wheel or a drag could move.
+pub fn row_chart<'a>(id_salt: String, rows: usize, (lo, hi, step): (f64, f64, f64), font: egui::FontId) -> Plot<'a> {
+    Plot::new(id_salt)
+        .custom_x_axes(vec![tick_axis_hints(font)])
+        .x_grid_spacer(move |input| marks_every(step, input.bounds))
+        .y_grid_spacer(move |_| (0..rows).map(|i| GridMark { value: i as f64, step_size: 1.0 }).collect())
+        .set_margin_fraction(egui::Vec2::ZERO)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .allow_double_click_reset(false)
+        .include_x(lo)
+        .include_x(hi)
+        .include_y(-0.5)
+        .include_y(rows as f64 - 0.5)
+}
+
 /// Grid marks at every multiple of `step` within `bounds`: the ticks of [`tick_axis`].
 pub fn marks_every(step: f64, (lo, hi): (f64, f64)) -> Vec<GridMark> {
     let (a, b) = ((lo / step).ceil() as i64, (hi / step).floor() as i64);

@@ -6,8 +6,8 @@
 use driftlab_engine::outliers::{BiasSource, CellResult};
 use driftlab_engine::report;
 use driftlab_engine::{Evaluation, Sensor};
-use egui::{Color32, RichText, Stroke, Ui, Vec2};
-use egui_plot::{GridMark, Line, MarkerShape, Plot, PlotPoint, PlotPoints, Points};
+use egui::{Color32, RichText, Stroke, Ui};
+use egui_plot::{Line, MarkerShape, PlotPoint, PlotPoints, Points};
 
 use super::{count, figure_title_ui, key_entry_ui, number, text_row_ui, FigureDef, FigureView, ViewCtx, AXES, OUTLIER};
 use crate::ui::plot;
@@ -329,23 +329,11 @@ fn axis_chart_ui(ui: &mut Ui, ws: &Workspace, p: &Panel<'_>, sensor: Sensor, axi
     let ink = ui.visuals().text_color();
     let interval = interval_color(ui);
     let select = ui.visuals().selection.bg_fill.gamma_multiply(0.35);
-    let response = Plot::new(format!("bias-chart-{k}"))
+    let response = plot::row_chart(format!("bias-chart-{k}"), n, (lo, hi, step), p.name_font.clone())
         .width(axis_w + p.data_w)
         .height(p.plot_h)
-        .custom_x_axes(vec![plot::tick_axis_hints(p.name_font.clone())])
-        .x_grid_spacer(move |input| plot::marks_every(step, input.bounds))
         .custom_y_axes(vec![y_axis])
         .y_axis_min_width(axis_w)
-        .y_grid_spacer(move |_| (0..n).map(|i| GridMark { value: i as f64, step_size: 1.0 }).collect())
-        .set_margin_fraction(Vec2::ZERO)
-        .allow_drag(false)
-        .allow_zoom(false)
-        .allow_scroll(false)
-        .allow_double_click_reset(false)
-        .include_x(lo)
-        .include_x(hi)
-        .include_y(-0.5)
-        .include_y(n as f64 - 0.5)
         .show(ui, |plot_ui| {
             if let Some(y) = band {
                 plot_ui.hline(egui_plot::HLine::new("", y).color(select).width((0.8 * pitch).min(2.0 * p.tick_h)).allow_hover(false));

@@ -8,7 +8,7 @@ use driftlab_engine::paper::{AnchorRow, Anchors};
 use driftlab_engine::report::{self, CalibratedReport, Metric, IN_SAMPLE_MARK};
 use driftlab_engine::{style, Evaluation, Sensor};
 use egui::{Align2, Color32, Painter, Pos2, Rect, RichText, Stroke, Ui, Vec2};
-use egui_plot::{GridMark, Line, MarkerShape, Plot, PlotPoint, PlotPoints, Points};
+use egui_plot::{Line, MarkerShape, PlotPoint, PlotPoints, Points};
 
 use super::{count, figure_title_ui, key_entry_ui, text_row_ui, FigureDef, FigureView, ViewCtx};
 use crate::ui::plot;
@@ -463,22 +463,10 @@ fn panel_ui(
     let ink = ui.visuals().text_color();
     let separator = ui.visuals().weak_text_color().gamma_multiply(0.6);
     let headers: Vec<f64> = rows.iter().enumerate().filter(|(_, r)| matches!(r, Row::Sequence(_))).map(|(i, _)| y_of(i)).skip(1).collect();
-    let response = Plot::new(format!("compare-{}", q.title()))
+    let response = plot::row_chart(format!("compare-{}", q.title()), n, (lo, hi, step), font.clone())
         .width(data_w)
         .height(plot_h)
         .show_axes([true, false])
-        .custom_x_axes(vec![plot::tick_axis_hints(font.clone())])
-        .x_grid_spacer(move |input| plot::marks_every(step, input.bounds))
-        .y_grid_spacer(move |_| (0..n).map(|i| GridMark { value: i as f64, step_size: 1.0 }).collect())
-        .set_margin_fraction(Vec2::ZERO)
-        .allow_drag(false)
-        .allow_zoom(false)
-        .allow_scroll(false)
-        .allow_double_click_reset(false)
-        .include_x(lo)
-        .include_x(hi)
-        .include_y(-0.5)
-        .include_y(n as f64 - 0.5)
         .show(ui, |plot_ui| {
             // A line above each sequence but the first: the groups apart.
             for y in headers {
