@@ -413,13 +413,14 @@ fn bench_calib(args: &BenchArgs) -> Result<()> {
 
 /// Loads what the arguments name, printing what was skipped or failed.
 pub(crate) fn load_sources(sources: &Sources) -> Result<Vec<Sequence>> {
-    load_sources_checked(sources, false)
+    Ok(load_sources_checked(sources, false)?.0)
 }
 
-/// [`load_sources`]; with `strict`, a recording that failed to load or has nothing to evaluate
-/// is an error naming it, not skipped (a scheduler then retries the job).
-fn load_sources_checked(sources: &Sources, strict: bool) -> Result<Vec<Sequence>> {
+/// [`load_sources`], with the recordings that failed to load or have nothing to evaluate, each
+/// `name: reason` (printed as skipped); with `strict`, any of them is an error naming it.
+fn load_sources_checked(sources: &Sources, strict: bool) -> Result<(Vec<Sequence>, Vec<String>)> {
     let mut sequences = Vec::new();
+    let mut failed = Vec::new();
     // Found in the dataset but left unread because --sequence did not name them.
     let mut unread = Vec::new();
     if let Some(path) = &sources.dataset {
@@ -438,6 +439,7 @@ fn load_sources_checked(sources: &Sources, strict: bool) -> Result<Vec<Sequence>
         }
         for (what, why) in &loaded.failed {
             eprintln!("skipped {what}: {why}");
+            failed.push(format!("{what}: {why}"));
         }
         sequences.extend(loaded.sequences);
         unread = loaded.skipped;
@@ -497,11 +499,12 @@ fn load_sources_checked(sources: &Sources, strict: bool) -> Result<Vec<Sequence>
     }
     for (name, e) in &no_overlap {
         eprintln!("skipped {name}: {e}");
+        failed.push(format!("{name}: {e}"));
     }
     if sequences.is_empty() {
         bail!("no sequence to evaluate");
     }
-    Ok(sequences)
+    Ok((sequences, failed))
 }
 
 /// The NN hook of an evaluation or a recording: the calibrators of `--calib DIR` for every
@@ -586,7 +589,7 @@ fn eval(args: &EvalArgs) -> Result<()> {
         ("--summary", args.summary.as_deref()),
     ];
     refuse_onto_inputs(&outputs, &[args.sources.inputs(), args.nn.inputs()].concat())?;
-    let sequences = load_sources_checked(&args.sources, args.summary.is_some())?;
+    let (sequences, failed) = load_sources_checked(&args.sources, args.summary.is_some())?;
     let mut calibrate = calibrator_hook(&args.nn)?;
     let mut report = Report::evaluate(&sequences, &EvalOptions::default(), &mut calibrate, &Bar::new("evaluating"))?;
     let source = args.bias_source.into();
@@ -624,6 +627,16 @@ fn eval(args: &EvalArgs) -> Result<()> {
     }
     if args.json.is_none() && args.markdown.is_none() && args.latex.is_none() && args.csv.is_none() && args.summary.is_none() {
         print_summary(&report);
+    }
+    // What could be evaluated is written; a recording that could not fails the run, so that a
+    // scheduler sees it and retries.
+    if !failed.is_empty() {
+        bail!(
+            "{} recording{} failed (the others' results were written): {}",
+            failed.len(),
+            if failed.len() == 1 { "" } else { "s" },
+            failed.join("; ")
+        );
     }
     Ok(())
 }

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use driftlab_engine::dataset::{self, synthetic};
+use driftlab_engine::fleet::{self, Grouping, MergeRule, SummaryFile};
 
 fn driftlab(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_driftlab")).args(args).output().expect("runs")
@@ -151,7 +152,8 @@ fn merge_of_summaries_equals_one_eval() {
 }
 
 /// Duplicates, another schema, truncated JSON and a missing field are errors naming the file;
-/// a summary onto an input is refused; a recording that fails is a failed eval naming it.
+/// a summary onto an input is refused; a recording that fails is a failed eval naming it (with
+/// --summary nothing is written; without, the others' results are).
 #[test]
 fn bad_summaries_and_failed_recordings_are_errors() {
     let tmp = tempfile::tempdir().expect("tmp");
@@ -201,6 +203,13 @@ fn bad_summaries_and_failed_recordings_are_errors() {
     let err = stderr(&o);
     assert!(!o.status.success() && err.contains("rec_3") && err.contains("failed"), "{err}");
     assert!(!s.exists(), "a summary was written without the failed recording");
+    // Without --summary the others' report is written, and the run still fails naming rec_3.
+    let j = tmp.path().join("report.json");
+    let o = driftlab(&["eval", "--dataset", path(&tmp.path().join("recordings")), "--no-calib", "--json", path(&j)]);
+    let err = stderr(&o);
+    assert!(!o.status.success() && err.contains("1 recording failed") && err.contains("rec_3"), "{err}");
+    let names: Vec<String> = p_adjusted(&read_json(&j)).into_iter().map(|(n, _)| n).collect();
+    assert_eq!(names, ["rec_1", "rec_2"]);
 }
 
 /// The scheduler recipes: the Slurm array script parses and reads only the variables it names;
@@ -280,4 +289,133 @@ fn scheduler_recipes() {
     let o = Command::new("bash").args(["-c", &recipe]).output().expect("bash");
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(read_json(&out.join("fleet.json"))["sequences"].as_array().map(Vec::len), Some(3));
+}
+
+/// EuRoC-like spreads of the per-unit bias (gyro rad/s, acc m/s²) and of the per-recording part.
+const UNIT_SD: [f64; 2] = [2.0e-3, 4.0e-2];
+const RECORDING_SD: [f64; 2] = [3.0e-4, 6.0e-3];
+
+/// The issue's simulation through the real pipeline: 500 synthetic recordings of 50 units (10
+/// each; the unit's bias drawn from EuRoC's spread plus a per-recording part; the unit named
+/// only by `sensor.yaml`'s serial), written as EuRoC folders, evaluated one job each with the
+/// README's GNU `parallel` recipe, then merged by `driftlab merge`.
+/// - Five recordings carry a gyro bias offset of 5 spreads: at least 4 of them are flagged at
+///   α = 0.05 against the fleet, and at most 1 other.
+/// - Every merged value is the bias the recording was made with, and every unit its serial.
+/// - Under the null, the 200 repetitions reuse the 500 evaluated summaries (as the issue
+///   allows): each repetition draws the biases afresh into the summaries' provided means, then
+///   merges them in-process by unit and within units (the groupings whose null this is).
+#[test]
+fn five_hundred_recordings_through_parallel_then_merge() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let has_parallel = Command::new("parallel").arg("--version").output().is_ok_and(|o| o.status.success());
+    if !has_parallel {
+        println!("skipped: GNU parallel is not installed (`make test` installs it); the 500-recording simulation was not run");
+        return;
+    }
+    let (units, per_unit) = (50, 10);
+    let injected = [3, 111, 222, 333, 444];
+    let spread = (UNIT_SD[0].powi(2) + RECORDING_SD[0].powi(2)).sqrt();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(500);
+    let normal = |sd: f64| Normal::new(0.0, sd).expect("sd");
+    let tmp = tempfile::tempdir().expect("tmp");
+    let rec = tmp.path().join("recordings");
+    let mut truth = std::collections::BTreeMap::new();
+    for u in 0..units {
+        let unit: [f64; 6] = std::array::from_fn(|k| normal(UNIT_SD[k / 3]).sample(&mut rng));
+        for r in 0..per_unit {
+            let i = u * per_unit + r;
+            let offset = if injected.contains(&i) { 5.0 * spread } else { 0.0 };
+            let b: [f64; 6] =
+                std::array::from_fn(|k| unit[k] + normal(RECORDING_SD[k / 3]).sample(&mut rng) + if k < 3 { offset } else { 0.0 });
+            let mut config =
+                synthetic::SyntheticConfig { duration_s: 5.0, rate_hz: 100.0, ..synthetic::SyntheticConfig::adis16448(i as u64 + 1) };
+            config.gyro.bias = [b[0], b[1], b[2]];
+            config.acc.bias = [b[3], b[4], b[5]];
+            // A constant bias: the provided bias of every sample is the one drawn.
+            config.gyro.bias_random_walk = 0.0;
+            config.acc.bias_random_walk = 0.0;
+            let mut seq = synthetic::generate(&config);
+            seq.name = format!("u{u:02}_r{r:02}");
+            seq.imu_serial = Some(format!("SN-{u:02}"));
+            dataset::write_euroc(&seq, &rec.join(&seq.name)).expect("writes");
+            truth.insert(seq.name.clone(), (format!("SN-{u:02}"), b));
+        }
+    }
+    let out = tmp.path().join("out");
+    std::fs::create_dir_all(&out).expect("mkdir");
+    let recipe = format!(
+        "parallel --halt now,fail=1 {bin} eval --dataset {{}} --no-calib --summary {out}/{{/}}.json ::: {rec}/* && {bin} merge {out}/*.json --alpha 0.05 --json {out}/fleet.json",
+        bin = env!("CARGO_BIN_EXE_driftlab"),
+        out = path(&out),
+        rec = path(&rec)
+    );
+    let o = Command::new("bash").args(["-c", &recipe]).output().expect("bash");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let merged = read_json(&out.join("fleet.json"));
+    let entries = merged["sequences"].as_array().expect("sequences");
+    assert_eq!(entries.len(), units * per_unit);
+    let mut flagged = Vec::new();
+    for e in entries {
+        let name = e["name"].as_str().expect("name");
+        let (serial, b) = &truth[name];
+        assert!(e["unit"].as_str().is_some_and(|u| u.ends_with(serial.as_str())), "{name}: unit {}", e["unit"]);
+        for (k, axis) in ["gyro.x", "gyro.y", "gyro.z", "acc.x", "acc.y", "acc.z"].iter().enumerate() {
+            let got = e["examined"][axis].as_f64().expect("examined");
+            assert!((got - b[k]).abs() <= 1e-12 * b[k].abs().max(1e-9), "{name} {axis}: merged {got}, made with {}", b[k]);
+        }
+        if e["biases"]["outlier"].as_bool() == Some(true) {
+            flagged.push(name.to_string());
+        }
+    }
+    let names: Vec<String> = injected.iter().map(|i| format!("u{:02}_r{:02}", i / per_unit, i % per_unit)).collect();
+    let hit = flagged.iter().filter(|f| names.contains(f)).count();
+    println!("injected at 5 spreads: {hit} of 5 flagged, {} others ({flagged:?})", flagged.len() - hit);
+    assert!(hit >= 4 && flagged.len() - hit <= 1, "flagged {flagged:?}, injected {names:?}");
+    // Units known by their serial alone can be tested by unit.
+    let o = driftlab(&["merge", path(&out.join("u07_r03.json")), path(&out.join("u07_r04.json")), "--by", "unit", "--json", "-"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let by_unit: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(by_unit["sequences"].as_array().map(Vec::len), Some(1), "{by_unit}");
+
+    // The null, over the same summaries with biases drawn afresh per repetition.
+    let files: Vec<(String, SummaryFile)> = std::fs::read_dir(&out)
+        .expect("out")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.file_name().is_some_and(|n| n != "fleet.json"))
+        .map(|p| {
+            let name = path(&p).to_string();
+            let bytes = std::fs::read(&p).expect("read");
+            let file = SummaryFile::parse(&name, &bytes).expect("parses");
+            (name, file)
+        })
+        .collect();
+    assert_eq!(files.len(), units * per_unit);
+    let (reps, alpha) = (200, 0.05);
+    let mut any = [0usize; 2];
+    for _ in 0..reps {
+        let mut redrawn = files.clone();
+        let mut unit_bias = std::collections::BTreeMap::new();
+        for (_, file) in &mut redrawn {
+            let s = &mut file.sequences[0];
+            let unit = s.unit.key().expect("the serial names the unit");
+            let ub: [f64; 6] = *unit_bias.entry(unit).or_insert_with(|| std::array::from_fn(|k| normal(UNIT_SD[k / 3]).sample(&mut rng)));
+            let b: [f64; 6] = std::array::from_fn(|k| ub[k] + normal(RECORDING_SD[k / 3]).sample(&mut rng));
+            let (gyro, acc) = (s.biases.provided.gyro.as_mut().expect("gyro"), s.biases.provided.acc.as_mut().expect("acc"));
+            gyro.mean = [b[0], b[1], b[2]];
+            acc.mean = [b[3], b[4], b[5]];
+        }
+        for (slot, grouping) in [Grouping::ByUnit, Grouping::WithinUnit].into_iter().enumerate() {
+            let rule = MergeRule { alpha, grouping, ..MergeRule::default() };
+            let f = fleet::merge(&redrawn, &rule).expect("merges");
+            any[slot] += usize::from(f.sequences.iter().any(|e| e.biases.outlier));
+        }
+    }
+    let bound = alpha + 3.0 * (alpha * (1.0 - alpha) / reps as f64).sqrt();
+    for (count, what) in any.iter().zip(["by unit", "within units"]) {
+        let rate = *count as f64 / reps as f64;
+        println!("null, {what}: {rate:.3} of {reps} repetitions flag anything (bound α + 3 se = {bound:.3})");
+        assert!(rate <= bound, "{what}: false-flag rate {rate} > {bound}");
+    }
 }

@@ -181,7 +181,7 @@ impl SequenceSummary {
         SequenceSummary {
             name: e.name.clone(),
             source: e.source.clone(),
-            unit: Unit { label: unit.map(str::to_string), model: seq.imu_model.clone(), serial: None },
+            unit: Unit { label: unit.map(str::to_string), model: seq.imu_model.clone(), serial: seq.imu_serial.clone() },
             start_time_ns: seq.imu.as_ref().and_then(|i| i.timestamp_ns.first()).or(gt.timestamp_ns.first()).copied().unwrap_or(0),
             duration_s: e.duration_s,
             imu_samples: e.imu_samples,

@@ -76,6 +76,7 @@ impl SequenceData {
             warnings: Vec::new(),
             synthetic: None,
             imu_model: None,
+            imu_serial: None,
             imu_noise: None,
         };
         SequenceData::new(sequence, None, evaluation)

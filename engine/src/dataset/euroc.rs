@@ -656,8 +656,20 @@ fn read_sequence(source: &mut dyn Source, options: &LoadOptions) -> Result<Seque
     let imu_rate_hz = imu.as_ref().map(|imu| 1.0 / super::median_dt_s(&imu.timestamp_ns));
     let ground_truth = read_ground_truth(source, options, imu_rate_hz, &mut warnings)?;
     let imu_model = imu_yaml.as_deref().and_then(|bytes| sensor_yaml::text(bytes, "comment"));
+    let imu_serial =
+        imu_yaml.as_deref().and_then(|bytes| sensor_yaml::text(bytes, "serial").or_else(|| sensor_yaml::text(bytes, "serial_number")));
     let imu_noise = imu_yaml.as_deref().and_then(|bytes| sensor_yaml::noise(&source.display(IMU_SENSOR), bytes, &mut warnings));
-    Ok(Sequence { name: source.name(), source: source.display(""), imu, ground_truth, warnings, synthetic: None, imu_model, imu_noise })
+    Ok(Sequence {
+        name: source.name(),
+        source: source.display(""),
+        imu,
+        ground_truth,
+        warnings,
+        synthetic: None,
+        imu_model,
+        imu_serial,
+        imu_noise,
+    })
 }
 
 /// Per-axis limits of IMU readings: the defaults, or wider ones that `imu0/sensor.yaml` declares.
@@ -1104,10 +1116,13 @@ pub fn write(seq: &Sequence, dir: &Path) -> Result<()> {
             let _ = writeln!(s, "{t},{},{},{},{},{},{}", w.x, w.y, w.z, a.x, a.y, a.z);
         }
         write_file(IMU, s)?;
-        if seq.imu_model.is_some() || seq.imu_noise.is_some() {
+        if seq.imu_model.is_some() || seq.imu_serial.is_some() || seq.imu_noise.is_some() {
             let mut yaml = String::from("%YAML:1.0\nsensor_type: imu\n");
             if let Some(model) = &seq.imu_model {
                 let _ = writeln!(yaml, "comment: {model}");
+            }
+            if let Some(serial) = &seq.imu_serial {
+                let _ = writeln!(yaml, "serial: {serial}");
             }
             if let Some(noise) = &seq.imu_noise {
                 let keys = [

@@ -97,6 +97,9 @@ pub struct Sequence {
     /// What `mav0/imu0/sensor.yaml` says the IMU is (its `comment`), where the recording has one:
     /// decides which bundled networks may calibrate it.
     pub imu_model: Option<String>,
+    /// The unit's serial number, where `sensor.yaml` gives one (`serial:` or `serial_number:`):
+    /// tells one physical IMU of a fleet from another.
+    pub imu_serial: Option<String>,
     /// The noise densities and random walks `mav0/imu0/sensor.yaml` records (continuous-time),
     /// where it has any.
     pub imu_noise: Option<crate::allan::SensorYamlNoise>,

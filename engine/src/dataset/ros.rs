@@ -233,7 +233,17 @@ impl<'a> Collector<'a> {
         let ground_truth = euroc::ground_truth_from_rows(&entry, rows, layout, options, t_bs.as_ref(), &mut warnings)?;
         let imu_rate_hz = imu.as_ref().map(|imu| 1.0 / super::median_dt_s(&imu.timestamp_ns));
         euroc::warn_slow_ground_truth(&entry, &ground_truth, imu_rate_hz, &mut warnings);
-        Ok(Sequence { name, source: self.path.clone(), imu, ground_truth, warnings, synthetic: None, imu_model: None, imu_noise: None })
+        Ok(Sequence {
+            name,
+            source: self.path.clone(),
+            imu,
+            ground_truth,
+            warnings,
+            synthetic: None,
+            imu_model: None,
+            imu_serial: None,
+            imu_noise: None,
+        })
     }
 
     /// `file!topic`, as a zip entry is named.

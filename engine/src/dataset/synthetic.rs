@@ -277,6 +277,7 @@ pub fn generate(config: &SyntheticConfig) -> Sequence {
         warnings: Vec::new(),
         synthetic: Some(config.clone()),
         imu_model: Some(SIMULATED_IMU.to_string()),
+        imu_serial: None,
         // The simulated unit's densities are continuous-time already, as sensor.yaml's.
         imu_noise: Some(crate::allan::SensorYamlNoise {
             gyroscope_noise_density: Some(config.gyro.noise_density),
