@@ -101,7 +101,7 @@ pub fn parse(path: &str, text: &[u8], width: usize, unit: TimeUnit, warnings: &m
 
 /// One line of a table as read: its 1-based number, its text (`\r` and surrounding white space
 /// trimmed), and whether a newline ended it (only the last line of a file may lack one).
-#[derive(Debug)]
+#[derive(Debug, Default)]
 struct Line {
     number: usize,
     text: String,
@@ -139,8 +139,9 @@ impl<R: BufRead> Table<R> {
         }
     }
 
-    /// The next non-blank line from the reader, or `None` at the end.
-    fn read_line(&mut self) -> Result<Option<Line>> {
+    /// Reads the next non-blank line from the reader into `line` (its text's buffer reused);
+    /// `false` at the end.
+    fn read_line(&mut self, line: &mut Line) -> Result<bool> {
         loop {
             self.buf.clear();
             let terminated = loop {
@@ -153,7 +154,7 @@ impl<R: BufRead> Table<R> {
                     break false;
                 }
                 let room = MAX_LINE_BYTES + 1 - self.buf.len();
-                let (taken, newline) = match available.iter().take(room).position(|&b| b == b'\n') {
+                let (taken, newline) = match memchr::memchr(b'\n', &available[..available.len().min(room)]) {
                     Some(i) => (i, true),
                     None => (available.len().min(room), false),
                 };
@@ -167,7 +168,7 @@ impl<R: BufRead> Table<R> {
                 }
             };
             if !terminated && self.buf.is_empty() {
-                return Ok(None);
+                return Ok(false);
             }
             self.line_number += 1;
             let raw = self.buf.strip_suffix(b"\r").unwrap_or(&self.buf);
@@ -175,10 +176,14 @@ impl<R: BufRead> Table<R> {
             // that binary garbage is reported.
             let text = std::str::from_utf8(raw).unwrap_or("\u{fffd}").trim();
             if !text.is_empty() {
-                return Ok(Some(Line { number: self.line_number, text: text.to_string(), terminated }));
+                line.number = self.line_number;
+                line.text.clear();
+                line.text.push_str(text);
+                line.terminated = terminated;
+                return Ok(true);
             }
             if !terminated {
-                return Ok(None);
+                return Ok(false);
             }
         }
     }
@@ -209,20 +214,22 @@ impl<R: BufRead> Table<R> {
         }
     }
 
-    /// The next data line (a first field that is a number, and some other field), comment lines
-    /// dropped and junk lines counted on the way; read-ahead lines first.
-    fn next_data(&mut self) -> Result<Option<Line>> {
-        if let Some(line) = self.ahead.pop_front() {
-            return Ok(Some(line));
+    /// Reads the next data line (a first field that is a number, and some other field) into
+    /// `line`, comment lines dropped and junk lines counted on the way; read-ahead lines first.
+    /// `false` at the end.
+    fn next_data(&mut self, line: &mut Line) -> Result<bool> {
+        if let Some(ahead) = self.ahead.pop_front() {
+            *line = ahead;
+            return Ok(true);
         }
-        while let Some(line) = self.read_line()? {
+        while self.read_line(line)? {
             match classify(&line.text) {
                 Class::Comment => {}
                 Class::Junk => self.skipped.junk(line.number, &line.text),
-                Class::Data => return Ok(Some(line)),
+                Class::Data => return Ok(true),
             }
         }
-        Ok(None)
+        Ok(false)
     }
 
     /// Reads ahead until `n` data lines wait (fewer at the end of the file).
@@ -230,10 +237,11 @@ impl<R: BufRead> Table<R> {
         let mut read = VecDeque::new();
         std::mem::swap(&mut read, &mut self.ahead);
         while read.len() < n {
-            match self.next_data()? {
-                Some(line) => read.push_back(line),
-                None => break,
+            let mut line = Line::default();
+            if !self.next_data(&mut line)? {
+                break;
             }
+            read.push_back(line);
         }
         self.ahead = read;
         Ok(())
@@ -269,40 +277,46 @@ impl<R: BufRead> Table<R> {
         };
         let path = self.path.clone();
         let mut rows = Rows { width, ..Rows::default() };
-        while let Some(line) = self.next_data()? {
+        // One line buffer for the whole table, fields parsed as they are split: no allocation per row.
+        let mut line = Line::default();
+        while self.next_data(&mut line)? {
             let line_no = line.number;
-            let fields: Vec<&str> = split(&line.text).take(expected + EXTRA_FIELDS + 1).collect();
-            let first = fields[0];
-            if fields.len() != expected {
-                if !line.terminated && fields.len() < expected {
+            let start = rows.values.len();
+            let (mut found, mut first, mut finite) = (0, "", true);
+            // The first field that is not a number (index, text): reported once the count is right.
+            let mut text: Option<(usize, &str)> = None;
+            for field in split(&line.text).take(expected + EXTRA_FIELDS + 1) {
+                if found == 0 {
+                    first = field;
+                } else if found < expected && text.is_none() {
+                    match parse_f64(field) {
+                        Some(v) => {
+                            finite &= v.is_finite();
+                            rows.values.push(v);
+                        }
+                        None => text = Some((found, field)),
+                    }
+                }
+                found += 1;
+            }
+            if found != expected {
+                rows.values.truncate(start);
+                if !line.terminated && found < expected {
                     warnings.push(Warning::new(
                         &path,
                         Some(line_no),
-                        format!("truncated last line ({} of {expected} fields): skipped", fields.len()),
+                        format!("truncated last line ({found} of {expected} fields): skipped"),
                     ));
                     continue;
                 }
-                let found = if fields.len() > expected + EXTRA_FIELDS {
-                    format!("more than {}", expected + EXTRA_FIELDS)
-                } else {
-                    fields.len().to_string()
-                };
+                let found =
+                    if found > expected + EXTRA_FIELDS { format!("more than {}", expected + EXTRA_FIELDS) } else { found.to_string() };
                 return Err(Error::parse(&path, line_no, format!("expected {expected} fields, found {found}")));
             }
             let timestamp_ns =
                 parse_time(first, unit).ok_or_else(|| Error::parse(&path, line_no, format!("timestamp `{first}` is not a valid time")))?;
-            let start = rows.values.len();
-            let mut finite = true;
-            for (column, field) in fields[1..].iter().enumerate() {
-                match parse_f64(field) {
-                    Some(v) => {
-                        finite &= v.is_finite();
-                        rows.values.push(v);
-                    }
-                    None => {
-                        return Err(Error::parse(&path, line_no, format!("field {} (`{field}`) is not a number", column + 2)));
-                    }
-                }
+            if let Some((index, field)) = text {
+                return Err(Error::parse(&path, line_no, format!("field {} (`{field}`) is not a number", index + 1)));
             }
             if !finite {
                 rows.values.truncate(start);
@@ -524,9 +538,36 @@ fn classify(text: &str) -> Class {
 }
 
 /// Fields of a line: commas if it has any, white space otherwise (runs of it count once).
-fn split(line: &str) -> impl Iterator<Item = &str> {
-    let comma = line.contains(',');
-    line.split(move |c: char| if comma { c == ',' } else { c == ' ' || c == '\t' }).map(str::trim).filter(move |f| comma || !f.is_empty())
+fn split(line: &str) -> Fields<'_> {
+    Fields { rest: Some(line), comma: memchr::memchr(b',', line.as_bytes()).is_some() }
+}
+
+/// The fields of a line, trimmed, as [`split`] finds them: a search for the separator byte per
+/// field (memchr for commas) rather than a predicate called per character.
+struct Fields<'a> {
+    /// What is left of the line; `None` after its last field.
+    rest: Option<&'a str>,
+    comma: bool,
+}
+
+impl<'a> Iterator for Fields<'a> {
+    type Item = &'a str;
+    fn next(&mut self) -> Option<&'a str> {
+        loop {
+            let rest = self.rest?;
+            let at = if self.comma { memchr::memchr(b',', rest.as_bytes()) } else { memchr::memchr2(b' ', b'\t', rest.as_bytes()) };
+            // The separators are ASCII, so both sides of one are whole UTF-8.
+            let (field, tail) = match at {
+                Some(i) => (&rest[..i], Some(&rest[i + 1..])),
+                None => (rest, None),
+            };
+            self.rest = tail;
+            let field = field.trim();
+            if self.comma || !field.is_empty() {
+                return Some(field);
+            }
+        }
+    }
 }
 
 fn parse_f64(field: &str) -> Option<f64> {
@@ -540,7 +581,8 @@ fn parse_f64(field: &str) -> Option<f64> {
             _ => None,
         };
     }
-    field.parse().ok()
+    // lexical's correctly rounded parse: the same values as `str::parse`, in about half its time.
+    lexical_core::parse(field.as_bytes()).ok()
 }
 
 /// Parses a timestamp exactly: integer nanoseconds, decimal seconds (digits after the point
