@@ -76,31 +76,53 @@ pub fn run(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize
     fleet_merge(heap, repeat)
 }
 
-/// `driftlab merge` of 10 000 one-recording summaries against the goal of 1 s and 500 MB:
-/// parsing every file, the test over the fleet (Holm over 60 000 cells) and writing its JSON.
-/// The summaries are copies of one real evaluation's, their biases and checksums varied.
-fn fleet_merge(heap: &PeakAlloc, repeat: usize) -> Result<()> {
-    use driftlab_engine::fleet::{merge, MergeRule, SummaryFile};
-    const N: usize = 10_000;
+/// `n` one-recording summaries, `(path, summary)`, copies of one real evaluation's (a synthetic
+/// flight of 20 s) with their names (`r00000` …), checksums and biases varied: a deterministic
+/// spread of ±0.5 mrad/s and ±0.5 mm/s² (a fixed low-discrepancy sequence) on the provided bias
+/// and RAW − PGT. `units` labels (`unit00` …) are dealt in turn (one: all `unit`); every
+/// `outlier_every`-th recording (none at 0) has its gyroscope's x offset by 5 mrad/s, about 17
+/// spreads. What `driftlab bench` merges and `driftlab bench --ui` shows in the Fleet view.
+pub fn varied_summaries(n: usize, units: usize, outlier_every: usize) -> Result<Vec<(String, driftlab_engine::fleet::SummaryFile)>> {
+    use driftlab_engine::fleet::SummaryFile;
     let seq = synthetic::generate(&synthetic::SyntheticConfig { duration_s: 20.0, ..synthetic::SyntheticConfig::adis16448(1) });
     let prepared = Prepared::new(&seq)?;
     let e = evaluate(&seq, &prepared, &EvalOptions::default());
     let one = SummaryFile::of(std::slice::from_ref(&seq), std::slice::from_ref(&e), Some("unit"));
-    let files: Vec<(String, Vec<u8>)> = (0..N)
+    Ok((0..n)
         .map(|i| {
             let mut file = one.clone();
             let s = &mut file.sequences[0];
             s.name = format!("r{i:05}");
             s.checksums.ground_truth_sha256 = format!("{i:064x}");
             s.checksums.imu_sha256 = Some(format!("{i:064x}"));
-            // A deterministic spread of biases (a fixed low-discrepancy sequence).
-            let shift = ((i as f64 * 0.618_033_988_75).fract() - 0.5) * 1e-3;
-            for m in [&mut s.biases.provided, &mut s.biases.raw_error].into_iter().flat_map(|m| [&mut m.gyro, &mut m.acc]).flatten() {
-                m.mean.iter_mut().for_each(|x| *x += shift);
+            if units > 1 {
+                s.unit.label = Some(format!("unit{:02}", i % units));
             }
-            Ok((format!("out/r{i:05}.json"), serde_json::to_vec(&file)?))
+            let shift = ((i as f64 * 0.618_033_988_75).fract() - 0.5) * 1e-3;
+            let outlier = outlier_every > 0 && i % outlier_every == outlier_every / 2;
+            for m in [&mut s.biases.provided, &mut s.biases.raw_error] {
+                for (k, axes) in [&mut m.gyro, &mut m.acc].into_iter().enumerate() {
+                    if let Some(axes) = axes {
+                        axes.mean.iter_mut().for_each(|x| *x += shift);
+                        if outlier && k == 0 {
+                            axes.mean[0] += 5e-3;
+                        }
+                    }
+                }
+            }
+            (format!("out/r{i:05}.json"), file)
         })
-        .collect::<Result<_>>()?;
+        .collect())
+}
+
+/// `driftlab merge` of 10 000 one-recording summaries against the goal of 1 s and 500 MB:
+/// parsing every file, the test over the fleet (Holm over 60 000 cells) and writing its JSON.
+/// The summaries are [`varied_summaries`].
+fn fleet_merge(heap: &PeakAlloc, repeat: usize) -> Result<()> {
+    use driftlab_engine::fleet::{merge, MergeRule, SummaryFile};
+    const N: usize = 10_000;
+    let files: Vec<(String, Vec<u8>)> =
+        varied_summaries(N, 1, 0)?.into_iter().map(|(path, file)| Ok((path, serde_json::to_vec(&file)?))).collect::<Result<_>>()?;
     let bytes: usize = files.iter().map(|(_, b)| b.len()).sum();
     let (t, peak, out) = measure(heap, repeat, || {
         let parsed = files.iter().map(|(p, b)| Ok((p.clone(), SummaryFile::parse(p, b)?))).collect::<Result<Vec<_>>>()?;

@@ -315,6 +315,9 @@ struct BenchArgs {
     /// Frames per view and scenario with --ui.
     #[arg(long, default_value_t = 120)]
     frames: usize,
+    /// With --ui: summaries in the Fleet view's frames (0: not timed).
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    fleet: usize,
     /// Time whole processes instead: `driftlab --version` and `driftlab eval` of --dataset (or of
     /// --sequence of --dataset), this binary against --against, alternating.
     #[arg(long)]
@@ -375,7 +378,7 @@ pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
     let result = match command {
         Command::Eval(args) => eval(&args),
         Command::Allan(args) => allan_cmd(&args),
-        Command::Bench(args) if args.ui => crate::ui::bench::run(args.frames),
+        Command::Bench(args) if args.ui => crate::ui::bench::run(args.frames, args.fleet),
         Command::Bench(args) if args.process => {
             crate::bench::processes(args.against.as_deref(), args.dataset.as_deref(), args.sequence.as_deref(), args.runs)
         }

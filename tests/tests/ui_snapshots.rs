@@ -115,6 +115,20 @@ fn teaching_view() {
     snapshot_view(ViewKind::Teaching, false);
 }
 
+/// The Fleet view: forty summaries held in memory (copies of one evaluation's, their biases
+/// spread, dealt to four units, one offset), nothing but the fleet loaded.
+#[test]
+fn fleet_view() {
+    driftlab_tests::private_runtime_dir();
+    let mut app = DriftlabApp::new(Settings { view: ViewKind::Fleet, ..Settings::default() });
+    let refused = app.fleet.add(driftlab::bench::varied_summaries(40, 4, 40).expect("summaries"));
+    assert!(refused.is_empty(), "{refused:?}");
+    let mut h = harness(app);
+    h.run_steps(6);
+    assert!(h.query_by_label("1 of 40 recordings flagged").is_some());
+    h.snapshot_options("ui_fleet", &SnapshotOptions::new().output_path(snapshot_dir()));
+}
+
 /// Teaching's still flight: its dashboard shows the Allan deviation and the fitted N and K.
 #[test]
 fn teaching_still_view() {

@@ -9,6 +9,7 @@ use egui::{Color32, RichText, Ui};
 
 use super::calibrators::{default_backend, CalibratorBackend};
 use super::cursor::{TimeCursor, SPEEDS};
+use super::fleet::FleetState;
 use super::jobs::Job;
 use super::plot::variant_color;
 use super::state::{Settings, ViewKind};
@@ -82,6 +83,8 @@ pub struct DriftlabApp {
     pub messages: Vec<Message>,
     /// Loading or evaluation in progress.
     pub job: Option<Job<Opened>>,
+    /// Summaries of `driftlab eval --summary`, tested together in the Fleet view.
+    pub fleet: FleetState,
     /// A Rerun recording in progress.
     rerun_job: Option<Job<anyhow::Result<String>>>,
     /// Where the window's context is, to wake it from workers.
@@ -145,6 +148,7 @@ impl DriftlabApp {
             load_options: Default::default(),
             messages: Vec::new(),
             job: None,
+            fleet: FleetState::default(),
             rerun_job: None,
             repaint: None,
             settle_frames: 0,
@@ -187,6 +191,7 @@ impl DriftlabApp {
 
     /// Opens `sources` on a worker, cancelling what was opening before.
     fn open(&mut self, title: String, sources: Vec<Source>) {
+        let sources = self.fleet.take_summaries(sources, self.repaint.clone());
         if sources.is_empty() {
             return;
         }
@@ -232,6 +237,7 @@ impl DriftlabApp {
     /// Whether a job is running.
     pub fn busy(&self) -> bool {
         self.job.is_some()
+            || self.fleet.busy()
             || self.teaching.busy()
             || self.calibrators.busy()
             || self.rerun_job.is_some()
@@ -250,6 +256,7 @@ impl DriftlabApp {
             self.calibrators.start_load_files(&self.backend, model, self.repaint.clone());
         }
         self.open_files(sorted.open);
+        self.fleet.poll(&mut self.messages, &mut self.settings.view);
         if let Some(job) = self.job.as_mut() {
             if let Some(opened) = job.poll() {
                 self.job = None;
@@ -302,6 +309,7 @@ impl DriftlabApp {
         }
         self.views.wait(timeout);
         self.teaching.allan.wait(timeout);
+        self.fleet.wait(timeout, &mut self.messages, &mut self.settings.view);
     }
 
     fn absorb(&mut self, opened: Opened, select_first: bool) {
@@ -432,7 +440,7 @@ impl DriftlabApp {
         painter.text(
             rect.center(),
             egui::Align2::CENTER_CENTER,
-            "Drop EuRoC folders or .zip files to open them, or a model folder (.zip) to load its networks",
+            "Drop EuRoC folders or .zip files to open them, summaries (.json) for the Fleet view, or a model folder (.zip)",
             egui::FontId::proportional(28.0),
             Color32::WHITE,
         );
@@ -444,7 +452,7 @@ impl DriftlabApp {
             ui.separator();
             let folders = ui
                 .add_enabled(cfg!(not(target_arch = "wasm32")), egui::Button::new("Open folders…"))
-                .on_hover_text("EuRoC sequence folders (holding mav0/), or folders of them")
+                .on_hover_text("EuRoC sequence folders (holding mav0/), folders of them, or folders of summaries (the Fleet view)")
                 .on_disabled_hover_text("a browser cannot open folders: choose the sequences' EuRoC .zip files, or drop them on the page");
             if folders.clicked() {
                 let paths = export::pick_folders("EuRoC sequence folders");
@@ -460,7 +468,7 @@ impl DriftlabApp {
             }
             if ui
                 .button("Open report…")
-                .on_hover_text("an evaluation exported with `driftlab eval --json`: its tables and biases")
+                .on_hover_text("an evaluation exported with `driftlab eval --json` (its tables and biases), or summaries of `driftlab eval --summary` (the Fleet view)")
                 .clicked()
             {
                 inbox::pick("driftlab report", &["json"]);
@@ -880,6 +888,11 @@ impl DriftlabApp {
             ViewKind::Calibrators => {
                 let backend = self.backend.clone();
                 self.calibrators.ui(ui, &backend, &self.workspace, self.settings.dark);
+            }
+            ViewKind::Fleet => {
+                if let Some(paths) = super::views::fleet::ui(ui, &mut self.fleet, self.settings.dark) {
+                    self.open_paths(paths);
+                }
             }
             ViewKind::Teaching => {
                 let now = ui.input(|i| i.time);

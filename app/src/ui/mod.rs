@@ -12,6 +12,7 @@ pub mod cursor;
 pub mod export;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod export_cmd;
+pub mod fleet;
 pub mod fonts;
 pub mod inbox;
 pub mod jobs;

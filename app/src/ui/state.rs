@@ -39,14 +39,16 @@ impl ViewKind {
     pub const Compare: ViewKind = ViewKind("compare");
     /// Every table of the report, with Markdown, LaTeX and CSV export.
     pub const Tables: ViewKind = ViewKind("tables");
+    /// The bias-outlier test over summaries of `driftlab eval --summary`, without raw data.
+    pub const Fleet: ViewKind = ViewKind("fleet");
     /// Loaded calibrators, weights, training.
     pub const Calibrators: ViewKind = ViewKind("calibrators");
     /// Error-model sliders on a synthetic flight, every view live.
     pub const Teaching: ViewKind = ViewKind("teaching");
 }
 
-/// The panels after the figures in the view bar: (key, title).
-const PANELS: [ViewKind; 3] = [ViewKind::Tables, ViewKind::Calibrators, ViewKind::Teaching];
+/// The panels after the figures in the view bar.
+const PANELS: [ViewKind; 4] = [ViewKind::Tables, ViewKind::Fleet, ViewKind::Calibrators, ViewKind::Teaching];
 const N_FIGURES: usize = super::views::FIGURES.len();
 
 impl ViewKind {
@@ -61,10 +63,10 @@ impl ViewKind {
         out
     };
     /// All views, in the order of the view bar: the figures, then the panels.
-    pub const ALL: [ViewKind; N_FIGURES + 3] = {
-        let mut out = [ViewKind(""); N_FIGURES + 3];
+    pub const ALL: [ViewKind; N_FIGURES + PANELS.len()] = {
+        let mut out = [ViewKind(""); N_FIGURES + PANELS.len()];
         let mut i = 0;
-        while i < N_FIGURES + 3 {
+        while i < N_FIGURES + PANELS.len() {
             out[i] = if i < N_FIGURES { ViewKind::FIGURES[i] } else { PANELS[i - N_FIGURES] };
             i += 1;
         }
@@ -79,6 +81,7 @@ impl ViewKind {
     pub fn title(self) -> &'static str {
         match self {
             ViewKind::Tables => "Tables",
+            ViewKind::Fleet => "Fleet",
             ViewKind::Calibrators => "Calibrators",
             ViewKind::Teaching => "Teaching",
             _ => self.figure().map_or(self.0, |f| f.title),

@@ -43,14 +43,18 @@ fn key(sensor: Sensor, axis: usize) -> String {
     format!("{}.{}", sensor.key(), AXES[axis])
 }
 
-/// What `source` examines, named per sensor, with its unit (after an SI `prefix`).
-fn quantity(source: BiasSource, sensor: Sensor, prefix: &str) -> String {
-    let symbol = match (source, sensor) {
+/// What `source` examines of `sensor`, as the panels name it: `mean b_w`, `mean RAW − PGT`.
+pub fn symbol(source: BiasSource, sensor: Sensor) -> String {
+    match (source, sensor) {
         (BiasSource::Provided, Sensor::Gyro) => "mean b_w".to_string(),
         (BiasSource::Provided, Sensor::Acc) => "mean b_a".to_string(),
         (s, _) => format!("mean {}", s.label()),
-    };
-    format!("{symbol} [{prefix}{}]", sensor.unit())
+    }
+}
+
+/// What `source` examines, named per sensor, with its unit (after an SI `prefix`).
+fn quantity(source: BiasSource, sensor: Sensor, prefix: &str) -> String {
+    format!("{} [{prefix}{}]", symbol(source, sensor), sensor.unit())
 }
 
 /// Sequence indices, most deviant first (smallest p on any axis; adjusted p-values tie at 1

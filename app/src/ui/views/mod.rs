@@ -30,6 +30,7 @@ register_figures! {
 
 // The panels, drawn by the app itself.
 pub mod calibrators;
+pub mod fleet;
 pub mod tables;
 pub mod teaching;
 
