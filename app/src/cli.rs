@@ -650,6 +650,8 @@ struct AllanSequence {
     source: String,
     rate_hz: f64,
     samples: usize,
+    /// Where the IMU lay still ([`driftlab_engine::still`]), from the IMU alone.
+    still: Vec<driftlab_engine::still::StillSpan>,
     allan: allan::AllanReport,
 }
 
@@ -694,7 +696,20 @@ fn allan_cmd(args: &AllanArgs) -> Result<()> {
             eprintln!("note: {}: {note}", seq.name);
         }
         let samples = prepared.gyro.raw.len();
+        let still = seq
+            .imu
+            .as_ref()
+            .map(|imu| driftlab_engine::still::still_spans(imu, &driftlab_engine::still::StillRule::default()))
+            .unwrap_or_default();
+        let still_s = still.iter().fold(0.0, |total, s| total + s.duration_s());
+        eprintln!(
+            "note: {}: still for {still_s:.1} s in {} span{} (`still_spans` in --json)",
+            seq.name,
+            still.len(),
+            if still.len() == 1 { "" } else { "s" }
+        );
         results.push(AllanSequence {
+            still,
             name: seq.name.clone(),
             source: seq.source.clone(),
             rate_hz: 1.0 / prepared.aligned.median_dt_s(),
@@ -739,7 +754,9 @@ fn allan_json(signal: allan::AllanSignal, results: &[AllanSequence]) -> serde_js
             "fit": ALLAN_FIT,
             "sensor_yaml": "gyroscope_noise_density rad/s/√Hz, gyroscope_random_walk rad/s²/√Hz, accelerometer_noise_density m/s²/√Hz, accelerometer_random_walk m/s³/√Hz",
         },
+        "still_rule": driftlab_engine::still::StillRule::default().describe(),
         "sequences": results.iter().map(|r| serde_json::json!({
+            "still_spans": r.still,
             "name": r.name,
             "source": r.source,
             "rate_hz": r.rate_hz,

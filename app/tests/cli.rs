@@ -191,6 +191,24 @@ fn allan_writes_curves_fits_kalibr_yaml_and_csv() {
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     assert_eq!(report["signal"], "raw");
     assert!(report["sequences"][0]["allan"]["gyro"]["pb"].is_null());
+    // Still spans, from the IMU alone: none in a flight; a unit lying still is one, end to end.
+    assert_eq!(report["sequences"][0]["still_spans"].as_array().map(Vec::len), Some(0), "{}", report["sequences"][0]["still_spans"]);
+    assert!(report["still_rule"].as_str().is_some_and(|r| r.contains("0.02 rad/s")), "{}", report["still_rule"]);
+    let mut lying = driftlab_engine::dataset::synthetic::generate(&driftlab_engine::dataset::synthetic::SyntheticConfig {
+        duration_s: 40.0,
+        motion: 0.0,
+        ..driftlab_engine::dataset::synthetic::SyntheticConfig::adis16448(9)
+    });
+    lying.name = "lying".into();
+    let at = tmp.path().join("lying");
+    driftlab_engine::dataset::write_euroc(&lying, &at).expect("writes");
+    let out = driftlab(&["allan", "--dataset", &path(&at), "--signal", "raw", "--json", "-"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
+    let spans = report["sequences"][0]["still_spans"].as_array().expect("spans").clone();
+    assert_eq!(spans.len(), 1, "{spans:?}");
+    assert!(spans[0]["start_s"].as_f64() == Some(0.0) && spans[0]["end_s"].as_f64().is_some_and(|e| (e - 40.0).abs() < 0.01), "{spans:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("lying: still for 40.0 s in 1 span"), "{}", String::from_utf8_lossy(&out.stderr));
     let out = driftlab(&["allan", "--synthetic", "--no-calib", "--yaml", &path(&tmp.path().join("x.yaml"))]);
     assert!(!out.status.success());
     assert!(

@@ -21,6 +21,7 @@ pub mod provenance;
 pub mod record;
 pub mod report;
 pub mod signals;
+pub mod still;
 pub mod style;
 
 pub use dataset::{Sequence, Vec3};
