@@ -369,6 +369,17 @@ pub struct Fleet {
     pub driftlab_versions: Vec<String>,
 }
 
+/// The refusal of recording `name` of file `path`, the same recording (equal checksums) as
+/// `other_name` of `other_path`: merging it twice would weigh it twice.
+pub fn duplicate(path: &str, name: &str, other_path: &str, other_name: &str) -> Error {
+    Error::File {
+        path: path.to_string(),
+        reason: format!(
+            "{name} is the same recording as {other_name} of {other_path} (equal checksums of its samples): merging it twice would weigh it twice"
+        ),
+    }
+}
+
 /// Merges summaries (`(path, summary)`) and tests them by `rule`. Refuses the same recording
 /// twice (equal checksums), naming both files, and with a grouping by unit, a recording whose
 /// unit is unknown.
@@ -381,13 +392,7 @@ pub fn merge(summaries: &[(String, SummaryFile)], rule: &MergeRule) -> Result<Fl
     let mut seen: std::collections::HashMap<&Checksums, (&str, &str)> = std::collections::HashMap::new();
     for &(path, s) in &recordings {
         if let Some((other_path, other_name)) = seen.insert(&s.checksums, (path, &s.name)) {
-            return Err(Error::File {
-                path: path.to_string(),
-                reason: format!(
-                    "{} is the same recording as {other_name} of {other_path} (equal checksums of its samples): merging it twice would weigh it twice",
-                    s.name
-                ),
-            });
+            return Err(duplicate(path, &s.name, other_path, other_name));
         }
     }
     let unit_of = |path: &str, s: &SequenceSummary| -> Result<String> {

@@ -91,14 +91,20 @@ fn parsed(f: &Fixture) -> Vec<(String, SummaryFile)> {
         .collect()
 }
 
-fn harness(app: DriftlabApp, dark: bool) -> Harness<'static, DriftlabApp> {
+/// The window of `app` at its default size; drawn by wgpu (for pixels) when `render`.
+fn window(app: DriftlabApp, dark: bool, render: bool) -> Harness<'static, DriftlabApp> {
     driftlab_tests::private_runtime_dir();
-    Harness::builder()
+    let builder = Harness::builder()
         .with_size(egui::Vec2::new(1440.0, 900.0))
         .with_theme(if dark { egui::Theme::Dark } else { egui::Theme::Light })
         .with_max_steps(64)
-        .with_context_setup(driftlab::ui::fonts::install)
-        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+        .with_context_setup(driftlab::ui::fonts::install);
+    let builder = if render { builder.wgpu() } else { builder };
+    builder.build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+}
+
+fn harness(app: DriftlabApp, dark: bool) -> Harness<'static, DriftlabApp> {
+    window(app, dark, false)
 }
 
 /// The window after opening `paths`, the reads done.
@@ -310,14 +316,7 @@ fn count_near(image: &image::RgbaImage, target: [u8; 3]) -> usize {
 
 /// The harness of `app` drawn by wgpu (for pixels), at the window's default size.
 fn rendering(app: DriftlabApp, dark: bool) -> Harness<'static, DriftlabApp> {
-    driftlab_tests::private_runtime_dir();
-    Harness::builder()
-        .with_size(egui::Vec2::new(1440.0, 900.0))
-        .with_theme(if dark { egui::Theme::Dark } else { egui::Theme::Light })
-        .with_max_steps(64)
-        .with_context_setup(driftlab::ui::fonts::install)
-        .wgpu()
-        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+    window(app, dark, true)
 }
 
 #[test]

@@ -215,34 +215,36 @@ struct Accepted {
 }
 
 /// `existing` with `batch` after it, refusing each file of `batch` that holds a recording
-/// already there (equal checksums), in the merge's own words (both files named); then the merge
-/// of them all as one fleet, refusing any file it still names.
+/// already there or twice (equal checksums), in the merge's own words ([`fleet::duplicate`],
+/// both files named) without a merge per file; then the merge of them all as one fleet,
+/// refusing any file it still names.
 fn accept(existing: Vec<(String, SummaryFile)>, batch: Vec<(String, SummaryFile)>, rule: &MergeRule) -> Accepted {
     let check = MergeRule { grouping: Grouping::Fleet, ..*rule };
-    let mut seen: HashMap<Checksums, usize> = HashMap::new();
+    // Each recording's checksums: the file (index into `all`) and the recording's name.
+    let mut seen: HashMap<Checksums, (usize, String)> = HashMap::new();
     for (i, (_, file)) in existing.iter().enumerate() {
         for s in &file.sequences {
-            seen.insert(s.checksums.clone(), i);
+            seen.insert(s.checksums.clone(), (i, s.name.clone()));
         }
     }
     let keep = existing.len();
     let mut all = existing;
     let mut refused = Vec::new();
-    for (path, file) in batch {
-        let before = file.sequences.iter().find_map(|s| seen.get(&s.checksums).copied());
-        let within = file.sequences.iter().enumerate().any(|(i, s)| file.sequences[..i].iter().any(|o| o.checksums == s.checksums));
-        if let Some(j) = before.or(within.then_some(usize::MAX)) {
-            // Merge's words for it: the two files alone, or this one with itself.
-            let pair =
-                if j == usize::MAX { vec![(path.clone(), file.clone())] } else { vec![all[j].clone(), (path.clone(), file.clone())] };
-            refused.push(match fleet::merge(&pair, &check) {
-                Err(e) => e.to_string(),
-                Ok(_) => format!("{path}: the same recording as one already loaded"),
-            });
-            continue;
+    'files: for (path, file) in batch {
+        let mut mine: HashMap<&Checksums, &str> = HashMap::new();
+        for s in &file.sequences {
+            let other = match (seen.get(&s.checksums), mine.insert(&s.checksums, &s.name)) {
+                (Some((j, other_name)), _) => Some((all[*j].0.as_str(), other_name.as_str())),
+                (None, Some(other_name)) => Some((path.as_str(), other_name)),
+                (None, None) => None,
+            };
+            if let Some((other_path, other_name)) = other {
+                refused.push(fleet::duplicate(&path, &s.name, other_path, other_name).to_string());
+                continue 'files;
+            }
         }
         for s in &file.sequences {
-            seen.insert(s.checksums.clone(), all.len());
+            seen.insert(s.checksums.clone(), (all.len(), s.name.clone()));
         }
         all.push((path, file));
     }
