@@ -61,7 +61,7 @@ impl StillSpan {
     }
 }
 
-/// The still spans of `imu` by `rule`, oldest first. Prefix sums make it O(n) whatever the window.
+/// The still spans of `imu` by `rule`, oldest first: O(n) whatever the window, the window's sums rolled.
 pub fn still_spans(imu: &Imu, rule: &StillRule) -> Vec<StillSpan> {
     let n = imu.timestamp_ns.len();
     if n < 3 {
@@ -72,37 +72,32 @@ pub fn still_spans(imu: &Imu, rule: &StillRule) -> Vec<StillSpan> {
     if w > n {
         return Vec::new();
     }
-    // Sums of the values, of their squares (about the first sample, for precision) and of |a|.
-    let origin: [f64; 6] = std::array::from_fn(|c| channel(imu, 0, c));
-    let mut sum = vec![[0.0; 6]; n + 1];
-    let mut sq = vec![[0.0; 6]; n + 1];
-    let mut norm = vec![0.0; n + 1];
-    for k in 0..n {
-        for c in 0..6 {
-            let x = channel(imu, k, c) - origin[c];
-            sum[k + 1][c] = sum[k][c] + x;
-            sq[k + 1][c] = sq[k][c] + x * x;
-        }
-        norm[k + 1] = norm[k] + imu.acc_m_s2[k].norm();
-    }
     let gap_ns = (crate::allan::GAP_FACTOR * dt_s * 1e9) as i64;
-    // gaps[k]: the gaps among the first k intervals, so that a window's are a difference.
-    let mut gaps = vec![0u32; n];
-    for k in 1..n {
-        gaps[k] = gaps[k - 1] + u32::from(imu.timestamp_ns[k] - imu.timestamp_ns[k - 1] > gap_ns);
+    let is_gap = |k: usize| imu.timestamp_ns[k] - imu.timestamp_ns[k - 1] > gap_ns;
+    // The window's sums, rolled one sample at a time: memory beyond the IMU's stays one
+    // counter per sample. The rounding a roll accumulates (about ε·Σx²·√n) stays many orders
+    // below the thresholds' w·σ².
+    let mut window = Sums { origin: std::array::from_fn(|c| channel(imu, 0, c)), ..Sums::default() };
+    for k in 0..w {
+        window.roll(imu, k, 1.0);
     }
+    let mut gaps = (1..w).filter(|&k| is_gap(k)).count();
     // Coverage of still windows: +1 where one starts, −1 past its end.
     let mut cover = vec![0i32; n + 1];
     for i in 0..=n - w {
         let j = i + w;
+        if i > 0 {
+            window.roll(imu, i - 1, -1.0);
+            window.roll(imu, j - 1, 1.0);
+            gaps = gaps + usize::from(is_gap(j - 1)) - usize::from(is_gap(i));
+        }
         let std = |c: usize| {
-            let mean = (sum[j][c] - sum[i][c]) / w as f64;
-            ((sq[j][c] - sq[i][c]) / w as f64 - mean * mean).max(0.0).sqrt()
+            let mean = window.sum[c] / w as f64;
+            (window.sq[c] / w as f64 - mean * mean).max(0.0).sqrt()
         };
         let calm = (0..3).all(|c| std(c) <= rule.gyro_std_max) && (3..6).all(|c| std(c) <= rule.acc_std_max);
-        let gravity = ((norm[j] - norm[i]) / w as f64 - crate::signals::GRAVITY_IN_WORLD.norm()).abs() <= rule.gravity_tolerance;
-        let even = gaps[j - 1] == gaps[i];
-        if calm && gravity && even {
+        let gravity = (window.norm / w as f64 - crate::signals::GRAVITY_IN_WORLD.norm()).abs() <= rule.gravity_tolerance;
+        if calm && gravity && gaps == 0 {
             cover[i] += 1;
             cover[j] -= 1;
         }
@@ -114,7 +109,7 @@ pub fn still_spans(imu: &Imu, rule: &StillRule) -> Vec<StillSpan> {
     let mut start = None;
     for (k, c) in cover.iter().enumerate() {
         depth += c;
-        let still = k < n && depth > 0 && !(start.is_some() && imu.timestamp_ns[k] - imu.timestamp_ns[k - 1] > gap_ns);
+        let still = k < n && depth > 0 && !(start.is_some() && is_gap(k));
         match (still, start) {
             (true, None) => start = Some(k),
             (false, Some(s)) => {
@@ -128,6 +123,28 @@ pub fn still_spans(imu: &Imu, rule: &StillRule) -> Vec<StillSpan> {
         }
     }
     spans
+}
+
+/// A window's sums of each channel's values and squares (about `origin`, the first sample, for
+/// precision) and of |a|.
+#[derive(Default)]
+struct Sums {
+    origin: [f64; 6],
+    sum: [f64; 6],
+    sq: [f64; 6],
+    norm: f64,
+}
+
+impl Sums {
+    /// Adds sample `k` (`sign` 1) or takes it out (−1).
+    fn roll(&mut self, imu: &Imu, k: usize, sign: f64) {
+        for c in 0..6 {
+            let x = channel(imu, k, c) - self.origin[c];
+            self.sum[c] += sign * x;
+            self.sq[c] += sign * x * x;
+        }
+        self.norm += sign * imu.acc_m_s2[k].norm();
+    }
 }
 
 /// Channel `c` of sample `k`: gyroscope x y z, then accelerometer x y z.
