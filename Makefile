@@ -68,7 +68,7 @@ $(RERUN):
 	@{ $(PYTHON) -m venv .tools/rerun && .tools/rerun/bin/pip install -q --retries 1 --timeout 20 rerun-sdk==$(RERUN_VERSION); } || \
 	  { echo "could not install the Rerun viewer (offline?): recordings are saved, open them later with 'rerun FILE.rrd'"; rm -rf .tools/rerun; }
 
-## allantools, the reference the Allan deviation is tested against (engine/tests/allan.rs), in
+## allantools, the reference the Allan deviation is tested against (engine/tests/it/allan.rs), in
 ## its own virtual environment; offline, the comparison is skipped with the reason.
 $(ALLANTOOLS):
 	@{ $(PYTHON) -m venv .tools/allantools && .tools/allantools/bin/pip install -q --retries 1 --timeout 20 allantools==$(ALLANTOOLS_VERSION); } || \
