@@ -6,8 +6,10 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
+use driftlab_engine::calib::sets::CalibratorSets;
 use driftlab_engine::dataset::{self, synthetic::SyntheticConfig, LoadOptions};
 use driftlab_engine::outliers::{BiasSource, OutlierRule};
+use driftlab_engine::pipeline;
 use driftlab_engine::progress::Observer;
 use driftlab_engine::report::{self, write_atomic, EvalOptions, Report};
 use driftlab_engine::{allan, Sensor, Sequence, Variant};
@@ -39,7 +41,7 @@ enum Command {
     /// Open the window on EuRoC sequence folders or zips (the same as `driftlab PATH...`).
     Open(OpenArgs),
     /// Draw one of the app's figures without a window (PNG), or write the numbers behind it (CSV).
-    Export(crate::ui::export_cmd::ExportArgs),
+    Export(crate::export_cmd::ExportArgs),
     /// The seed paper's figure set (its Figs. 3–10) with figures.tex, the tables as LaTeX, and the
     /// reproduction report: the paper's Tables 3–6 and claims beside this run.
     Figures(crate::figures::FiguresArgs),
@@ -205,11 +207,6 @@ pub(crate) enum EngineArg {
 }
 
 impl NnArgs {
-    /// The bundled networks, the engine being Rust.
-    pub(crate) fn bundled() -> NnArgs {
-        NnArgs { calib: Vec::new(), nn: None, no_calib: false, engine: EngineArg::Rust }
-    }
-
     /// The `--calib` folders, for [`refuse_onto_inputs`].
     pub(crate) fn inputs(&self) -> Vec<PathBuf> {
         self.named().map(|named| named.into_iter().map(|(_, dir)| dir).collect()).unwrap_or_default()
@@ -386,7 +383,7 @@ pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
             crate::bench::run(heap, args.dataset.as_deref(), args.minutes, args.repeat).and_then(|()| bench_calib(&args))
         }
         Command::Open(args) => crate::ui::run_native(args.paths),
-        Command::Export(args) => crate::ui::export_cmd::run(&args),
+        Command::Export(args) => crate::export_cmd::run(args),
         Command::Figures(args) => crate::figures::run(args),
         #[cfg(feature = "rerun")]
         Command::Record(args) => crate::record::main(&args),
@@ -510,17 +507,17 @@ fn load_sources_checked(sources: &Sources, strict: bool) -> Result<(Vec<Sequence
     Ok((sequences, failed))
 }
 
-/// The NN hook of an evaluation or a recording: the calibrators of `--calib DIR` for every
-/// sequence, none with `--no-calib`, else the bundled set the engine's one rule picks for each
-/// sequence ([`driftlab_engine::provenance::bundled_set_for`]), the reason in NN's place where
-/// there is none.
-pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut driftlab_engine::Prepared) -> driftlab_engine::Result<()>> {
+/// The calibrator sets of `--calib DIR` for every sequence, none with `--no-calib`, else the
+/// bundled sets (the engine's one rule, [`driftlab_engine::calib::sets`], picks which fills NN).
+pub(crate) fn calibrator_sets(nn: &NnArgs) -> Result<CalibratorSets> {
     use driftlab_engine::calib::{Calibrators, Engine};
-    use driftlab_engine::provenance::{bundled_set_for, BundledSet};
     let engine = match nn.engine {
         EngineArg::Rust => Engine::Rust,
         EngineArg::Torch => Engine::Torch,
     };
+    if nn.no_calib {
+        return Ok(CalibratorSets::none("--no-calib"));
+    }
     let mut given = Vec::new();
     for (name, dir) in nn.named()? {
         let load = || -> driftlab_engine::Result<Calibrators> {
@@ -529,57 +526,24 @@ pub(crate) fn calibrator_hook(nn: &NnArgs) -> Result<impl FnMut(&Sequence, &mut 
         };
         given.push((name, load().with_context(|| format!("loading calibrators from {}", dir.display()))?));
     }
-    // The one that fills NN first: it runs first, as NN's in the comparison too.
-    if let Some(i) = nn.nn.as_ref().and_then(|want| given.iter().position(|(n, _)| n == want)) {
-        let chosen = given.remove(i);
-        given.insert(0, chosen);
+    if given.is_empty() {
+        if engine == Engine::Torch {
+            bail!("--engine torch runs the networks of a folder: give it with --calib (the bundled ones are assets/calib and assets/calib/synthetic)");
+        }
+        return Ok(CalibratorSets::bundled());
     }
-    if engine == Engine::Torch && given.is_empty() && !nn.no_calib {
-        bail!("--engine torch runs the networks of a folder: give it with --calib (the bundled ones are assets/calib and assets/calib/synthetic)");
-    }
-    let bundled_on = given.is_empty() && !nn.no_calib;
-    // Each bundled set is read on first need, so that a run whose sequences need none pays nothing.
-    let (euroc, synthetic) = (std::cell::OnceCell::new(), std::cell::OnceCell::new());
-    let no_calib = nn.no_calib;
-    Ok(move |seq: &Sequence, prepared: &mut driftlab_engine::Prepared| {
-        if no_calib {
-            prepared.set_nn_missing("--no-calib");
-            return Ok(());
-        }
-        if !given.is_empty() {
-            for (i, (name, c)) in given.iter().enumerate() {
-                let applied = c.apply_named(name, prepared, i == 0);
-                print_calibrator_warnings(seq, c);
-                applied?;
-            }
-            return Ok(());
-        }
-        if bundled_on {
-            let set = bundled_set_for(seq).and_then(|set| {
-                type Load = fn() -> driftlab_engine::Result<Calibrators>;
-                let (cell, load): (&std::cell::OnceCell<Result<Calibrators, String>>, Load) = match set {
-                    BundledSet::Euroc => (&euroc, Calibrators::pretrained),
-                    BundledSet::Synthetic => (&synthetic, Calibrators::pretrained_synthetic),
-                };
-                cell.get_or_init(|| load().map_err(|e| e.to_string())).as_ref().map_err(Clone::clone)
-            });
-            match set {
-                Ok(c) => {
-                    let applied = c.apply(prepared);
-                    print_calibrator_warnings(seq, c);
-                    return applied;
-                }
-                Err(why) => prepared.set_nn_missing(&why),
-            }
-        }
-        Ok(())
-    })
+    Ok(CalibratorSets::given(given, nn.nn.as_deref()))
 }
 
-/// Says on standard error what the calibrators' plausibility checks warned of on `seq`.
-fn print_calibrator_warnings(seq: &Sequence, calibrators: &driftlab_engine::calib::Calibrators) {
-    for w in calibrators.take_warnings() {
-        eprintln!("warning: {}: {w}", seq.name);
+/// Says on standard error what the calibrators warned of on a sequence, and refuses a sequence
+/// on which a calibrator the run asked for failed.
+pub(crate) fn checked(name: &str, calibrators: &pipeline::Outcome) -> Result<()> {
+    for w in &calibrators.warnings {
+        eprintln!("warning: {name}: {w}");
+    }
+    match calibrators.errors.first() {
+        Some((_, e)) => Err(anyhow::anyhow!("{e}").context(format!("calibrating {name}"))),
+        None => Ok(()),
     }
 }
 
@@ -593,8 +557,19 @@ fn eval(args: &EvalArgs) -> Result<()> {
     ];
     refuse_onto_inputs(&outputs, &[args.sources.inputs(), args.nn.inputs()].concat())?;
     let (sequences, failed) = load_sources_checked(&args.sources, args.summary.is_some())?;
-    let mut calibrate = calibrator_hook(&args.nn)?;
-    let mut report = Report::evaluate(&sequences, &EvalOptions::default(), &mut calibrate, &Bar::new("evaluating"))?;
+    let sets = calibrator_sets(&args.nn)?;
+    let mut refused = Ok(());
+    // The summary reads each recording's samples while they are at hand.
+    let mut summaries = Vec::new();
+    let mut report = pipeline::evaluate_all(sequences, &sets, &EvalOptions::default(), &Bar::new("evaluating"), &mut |e| {
+        if refused.is_ok() {
+            refused = checked(&e.sequence.name, &e.calibrators);
+        }
+        if args.summary.is_some() {
+            summaries.push(driftlab_engine::fleet::SequenceSummary::of(&e.sequence, &e.evaluation, args.unit.as_deref()));
+        }
+    })?;
+    refused?;
     let source = args.bias_source.into();
     if !(args.alpha > 0.0 && args.alpha < 1.0) {
         bail!("--alpha {} is not a probability between 0 and 1", args.alpha);
@@ -625,7 +600,7 @@ fn eval(args: &EvalArgs) -> Result<()> {
         eprintln!("wrote {} tables to {}", written.len(), dir.display());
     }
     if let Some(path) = &args.summary {
-        let summary = driftlab_engine::fleet::SummaryFile::of(&sequences, &report.sequences, args.unit.as_deref());
+        let summary = driftlab_engine::fleet::SummaryFile::new(summaries);
         output(path, &serde_json::to_string_pretty(&summary)?)?;
     }
     if args.json.is_none() && args.markdown.is_none() && args.latex.is_none() && args.csv.is_none() && args.summary.is_none() {
@@ -679,18 +654,21 @@ fn allan_cmd(args: &AllanArgs) -> Result<()> {
         bail!("--yaml describes one IMU recording, not {with_imu}: pick one with --sequence");
     }
     // The raw signal is RAW's alone: no calibrator to load.
-    let mut calibrate = (signal == allan::AllanSignal::Error).then(|| calibrator_hook(&args.nn)).transpose()?;
+    let sets = match signal {
+        allan::AllanSignal::Error => calibrator_sets(&args.nn)?,
+        allan::AllanSignal::Raw => CalibratorSets::none("the raw signal's Allan deviation is RAW's alone"),
+    };
     let mut results = Vec::new();
-    for seq in &sequences {
+    for seq in sequences {
         if seq.imu.is_none() {
             eprintln!("skipped {}: no IMU data", seq.name);
             continue;
         }
-        let mut prepared = driftlab_engine::Prepared::new(seq).with_context(|| format!("preparing {}", seq.name))?;
-        if let Some(calibrate) = calibrate.as_mut() {
-            calibrate(seq, &mut prepared).with_context(|| format!("calibrating {}", seq.name))?;
-        }
-        let mut report = allan::of_prepared(&prepared, signal);
+        let calibrated = pipeline::Evaluating::new(seq, &sets, &EvalOptions::default()).calibrate(&sets);
+        let (seq, prepared) = (&calibrated.sequence, calibrated.prepared.as_ref());
+        let prepared = prepared.map_err(|why| anyhow::anyhow!("{why}")).with_context(|| format!("preparing {}", seq.name))?;
+        checked(&seq.name, &calibrated.calibrators)?;
+        let mut report = allan::of_prepared(prepared, signal);
         report.sensor_yaml = seq.imu_noise.clone();
         for note in &report.gaps {
             eprintln!("note: {}: {note}", seq.name);

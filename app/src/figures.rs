@@ -10,10 +10,12 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
+use driftlab_engine::calib::sets::CalibratorSets;
 use driftlab_engine::paper::{self, Paper};
+use driftlab_engine::pipeline;
 use driftlab_engine::progress::Observer;
 use driftlab_engine::report::{self, write_atomic, EvalOptions, Evaluation, Report, IN_SAMPLE_MARK};
-use driftlab_engine::{Prepared, Sequence};
+use driftlab_engine::Sequence;
 
 use crate::cli::{Bar, NnArgs, Sources};
 use crate::ui::export::{write_figure, FigureFormat, FigureSize};
@@ -160,9 +162,9 @@ pub fn run(mut args: FiguresArgs) -> Result<()> {
     if let Some(missing) = wanted.iter().find(|w| !known.contains(&w.as_str())) {
         bail!("no sequence named {missing}; found: {}", known.join(", "));
     }
-    let mut calibrate = crate::cli::calibrator_hook(&args.nn)?;
+    let sets = crate::cli::calibrator_sets(&args.nn)?;
     let bar = Bar::new("figures");
-    let summary = write_set(sequences, &mut calibrate, &wanted, &args.out, args.format.format(), &bar)?;
+    let summary = write_set(sequences, &sets, &wanted, &args.out, args.format.format(), &bar)?;
     drop(bar);
     for (path, bytes, _) in &summary.written {
         eprintln!("wrote {} ({bytes} bytes)", path.display());
@@ -181,13 +183,13 @@ pub fn run(mut args: FiguresArgs) -> Result<()> {
     Err(anyhow!("{} of {} files failed: {}", summary.failed.len(), summary.failed.len() + summary.written.len(), names.join(", ")))
 }
 
-/// Evaluates `sequences` (NN from `calibrate`) and writes the figure set, `figures.tex`,
+/// Evaluates `sequences` (NN by `sets`) and writes the figure set, `figures.tex`,
 /// `tables.tex`, `reproduction.md` and `reproduction.tex` into `out`. Per-sequence figures for
 /// the sequences named in `wanted`, or for every sequence with IMU data when it is empty.
 /// Fails only where nothing can be written; each failed file is in the summary.
 pub fn write_set(
     sequences: Vec<Sequence>,
-    calibrate: &mut dyn FnMut(&Sequence, &mut Prepared) -> driftlab_engine::Result<()>,
+    sets: &CalibratorSets,
     wanted: &[String],
     out: &Path,
     format: FigureFormat,
@@ -202,7 +204,9 @@ pub fn write_set(
     let mut entries = Vec::new();
     for (i, seq) in sequences.into_iter().enumerate() {
         observer.progress(i as u64, total, &format!("evaluating {}", seq.name));
-        entries.push(evaluate(seq, calibrate)?);
+        let evaluated = pipeline::evaluate_one(seq, sets, &EvalOptions { curves: true, densities: true });
+        crate::cli::checked(&evaluated.sequence.name, &evaluated.calibrators)?;
+        entries.push(SequenceData::of(evaluated));
     }
     summary.evaluate = start.elapsed();
     let mut report = Report { sequences: entries.iter().map(|d| d.evaluation.clone()).collect(), ..Report::default() };
@@ -256,21 +260,6 @@ pub fn write_set(
     }
     observer.progress(total, total, "done");
     Ok(summary)
-}
-
-/// Prepares, calibrates and evaluates one sequence with the figures' time series; without IMU
-/// (or without overlap with the ground truth) only its biases, with the reason.
-fn evaluate(seq: Sequence, calibrate: &mut dyn FnMut(&Sequence, &mut Prepared) -> driftlab_engine::Result<()>) -> Result<SequenceData> {
-    let (prepared, evaluation) = match seq.imu.as_ref().map(|_| Prepared::new(&seq)) {
-        Some(Ok(mut prepared)) => {
-            calibrate(&seq, &mut prepared).with_context(|| format!("calibrating {}", seq.name))?;
-            let e = report::evaluate(&seq, &prepared, &EvalOptions { curves: true, densities: true });
-            (Some(prepared), e)
-        }
-        Some(Err(e)) => (None, report::evaluate_biases_only(&seq, &e.to_string())),
-        None => (None, report::evaluate_biases_only(&seq, "no IMU data")),
-    };
-    Ok(SequenceData::new(seq, prepared, evaluation))
 }
 
 /// A file stem from a sequence name: letters, digits, `_` and `-` (LaTeX and every file system read it).
@@ -399,11 +388,10 @@ pub fn bench(path: &Path) -> Result<()> {
     use driftlab_engine::dataset::{self, LoadOptions};
     let seq = dataset::load_sequence(path, &LoadOptions::default()).with_context(|| format!("loading {}", path.display()))?;
     let name = seq.name.clone();
-    let nn = NnArgs::bundled();
-    let mut calibrate = crate::cli::calibrator_hook(&nn)?;
+    let sets = CalibratorSets::bundled();
     let out = std::env::temp_dir().join(format!("driftlab-bench-figures-{}", std::process::id()));
     let start = Instant::now();
-    let summary = write_set(vec![seq], &mut calibrate, &[], &out, FigureFormat::Pdf, &driftlab_engine::progress::Silent);
+    let summary = write_set(vec![seq], &sets, &[], &out, FigureFormat::Pdf, &driftlab_engine::progress::Silent);
     let total = start.elapsed();
     let _ = std::fs::remove_dir_all(&out);
     let summary = summary?;

@@ -101,8 +101,8 @@ pub fn run(args: &RecordArgs) -> Result<record::RecordingSummary> {
     }
     let options = RecordOptions { display_rate_hz: args.display_rate, ..RecordOptions::default() };
     let bar = Bar::new("recording");
-    let mut calibrate = crate::cli::calibrator_hook(&args.nn)?;
-    let (summary, skipped) = record::record_sequences(&args.out, &sequences, options, &mut calibrate, &bar)?;
+    let sets = crate::cli::calibrator_sets(&args.nn)?;
+    let (summary, skipped) = record::record_sequences(&args.out, sequences, options, &sets, &bar)?;
     drop(bar);
     for (name, why) in &skipped {
         eprintln!("skipped {name}: {why}");

@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use driftlab_engine::progress::Observer;
-use driftlab_engine::record::{self, RecordOptions, Recorder, RecordingSummary};
+use driftlab_engine::record::{RecordOptions, Recorder, RecordingSummary};
 use driftlab_engine::report::Curves;
-use driftlab_engine::{Prepared, Sequence};
+use driftlab_engine::Prepared;
 
 /// The viewer version matching the SDK that writes the recordings.
 pub const VIEWER_VERSION: &str = "0.36.3";
@@ -85,24 +85,6 @@ pub fn open_items(items: &[RecordItem<'_>], out: &Path, viewer: &Viewer, observe
     }
     let recording = recorder.finish()?;
     Ok(launch(recording, viewer))
-}
-
-/// Prepares, evaluates and records `sequences` one at a time into `out` (with `calibrate` given
-/// the chance to fill NN), then opens the file with `viewer`.
-pub fn open_sequences(
-    sequences: &[Sequence],
-    out: &Path,
-    viewer: &Viewer,
-    calibrate: &mut dyn FnMut(&Sequence, &mut Prepared) -> driftlab_engine::Result<()>,
-    observer: &dyn Observer,
-) -> Result<Opened> {
-    create_parent(out)?;
-    let (recording, skipped) = record::record_sequences(out, sequences, RecordOptions::default(), calibrate, observer)?;
-    let mut opened = launch(recording, viewer);
-    for (name, why) in skipped {
-        opened.message.push_str(&format!("\n{name} left out: {why}."));
-    }
-    Ok(opened)
 }
 
 fn create_parent(out: &Path) -> Result<()> {

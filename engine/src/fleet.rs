@@ -230,12 +230,17 @@ pub fn checksums(seq: &Sequence) -> Checksums {
 impl SummaryFile {
     /// The summary of a report's sequences (`sequences[i]` evaluated as `evaluations[i]`).
     pub fn of(sequences: &[Sequence], evaluations: &[Evaluation], unit: Option<&str>) -> SummaryFile {
+        SummaryFile::new(sequences.iter().zip(evaluations).map(|(s, e)| SequenceSummary::of(s, e, unit)).collect())
+    }
+
+    /// The summary file of `sequences`' summaries.
+    pub fn new(sequences: Vec<SequenceSummary>) -> SummaryFile {
         SummaryFile {
             schema: SCHEMA,
             driftlab_version: env!("CARGO_PKG_VERSION").to_string(),
             statistic: STATISTIC.to_string(),
             checksum: CHECKSUM.to_string(),
-            sequences: sequences.iter().zip(evaluations).map(|(s, e)| SequenceSummary::of(s, e, unit)).collect(),
+            sequences,
         }
     }
 

@@ -15,6 +15,7 @@ pub mod kinematics;
 pub mod metrics;
 pub mod outliers;
 pub mod paper;
+pub mod pipeline;
 pub mod progress;
 pub mod provenance;
 #[cfg(feature = "rerun")]

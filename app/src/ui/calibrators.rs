@@ -7,10 +7,10 @@ use std::path::Path;
 use std::sync::{Arc, Mutex, PoisonError};
 
 use anyhow::Context as _;
+use driftlab_engine::calib::sets::CalibratorSets;
 use driftlab_engine::calib::{CalibratorKind, Calibrators, ModelMeta, SensorCalibrator, TrainConfig};
-use driftlab_engine::error::Warning;
-use driftlab_engine::provenance::{bundled_set_for, BundledSet, DataSpan};
-use driftlab_engine::{Prepared, Sensor, Sequence};
+use driftlab_engine::provenance::{BundledSet, DataSpan};
+use driftlab_engine::{Sensor, Sequence};
 
 use super::jobs::JobObserver;
 use super::workspace::SequenceData;
@@ -39,18 +39,7 @@ pub struct SetInfo {
     pub networks: Vec<CalibratorInfo>,
 }
 
-/// A set to run on a sequence for the comparison.
-pub struct Compared {
-    /// Its name ([`SetInfo::name`]).
-    pub name: String,
-    /// Its calibrators.
-    pub set: Arc<Calibrators>,
-    /// Whether it also fills NN.
-    pub nn: bool,
-}
-
-/// The name of the bundled networks (each sequence gets the set made for its kind of data).
-pub const BUNDLED: &str = "bundled";
+pub use driftlab_engine::calib::sets::BUNDLED;
 
 /// The name of the set trained in this session (a new training replaces it).
 pub const TRAINED: &str = "trained here";
@@ -124,33 +113,12 @@ pub trait CalibratorBackend: Send + Sync {
     /// Loads a calibrator folder given as files (a browser's drop or pick, a zip's entries) as a
     /// set named `name` (less `.zip`), which fills NN.
     fn load_files(&self, name: &str, files: &[(String, Vec<u8>)]) -> anyhow::Result<CalibratorInfo>;
+    /// The sets every evaluation runs by, as they are now (the engine's rule of which fills NN
+    /// and which are compared, [`driftlab_engine::calib::sets`]).
+    fn calibrator_sets(&self) -> CalibratorSets;
     /// The networks that fill NN of `sequence`, or why there are none.
-    fn serving(&self, sequence: &Sequence) -> Result<Arc<Calibrators>, String>;
-    /// The sets compared on `sequence`: every set that can calibrate it, NN's among them, when
-    /// there are at least two; otherwise none (there is nothing to compare).
-    fn compared(&self, _sequence: &Sequence) -> Vec<Compared> {
-        Vec::new()
-    }
-    /// What the calibrators' plausibility checks warned of since last asked (outputs far from
-    /// their inputs, a receptive field longer than the sequence): the sequence just calibrated
-    /// shows them with its loading warnings.
-    fn take_warnings(&self) -> Vec<Warning> {
-        Vec::new()
-    }
-    /// Fills NN of the sensors that have a calibrator for `sequence`, or says why NN is missing,
-    /// and keeps every compared set's outputs ([`CalibratorBackend::compared`]).
-    fn apply(&self, sequence: &Sequence, prepared: &mut Prepared) -> anyhow::Result<()> {
-        let compared = self.compared(sequence);
-        if !compared.iter().any(|c| c.nn) {
-            match self.serving(sequence) {
-                Ok(set) => set.apply(prepared).context("running the calibrators")?,
-                Err(why) => prepared.set_nn_missing(&why),
-            }
-        }
-        for c in &compared {
-            c.set.apply_named(&c.name, prepared, c.nn).with_context(|| format!("running the calibrators of {}", c.name))?;
-        }
-        Ok(())
+    fn serving(&self, sequence: &Sequence) -> Result<Arc<Calibrators>, String> {
+        self.calibrator_sets().serving(sequence)
     }
     /// Trains one calibrator per seed of `seeds`, in turn: one seed is one network, several an
     /// ensemble (`seedN/`), whose mean fills NN and whose spread the comparison shows. Reports
@@ -195,8 +163,8 @@ impl CalibratorBackend for NoCalibrators {
     fn load_files(&self, name: &str, _: &[(String, Vec<u8>)]) -> anyhow::Result<CalibratorInfo> {
         anyhow::bail!("cannot load {name}: {NO_BACKEND}")
     }
-    fn serving(&self, _: &Sequence) -> Result<Arc<Calibrators>, String> {
-        Err(NO_BACKEND.to_string())
+    fn calibrator_sets(&self) -> CalibratorSets {
+        CalibratorSets::none(NO_BACKEND)
     }
     fn train_seeds(&self, _: &[Arc<SequenceData>], _: &TrainRequest, _: &[u64], _: &JobObserver) -> anyhow::Result<Trained> {
         anyhow::bail!("cannot train: {NO_BACKEND}")
@@ -221,37 +189,34 @@ pub struct NnCalibrators {
     status: Result<(), String>,
 }
 
-/// The bundled sets (`Err`: why a set is missing), the user's, and which fills NN.
+/// The sets, and what each of the user's holds, for the panel.
 #[derive(Clone)]
 struct Nets {
-    recordings: Result<Arc<Calibrators>, String>,
-    synthetic: Result<Arc<Calibrators>, String>,
-    /// Loaded or trained, in the order they came: name, calibrators, what they hold.
-    user: Vec<(String, Arc<Calibrators>, Vec<CalibratorInfo>)>,
-    /// The user's set that fills NN; `None`: the bundled set.
-    nn: Option<String>,
+    sets: CalibratorSets,
+    /// Per user's set, by name, in the order they came.
+    infos: Vec<(String, Vec<CalibratorInfo>)>,
 }
 
 impl NnCalibrators {
     /// Starts with the pretrained weights (`assets/calib/` for recordings,
     /// `assets/calib/synthetic/` for the synthetic flights), or none with the reason.
     pub fn pretrained() -> NnCalibrators {
+        let sets = CalibratorSets::bundled();
         let mut infos = Vec::new();
-        let mut take = |loaded: driftlab_engine::Result<Calibrators>, origin: &str| match loaded {
-            Ok(c) => {
-                infos.extend(c.gyro.iter().chain(c.acc.iter()).map(|s| info(s, origin)));
-                Ok(Arc::new(c))
+        let mut missing = Vec::new();
+        for (set, loaded) in sets.bundled_sets().into_iter().flatten() {
+            let origin = match set {
+                BundledSet::Euroc => "recordings: EuRoC's ADIS16448 (assets/calib)",
+                BundledSet::Synthetic => "synthetic flights (assets/calib/synthetic)",
+            };
+            match loaded {
+                Ok(c) => infos.extend(c.gyro.iter().chain(c.acc.iter()).map(|s| info(s, origin))),
+                Err(e) => missing.push(e),
             }
-            Err(e) => Err(format!("no pretrained calibrators: {e}")),
-        };
-        let recordings = take(Calibrators::pretrained(), "recordings: EuRoC's ADIS16448 (assets/calib)");
-        let synthetic = take(Calibrators::pretrained_synthetic(), "synthetic flights (assets/calib/synthetic)");
+        }
         // Either set alone still calibrates what it was made for.
-        let status = match (&recordings, &synthetic) {
-            (Err(a), Err(b)) => Err(format!("{a}; {b}")),
-            _ => Ok(()),
-        };
-        NnCalibrators { nets: Mutex::new(Nets { recordings, synthetic, user: Vec::new(), nn: None }), bundled_infos: infos, status }
+        let status = if missing.len() == 2 { Err(missing.join("; ")) } else { Ok(()) };
+        NnCalibrators { nets: Mutex::new(Nets { sets, infos: Vec::new() }), bundled_infos: infos, status }
     }
 
     /// Holds `calibrators` as set `name` (replacing one of that name: a folder loaded again),
@@ -262,32 +227,16 @@ impl NnCalibrators {
         // The bundled set keeps its name.
         let name = if name == BUNDLED { format!("{name} (loaded)") } else { name.to_string() };
         let mut nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
-        let entry = (name.clone(), Arc::new(calibrators), infos);
-        match nets.user.iter().position(|(n, _, _)| *n == name) {
-            Some(i) => nets.user[i] = entry,
-            None => nets.user.push(entry),
+        nets.sets.add(&name, Arc::new(calibrators));
+        match nets.infos.iter().position(|(n, _)| *n == name) {
+            Some(i) => nets.infos[i].1 = infos,
+            None => nets.infos.push((name, infos)),
         }
-        nets.nn = Some(name);
         Ok(first)
     }
 
-    fn nets(&self) -> Nets {
-        self.nets.lock().unwrap_or_else(PoisonError::into_inner).clone()
-    }
-}
-
-impl Nets {
-    /// The user's set that fills NN, if one does.
-    fn user_nn(&self) -> Option<&(String, Arc<Calibrators>, Vec<CalibratorInfo>)> {
-        self.user.iter().find(|(n, _, _)| Some(n) == self.nn.as_ref())
-    }
-    /// The bundled set made for `sequence`'s kind of data (the engine's one rule, the same as the
-    /// command line's), else why there is none.
-    fn bundled_for(&self, sequence: &Sequence) -> Result<Arc<Calibrators>, String> {
-        match bundled_set_for(sequence)? {
-            BundledSet::Euroc => self.recordings.clone(),
-            BundledSet::Synthetic => self.synthetic.clone(),
-        }
+    fn nets(&self) -> std::sync::MutexGuard<'_, Nets> {
+        self.nets.lock().unwrap_or_else(PoisonError::into_inner)
     }
 }
 
@@ -358,52 +307,33 @@ impl CalibratorBackend for NnCalibrators {
     fn status(&self) -> Result<(), String> {
         self.status.clone()
     }
-    fn take_warnings(&self) -> Vec<Warning> {
-        let nets = self.nets();
-        [nets.recordings.ok(), nets.synthetic.ok()]
-            .into_iter()
-            .flatten()
-            .chain(nets.user.into_iter().map(|(_, c, _)| c))
-            .flat_map(|c| c.take_warnings())
-            .collect()
+    fn calibrator_sets(&self) -> CalibratorSets {
+        self.nets().sets.clone()
     }
     fn loaded(&self) -> Vec<CalibratorInfo> {
-        let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
-        nets.user_nn().map_or_else(|| self.bundled_infos.clone(), |(_, _, infos)| infos.clone())
+        let nets = self.nets();
+        let nn = nets.sets.nn_name();
+        nets.infos.iter().find(|(n, _)| Some(n.as_str()) == nn).map_or_else(|| self.bundled_infos.clone(), |(_, infos)| infos.clone())
     }
     fn sets(&self) -> Vec<SetInfo> {
-        let nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
+        let nets = self.nets();
+        let nn = nets.sets.nn_name();
         let bundled = (!self.bundled_infos.is_empty()).then(|| SetInfo {
             name: BUNDLED.into(),
-            nn: nets.nn.is_none(),
+            nn: nn.is_none(),
             networks: self.bundled_infos.clone(),
         });
-        let user = nets.user.iter().map(|(name, _, infos)| SetInfo {
-            name: name.clone(),
-            nn: nets.nn.as_ref() == Some(name),
-            networks: infos.clone(),
-        });
+        let user =
+            nets.infos.iter().map(|(name, infos)| SetInfo { name: name.clone(), nn: nn == Some(name.as_str()), networks: infos.clone() });
         bundled.into_iter().chain(user).collect()
     }
     fn choose_nn(&self, name: &str) -> bool {
-        let mut nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
-        if name == BUNDLED {
-            nets.nn = None;
-        } else if nets.user.iter().any(|(n, _, _)| n == name) {
-            nets.nn = Some(name.to_string());
-        } else {
-            return false;
-        }
-        true
+        self.nets().sets.choose_nn(name)
     }
     fn remove(&self, name: &str) -> bool {
-        let mut nets = self.nets.lock().unwrap_or_else(PoisonError::into_inner);
-        let before = nets.user.len();
-        nets.user.retain(|(n, _, _)| n != name);
-        if nets.nn.as_deref() == Some(name) {
-            nets.nn = None;
-        }
-        nets.user.len() < before
+        let mut nets = self.nets();
+        nets.infos.retain(|(n, _)| n != name);
+        nets.sets.remove(name)
     }
     fn load(&self, path: &Path) -> anyhow::Result<CalibratorInfo> {
         #[cfg(not(target_arch = "wasm32"))]
@@ -417,26 +347,6 @@ impl CalibratorBackend for NnCalibrators {
     fn load_files(&self, name: &str, files: &[(String, Vec<u8>)]) -> anyhow::Result<CalibratorInfo> {
         let loaded = Calibrators::from_files(name, files).with_context(|| format!("loading calibrators from {name}"))?;
         self.add(&set_name(name), loaded)
-    }
-    /// The user's set chosen for NN, else the bundled set made for `sequence`, else why there is none.
-    fn serving(&self, sequence: &Sequence) -> Result<Arc<Calibrators>, String> {
-        let nets = self.nets();
-        match nets.user_nn() {
-            Some((_, set, _)) => Ok(set.clone()),
-            None => nets.bundled_for(sequence),
-        }
-    }
-    fn compared(&self, sequence: &Sequence) -> Vec<Compared> {
-        let nets = self.nets();
-        let bundled = nets.bundled_for(sequence).ok().map(|set| Compared { name: BUNDLED.into(), set, nn: nets.nn.is_none() });
-        let user =
-            nets.user.iter().map(|(name, set, _)| Compared { name: name.clone(), set: set.clone(), nn: nets.nn.as_ref() == Some(name) });
-        let all: Vec<Compared> = bundled.into_iter().chain(user).collect();
-        if all.len() > 1 {
-            all
-        } else {
-            Vec::new()
-        }
     }
     /// Trains a calibrator per seed in the `driftlab-torch` helper on the chosen sequences (the
     /// paper's split: first 90 s train, the rest validate), one seed after the other by the

@@ -10,8 +10,6 @@ pub mod bench;
 pub mod calibrators;
 pub mod cursor;
 pub mod export;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod export_cmd;
 pub mod fleet;
 pub mod fonts;
 pub mod inbox;

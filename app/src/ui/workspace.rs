@@ -6,15 +6,16 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
-use driftlab_engine::calib::{Calibration, Calibrators};
+use driftlab_engine::calib::sets::CalibratorSets;
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::dataset::{self, LoadOptions};
 use driftlab_engine::outliers::OutlierRule;
+use driftlab_engine::pipeline::{self, Evaluated};
 use driftlab_engine::progress::Observer as _;
 use driftlab_engine::report::{self, BiasReport, EvalOptions, Evaluation, Report};
 use driftlab_engine::{Error, Prepared, Sequence};
 
-use super::calibrators::{CalibratorBackend, Compared};
+use super::calibrators::CalibratorBackend;
 use super::inbox::{self, FileBytes};
 use super::jobs::{Job, JobObserver};
 
@@ -87,48 +88,20 @@ impl SequenceData {
     }
 }
 
-/// Prepares and evaluates one sequence with the figures' time series (the engine's whole
-/// evaluation, METHOD.md §6); `calibrators` may fill NN.
-pub fn evaluate_sequence(sequence: Sequence, calibrators: &dyn CalibratorBackend) -> Result<SequenceData, String> {
-    match sequence.imu {
-        Some(_) => {
-            let mut prepared = Prepared::new(&sequence).map_err(|e| e.to_string())?;
-            if let Err(e) = calibrators.apply(&sequence, &mut prepared) {
-                return Err(format!("{}: calibrator: {e:#}", sequence.name));
-            }
-            let mut sequence = sequence;
-            sequence.warnings.extend(calibrators.take_warnings());
-            Ok(evaluate_prepared(sequence, prepared))
-        }
-        None => Ok(evaluate_prepared_none(sequence)),
+/// What the app evaluates: everything, with the figures' time series.
+pub const OPTIONS: EvalOptions = EvalOptions { curves: true, densities: true };
+
+impl SequenceData {
+    /// The engine's evaluation, under a new id.
+    pub fn of(evaluated: Evaluated) -> SequenceData {
+        SequenceData::new(evaluated.sequence, evaluated.prepared, evaluated.evaluation)
     }
 }
 
-/// The evaluation with the figures' time series of a sequence whose NN is filled (or missing).
-fn evaluate_prepared(sequence: Sequence, prepared: Prepared) -> SequenceData {
-    let evaluation = report::evaluate(&sequence, &prepared, &EvalOptions { curves: true, densities: true });
-    SequenceData::new(sequence, Some(prepared), evaluation)
-}
-
-fn evaluate_prepared_none(sequence: Sequence) -> SequenceData {
-    let evaluation = report::evaluate_biases_only(&sequence, "no IMU data");
-    SequenceData::new(sequence, None, evaluation)
-}
-
-/// A sequence whose calibrators are running.
-struct Calibrating {
-    sequence: Sequence,
-    prepared: Prepared,
-    work: Work,
-}
-
-/// What is left to run on a sequence.
-enum Work {
-    /// NN alone, a block of samples per step.
-    Nn { set: Arc<Calibrators>, calibration: Calibration },
-    /// The sets compared on it, one per step (NN's among them: the engine keeps each one's
-    /// outputs, seeds and all, under its name), the next first.
-    Compared(VecDeque<Compared>),
+/// Prepares, calibrates and evaluates one sequence with the figures' time series: the engine's
+/// one pipeline ([`pipeline::evaluate_one`]), with the sets `calibrators` hold now.
+pub fn evaluate_sequence(sequence: Sequence, calibrators: &dyn CalibratorBackend) -> SequenceData {
+    SequenceData::of(pipeline::evaluate_one(sequence, &calibrators.calibrator_sets(), &OPTIONS))
 }
 
 /// What a worker hands back: the sequences that were evaluated, and why others were not.
@@ -170,15 +143,16 @@ impl Source {
 
 /// Opens sources and evaluates their sequences in small steps: one per source loaded, one per
 /// sequence evaluated (each well under a second), NN a block of samples per step, or, where
-/// calibrator sets are compared, one set per step. Natively [`Job::stepped`] runs them back to
-/// back on a worker; on the web's one thread the page draws and answers Cancel between them.
-/// One bad source does not stop the others.
+/// calibrator sets are compared, one set per step ([`pipeline::Evaluating`]). Natively
+/// [`Job::stepped`] runs them back to back on a worker; on the web's one thread the page draws
+/// and answers Cancel between them. One bad source does not stop the others.
 pub struct Opening {
     sources: VecDeque<Source>,
     loaded: VecDeque<Sequence>,
-    calibrating: Option<Box<Calibrating>>,
+    evaluating: Option<Box<pipeline::Evaluating>>,
     options: LoadOptions,
-    calibrators: Arc<dyn CalibratorBackend>,
+    /// The calibrator sets as they were when the opening started.
+    sets: CalibratorSets,
     done: u64,
     out: Opened,
 }
@@ -189,9 +163,9 @@ impl Opening {
         Opening {
             sources: sources.into(),
             loaded: VecDeque::new(),
-            calibrating: None,
+            evaluating: None,
             options,
-            calibrators,
+            sets: calibrators.calibrator_sets(),
             done: 0,
             out: Opened::default(),
         }
@@ -218,92 +192,38 @@ impl Opening {
         }
     }
 
-    /// Runs the next step: evaluates a loaded sequence, or else loads the next source. Returns
-    /// what was opened once nothing is left, or when the user cancelled.
+    /// Runs the next step: calibrates or evaluates a loaded sequence, or else loads the next
+    /// source. Returns what was opened once nothing is left, or when the user cancelled.
     pub fn step(&mut self, observer: &JobObserver) -> Option<Opened> {
         if observer.is_cancelled() {
             self.out.cancelled = true;
             return Some(std::mem::take(&mut self.out));
         }
         // Every source not yet loaded counts as a load and one evaluation.
-        let remaining = self.loaded.len() as u64 + 2 * self.sources.len() as u64 + u64::from(self.calibrating.is_some());
+        let remaining = self.loaded.len() as u64 + 2 * self.sources.len() as u64 + u64::from(self.evaluating.is_some());
         let stage = observer.stage(self.done, remaining.saturating_sub(1));
-        if let Some(mut c) = self.calibrating.take() {
-            // NN a block at a time, or a compared set at a time: the browser draws, and Cancel
-            // is heard, between steps.
-            let name = c.sequence.name.clone();
-            let done = match &mut c.work {
-                Work::Nn { set, calibration } => {
-                    stage.progress((calibration.fraction() * 100.0) as u64, 100, &format!("calibrating {name} (NN)"));
-                    calibration.step(set, 0)
-                }
-                Work::Compared(queue) => match queue.pop_front() {
-                    Some(next) => {
-                        stage.progress(0, 1, &format!("calibrating {name} ({})", next.name));
-                        next.set.apply_named(&next.name, &mut c.prepared, next.nn).map(|()| queue.is_empty())
-                    }
-                    None => Ok(true),
-                },
-            };
-            match done {
-                Ok(false) => self.calibrating = Some(c),
-                Ok(true) => {
-                    self.done += 1;
-                    let Calibrating { mut sequence, mut prepared, work } = *c;
-                    let filled = match work {
-                        Work::Nn { set, calibration } => set.fill(&mut prepared, calibration.finish()),
-                        Work::Compared(_) => Ok(()),
-                    };
-                    match filled {
-                        Ok(()) => {
-                            sequence.warnings.extend(self.calibrators.take_warnings());
-                            self.out.sequences.push(evaluate_prepared(sequence, prepared))
-                        }
-                        Err(e) => self.out.failed.push(format!("{name}: calibrator: {e}")),
-                    }
-                }
-                Err(e) => {
-                    self.done += 1;
-                    self.out.failed.push(format!("{name}: calibrator: {e}"));
-                }
+        if let Some(mut evaluating) = self.evaluating.take() {
+            let (doing, fraction) = evaluating.doing();
+            stage.progress((fraction * 100.0) as u64, 100, &doing);
+            if !evaluating.step() {
+                self.evaluating = Some(evaluating);
+                return None;
             }
+            self.done += 1;
+            let evaluated = evaluating.finish(&self.sets);
+            // Kept without what failed, and said.
+            let name = &evaluated.sequence.name;
+            self.out.failed.extend(evaluated.calibrators.errors.iter().map(|(set, e)| format!("{name}: calibrator {set}: {e}")));
+            if let (None, Some(_), Some(why)) = (&evaluated.prepared, &evaluated.sequence.imu, &evaluated.evaluation.unavailable) {
+                self.out.failed.push(format!("{name}: {why}"));
+            }
+            self.out.sequences.push(SequenceData::of(evaluated));
             return None;
         }
         self.done += 1;
         if let Some(sequence) = self.loaded.pop_front() {
             stage.progress(0, 1, &format!("evaluating {}", sequence.name));
-            if sequence.imu.is_none() {
-                self.out.sequences.push(evaluate_prepared_none(sequence));
-                return None;
-            }
-            let mut prepared = match Prepared::new(&sequence) {
-                Ok(p) => p,
-                Err(e) => {
-                    self.out.failed.push(e.to_string());
-                    return None;
-                }
-            };
-            let compared = self.calibrators.compared(&sequence);
-            let serving = self.calibrators.serving(&sequence);
-            if !compared.is_empty() {
-                if let (false, Err(why)) = (compared.iter().any(|c| c.nn), &serving) {
-                    prepared.set_nn_missing(why);
-                }
-                self.calibrating = Some(Box::new(Calibrating { sequence, prepared, work: Work::Compared(compared.into()) }));
-                return None;
-            }
-            match serving {
-                Ok(set) => match Calibration::new(&set, &prepared.aligned.gyro_raw, &prepared.aligned.acc_raw) {
-                    Ok(calibration) => {
-                        self.calibrating = Some(Box::new(Calibrating { sequence, prepared, work: Work::Nn { set, calibration } }))
-                    }
-                    Err(e) => self.out.failed.push(format!("{}: calibrator: {e}", sequence.name)),
-                },
-                Err(why) => {
-                    prepared.set_nn_missing(&why);
-                    self.out.sequences.push(evaluate_prepared(sequence, prepared));
-                }
-            }
+            self.evaluating = Some(Box::new(pipeline::Evaluating::new(sequence, &self.sets, &OPTIONS)));
             return None;
         }
         let Some(source) = self.sources.pop_front() else {

@@ -7,6 +7,7 @@
 //! - [`inference`]: [`Calibrators::apply`] fills [`Prepared`](crate::Prepared)'s NN variants, at
 //!   once or a block per step ([`Calibration`]);
 //! - [`config`]: training's hyperparameters and epoch reports;
+//! - [`sets`]: which calibrators run on a sequence and which fills NN (the one rule);
 //! - [`split`]: which samples train and which validate, for networks and static fits alike;
 //! - [`static_fit`]: the baselines, a constant bias and an affine calibration, fitted in pure Rust;
 //! - `helper` (not in the browser): the `driftlab-torch` process, where libtorch trains, runs
@@ -40,6 +41,7 @@ pub mod config;
 pub mod helper;
 pub mod inference;
 pub mod network;
+pub mod sets;
 pub mod split;
 pub mod static_fit;
 pub mod weights;

@@ -36,13 +36,14 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Rotation3, UnitQuaternion};
 use rerun::{EntityPath, EntityPathPart, RecordingStream, TimeColumn};
 
+use crate::calib::sets::CalibratorSets;
 use crate::dataset::Vec3;
 use crate::error::{Error, Result};
-use crate::kinematics;
 use crate::progress::Observer;
 use crate::report::Curves;
 use crate::signals::{Prepared, Sensor, Variant};
 use crate::style::{Palette, Rgb};
+use crate::{kinematics, pipeline};
 
 /// The duration timeline: seconds from the first aligned sample of each sequence.
 pub const TIMELINE_TIME: &str = "imu_time";
@@ -303,14 +304,15 @@ impl Recorder {
     }
 }
 
-/// Writes `sequences` into `path`, one at a time: each is prepared, given to `calibrate` (which
-/// may fill NN), evaluated with curves, recorded and dropped before the next. Sequences without
-/// IMU data are skipped with their reason in the second part of the result.
+/// Writes `sequences` into `path`, one at a time: each is evaluated with curves by the one
+/// pipeline ([`crate::pipeline`], `sets` filling NN), recorded and dropped before the next.
+/// Sequences without aligned IMU data are skipped with their reason in the second part of the
+/// result; a calibrator that fails is an error (the recording would lack what was asked for).
 pub fn record_sequences(
     path: &Path,
-    sequences: &[crate::Sequence],
+    sequences: Vec<crate::Sequence>,
     options: RecordOptions,
-    calibrate: &mut dyn FnMut(&crate::Sequence, &mut Prepared) -> Result<()>,
+    sets: &CalibratorSets,
     observer: &dyn Observer,
 ) -> Result<(RecordingSummary, Vec<(String, String)>)> {
     let names: Vec<&str> = sequences.iter().map(|s| s.name.as_str()).collect();
@@ -318,20 +320,22 @@ pub fn record_sequences(
     let mut skipped = Vec::new();
     let total = sequences.len() as u64;
     let eval_options = crate::EvalOptions { curves: true, densities: false };
-    for (i, seq) in sequences.iter().enumerate() {
+    for (i, seq) in sequences.into_iter().enumerate() {
         if observer.cancelled() {
             return Err(Error::Cancelled);
         }
         observer.progress(i as u64, total, &seq.name);
-        if seq.imu.is_none() {
-            skipped.push((seq.name.clone(), "no IMU data: nothing to scrub through".to_string()));
-            continue;
+        let mut evaluated = pipeline::evaluate_one(seq, sets, &eval_options);
+        if let Some((_, e)) = evaluated.calibrators.errors.pop() {
+            return Err(e);
         }
-        let mut prepared = Prepared::new(seq)?;
-        calibrate(seq, &mut prepared)?;
-        let evaluation = crate::report::evaluate(seq, &prepared, &eval_options);
-        let curves = evaluation.curves.as_ref().ok_or_else(|| Error::file(&seq.source, "the evaluation kept no curves"))?;
-        recorder.add(&seq.name, &prepared, curves, observer)?;
+        let name = &evaluated.sequence.name;
+        let (Some(prepared), Some(curves)) = (&evaluated.prepared, &evaluated.evaluation.curves) else {
+            let why = evaluated.evaluation.unavailable.as_deref().unwrap_or("no IMU data");
+            skipped.push((name.clone(), format!("{why}: nothing to scrub through")));
+            continue;
+        };
+        recorder.add(name, prepared, curves, observer)?;
     }
     observer.progress(total, total, "recorded");
     Ok((recorder.finish()?, skipped))

@@ -17,11 +17,9 @@ use nalgebra::Rotation3;
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::{GroundTruthKind, Sequence, Vec3};
-use crate::error::{Error, Result};
 use crate::kinematics;
 use crate::metrics::{self, Density, SignalStats, WINDOWS_S};
 use crate::outliers::{BiasSource, OutlierRule, MIN_SEQUENCES};
-use crate::progress::Observer;
 use crate::provenance::{Network, NnInSample};
 use crate::signals::{Prepared, Sensor, Variant};
 
@@ -267,41 +265,6 @@ impl Default for EvalOptions {
 }
 
 impl Report {
-    /// Evaluates each sequence (with `calibrate` given the chance to fill NN), then flags bias
-    /// outliers across them all.
-    pub fn evaluate(
-        sequences: &[Sequence],
-        options: &EvalOptions,
-        calibrate: &mut dyn FnMut(&Sequence, &mut Prepared) -> Result<()>,
-        observer: &dyn Observer,
-    ) -> Result<Report> {
-        let mut report = Report::default();
-        let total = sequences.len() as u64;
-        for (i, seq) in sequences.iter().enumerate() {
-            if observer.cancelled() {
-                return Err(Error::Cancelled);
-            }
-            observer.progress(i as u64, total, &seq.name);
-            // A sequence that cannot be aligned still shows its biases, and says why the rest is missing.
-            let evaluation = match Prepared::new(seq) {
-                Ok(mut prepared) => {
-                    calibrate(seq, &mut prepared)?;
-                    for c in &prepared.calibrated {
-                        if !report.calibrators.iter().any(|i| i.name == c.name) {
-                            report.calibrators.push(CalibratorInfo::of(c));
-                        }
-                    }
-                    evaluate(seq, &prepared, options)
-                }
-                Err(e) => evaluate_biases_only(seq, &unavailable_reason(seq, &e)),
-            };
-            report.sequences.push(evaluation);
-        }
-        report.flag_bias_outliers(&OutlierRule::default());
-        observer.progress(total, total, "evaluated");
-        Ok(report)
-    }
-
     /// Tests every (sequence, axis) cell of the bias `rule` examines against the other
     /// sequences, and flags those whose Holm-adjusted p-value is below `rule.alpha`.
     pub fn flag_bias_outliers(&mut self, rule: &OutlierRule) {
@@ -353,14 +316,6 @@ fn bias_report(seq: &Sequence) -> BiasReport {
 
 fn ground_truth_info(seq: &Sequence) -> GroundTruthInfo {
     GroundTruthInfo { kind: seq.ground_truth.kind, source: seq.ground_truth.source.clone(), rate_hz: seq.ground_truth.rate_hz() }
-}
-
-fn unavailable_reason(seq: &Sequence, e: &Error) -> String {
-    if seq.imu.is_none() {
-        "no IMU data".to_string()
-    } else {
-        e.to_string()
-    }
 }
 
 /// A sequence whose signals cannot be computed (no IMU data, no overlap with the ground truth):

@@ -407,10 +407,10 @@ fn reproduction_on_the_real_recordings() {
     let sequences: Vec<_> = loaded.sequences.into_iter().filter(|s| wanted.contains(&s.name.as_str())).collect();
     assert_eq!(sequences.len(), 5, "{:?}", sequences.iter().map(|s| &s.name).collect::<Vec<_>>());
     let nets = driftlab_engine::calib::Calibrators::pretrained().expect("the bundled networks");
-    let mut calibrate =
-        |_seq: &driftlab_engine::Sequence, p: &mut driftlab_engine::Prepared| -> driftlab_engine::Result<()> { nets.apply(p) };
+    let sets = driftlab_engine::calib::sets::CalibratorSets::nn_only(nets);
     let options = EvalOptions { curves: true, densities: false };
-    let report = Report::evaluate(&sequences, &options, &mut calibrate, &driftlab_engine::progress::Silent).expect("evaluates");
+    let report = driftlab_engine::pipeline::evaluate_all(sequences, &sets, &options, &driftlab_engine::progress::Silent, &mut |_| ())
+        .expect("evaluates");
     let r = Paper::liu2022().reproduce(&report);
     let md = r.to_markdown();
     println!("{md}");

@@ -9,11 +9,13 @@
 use std::path::Path;
 
 use driftlab_engine::calib::helper::{self, TrainRequest};
+use driftlab_engine::calib::sets::CalibratorSets;
 use driftlab_engine::calib::{self, Architecture, Calibrators, ModelMeta, TrainConfig, TrainObserver};
 use driftlab_engine::dataset::synthetic::{generate, SensorErrors, SyntheticConfig};
 use driftlab_engine::dataset::{load_sequence, LoadOptions};
+use driftlab_engine::pipeline;
 use driftlab_engine::progress::Silent;
-use driftlab_engine::report::{EvalOptions, Report};
+use driftlab_engine::report::EvalOptions;
 use driftlab_engine::{Prepared, Sensor, Sequence, Variant, Vec3};
 use nalgebra::{Matrix3, Matrix4, Vector4};
 
@@ -189,8 +191,8 @@ fn accelerometer_on_calibrated_gyro_fills_nn_in_the_evaluation() {
     assert_eq!(meta.validation.len(), 1, "the default split validates on what follows the training span");
 
     let calibrators = Calibrators::load(dir.path()).expect("load both");
-    let report =
-        Report::evaluate(std::slice::from_ref(&seq), &EvalOptions::default(), &mut |_, p| calibrators.apply(p), &Silent).expect("evaluate");
+    let sets = CalibratorSets::nn_only(calibrators);
+    let report = pipeline::evaluate_all(vec![seq], &sets, &EvalOptions::default(), &Silent, &mut |_| ()).expect("evaluate");
     let e = &report.sequences[0];
     assert!(e.signals.gyro.nn.is_some() && e.signals.acc.nn.is_some());
     assert!(e.position.ate_60s.get(Variant::Nn, Variant::Nn).is_some());
@@ -244,13 +246,10 @@ fn bundled_networks_mark_their_own_data_in_sample() {
     for name in ["V1_02_medium", "MH_01_easy", "V1_01_easy"] {
         sequences.push(load_sequence(&dir.join(name), &LoadOptions::default()).expect("load"));
     }
-    let report = Report::evaluate(
-        &sequences,
-        &EvalOptions { densities: false, ..EvalOptions::default() },
-        &mut |_, p| calibrators.apply(p),
-        &Silent,
-    )
-    .expect("evaluates");
+    let sets = CalibratorSets::nn_only(calibrators);
+    let report =
+        pipeline::evaluate_all(sequences, &sets, &EvalOptions { densities: false, ..EvalOptions::default() }, &Silent, &mut |_| ())
+            .expect("evaluates");
     let marks: Vec<_> = report.sequences.iter().map(|e| (e.name.as_str(), e.nn_in_sample.gyro, e.nn_in_sample.acc)).collect();
     assert_eq!(
         marks,
@@ -326,11 +325,7 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
     // EuRoC's ADIS16448, EuRoC's; as a recording of an unnamed IMU, none, with the reason.
     let flown = flight(33, 10.0);
     let as_euroc = Sequence { synthetic: None, imu_model: Some("VI-Sensor IMU (ADIS16448)".into()), ..flown.clone() };
-    let prepare = |seq: &Sequence| {
-        let mut prepared = Prepared::new(seq).expect("aligns");
-        backend.apply(seq, &mut prepared).expect("applies");
-        prepared
-    };
+    let prepare = |seq: &Sequence| evaluate_sequence(seq.clone(), &*backend).prepared.expect("aligns");
     let nn = |seq: &Sequence| prepare(seq).gyro.nn.expect("NN filled");
     assert_ne!(nn(&flown), nn(&as_euroc), "synthetic flights and recordings are calibrated by different networks");
     let unknown = prepare(&Sequence { synthetic: None, imu_model: None, ..flown.clone() });
@@ -340,7 +335,7 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
 
     let seq = flight(31, 40.0);
     let name = seq.name.clone();
-    let data = std::sync::Arc::new(evaluate_sequence(seq, &NoCalibrators).expect("evaluates"));
+    let data = std::sync::Arc::new(evaluate_sequence(seq, &NoCalibrators));
     let request = TrainRequest { sensor: Sensor::Gyro, sequences: vec![name], epochs: 3, learning_rate: 0.01 };
     let worker = backend.clone();
     let mut job = Job::start("training", None, move |obs| worker.train(&[data], &request, obs));
@@ -353,20 +348,18 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
 
     // The trained network now fills NN.
     let seq = flight(32, 10.0);
-    let mut prepared = Prepared::new(&seq).expect("aligns");
-    backend.apply(&seq, &mut prepared).expect("applies");
+    let prepared = evaluate_sequence(seq.clone(), &*backend).prepared.expect("aligns");
     assert!(prepared.gyro.nn.is_some() && prepared.acc.nn.is_none());
 
     // The accelerometer network trains on the gyroscope network's output, saved beside it.
     let acc = TrainRequest { sensor: Sensor::Acc, sequences: vec![seq.name.clone()], epochs: 2, learning_rate: 0.01 };
-    let data = std::sync::Arc::new(evaluate_sequence(seq.clone(), &NoCalibrators).expect("evaluates"));
+    let data = std::sync::Arc::new(evaluate_sequence(seq.clone(), &NoCalibrators));
     let worker = backend.clone();
     let mut job = Job::start("training", None, move |obs| worker.train(&[data], &acc, obs));
     let info = job.wait(std::time::Duration::from_secs(300)).expect("finishes").expect("trains");
     assert_eq!(info.sensor, Sensor::Acc);
     assert_eq!(backend.loaded().len(), 2, "the gyroscope network and the accelerometer network that reads it");
-    let mut prepared = Prepared::new(&seq).expect("aligns");
-    backend.apply(&seq, &mut prepared).expect("applies");
+    let prepared = evaluate_sequence(seq.clone(), &*backend).prepared.expect("aligns");
     assert!(prepared.gyro.nn.is_some() && prepared.acc.nn.is_some());
 }
 
@@ -380,7 +373,7 @@ fn the_window_trains_an_accelerometer_calibrator_on_the_bundled_gyroscope() {
     let bundled_gyro =
         Calibrators::pretrained_synthetic().expect("bundled").gyro.expect("a gyroscope network").weights_sha256().to_string();
     let seq = flight(34, 12.0);
-    let data = std::sync::Arc::new(evaluate_sequence(seq.clone(), &NoCalibrators).expect("evaluates"));
+    let data = std::sync::Arc::new(evaluate_sequence(seq.clone(), &NoCalibrators));
     let request = TrainRequest { sensor: Sensor::Acc, sequences: vec![seq.name.clone()], epochs: 2, learning_rate: 0.01 };
     let worker = backend.clone();
     let mut job = Job::start("training", None, move |obs| worker.train(&[data], &request, obs));
@@ -394,8 +387,7 @@ fn the_window_trains_an_accelerometer_calibrator_on_the_bundled_gyroscope() {
         bundled_gyro.starts_with(&sha(gyro).expect("a sha")),
         "the bundled gyroscope network of the synthetic flights, saved as it was"
     );
-    let mut prepared = Prepared::new(&seq).expect("aligns");
-    backend.apply(&seq, &mut prepared).expect("applies");
+    let prepared = evaluate_sequence(seq.clone(), &*backend).prepared.expect("aligns");
     assert!(prepared.gyro.nn.is_some() && prepared.acc.nn.is_some());
 }
 
@@ -541,8 +533,9 @@ fn static_calibrators_are_marked_in_sample_and_serve_nn_like_a_network() {
     let calibrators = Calibrators::load(dir.path()).expect("a static folder loads like a network's");
     assert_eq!(calibrators.gyro.as_ref().map(|c| c.kind().key()), Some("affine"));
     let mut sequences = Vec::new();
-    let mut calibrate = |_: &Sequence, p: &mut Prepared| calibrators.apply_named("static", p, true);
-    let report = Report::evaluate(&[seen.clone(), unseen.clone()], &EvalOptions::default(), &mut calibrate, &Silent).expect("evaluates");
+    let sets = CalibratorSets::given(vec![("static".into(), calibrators)], None);
+    let report = pipeline::evaluate_all(vec![seen.clone(), unseen.clone()], &sets, &EvalOptions::default(), &Silent, &mut |_| ())
+        .expect("evaluates");
     for e in &report.sequences {
         let c = &e.calibrated["static"];
         let want = (e.name == seen.name).then_some(InSample::Train);
@@ -582,14 +575,10 @@ fn an_ensemble_of_seeds_reports_each_seed_as_its_own_run_would() {
     assert_eq!(all.seeds(), [3, 4]);
     let singles: Vec<Calibrators> = [3, 4].map(|s| Calibrators::load(&dir.path().join(format!("single{s}"))).expect("single")).into();
     let test = flight(40, 60.0);
-    let mut calibrate = |_: &Sequence, p: &mut Prepared| {
-        all.apply_named("ensemble", p, true)?;
-        for (k, c) in singles.iter().enumerate() {
-            c.apply_named(&format!("seed{}", k + 3), p, false)?;
-        }
-        Ok(())
-    };
-    let report = Report::evaluate(std::slice::from_ref(&test), &EvalOptions::default(), &mut calibrate, &Silent).expect("evaluates");
+    // The ensemble fills NN; each seed alone is compared beside it.
+    let named = singles.into_iter().enumerate().map(|(k, c)| (format!("seed{}", k + 3), c));
+    let sets = CalibratorSets::given(std::iter::once(("ensemble".to_string(), all)).chain(named).collect(), None);
+    let report = pipeline::evaluate_all(vec![test], &sets, &EvalOptions::default(), &Silent, &mut |_| ()).expect("evaluates");
     let e = &report.sequences[0];
     let ens = &e.calibrated["ensemble"];
     type Pick = dyn Fn(&driftlab_engine::report::CalibratedReport) -> Option<Metric>;

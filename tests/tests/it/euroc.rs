@@ -3,10 +3,12 @@
 
 use std::io::Write;
 
+use driftlab_engine::calib::sets::CalibratorSets;
 use driftlab_engine::dataset::{self, GroundTruthKind, LoadOptions};
 use driftlab_engine::kinematics;
+use driftlab_engine::pipeline;
 use driftlab_engine::progress::Silent;
-use driftlab_engine::report::{evaluate, EvalOptions, Report};
+use driftlab_engine::report::{evaluate, EvalOptions};
 use driftlab_engine::{Prepared, Variant};
 use driftlab_tests::{euroc_dir, euroc_sequence};
 
@@ -105,7 +107,8 @@ fn real_figures_are_physically_sensible() {
 fn v2_02_accelerometer_bias_is_the_most_deviant_cell() {
     let Some(dir) = euroc_dir() else { return };
     let loaded = dataset::load(&dir, &LoadOptions::default(), &Silent).expect("loads");
-    let report = Report::evaluate(&loaded.sequences, &EvalOptions { densities: false, curves: false }, &mut |_, _| Ok(()), &Silent)
+    let sets = CalibratorSets::none("not calibrated here");
+    let report = pipeline::evaluate_all(loaded.sequences, &sets, &EvalOptions { densities: false, curves: false }, &Silent, &mut |_| ())
         .expect("evaluates");
     // Every (sequence, axis) cell with a provided bias, by its Holm-adjusted p-value.
     let mut cells: Vec<(f64, &str, &str)> = report

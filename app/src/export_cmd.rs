@@ -2,39 +2,27 @@
 //! (PNG, SVG, PDF; at a pixel size or a print size), or the numbers behind them (CSV).
 
 use std::path::PathBuf;
-use std::time::Duration;
 
 use anyhow::{bail, Context, Result};
-use driftlab_engine::dataset::synthetic::SyntheticConfig;
+use driftlab_engine::pipeline;
+use driftlab_engine::progress::Observer as _;
 
-use super::app::DriftlabApp;
-use super::export;
-use super::state::{Settings, ViewKind};
+use crate::cli::{Bar, NnArgs, Sources};
+use crate::ui::export;
+use crate::ui::state::{Settings, ViewKind};
+use crate::ui::tum_export;
+use crate::ui::workspace::{SequenceData, Workspace, OPTIONS};
 
 /// The arguments of `driftlab export`.
-#[derive(clap::Args, Debug, Clone)]
+#[derive(clap::Args)]
 pub struct ExportArgs {
-    /// A EuRoC sequence folder (holding mav0/), its .zip, a ROS 1 .bag or MCAP .mcap file, or a
-    /// folder of them; without it, the built-in synthetic flights.
-    #[arg(long)]
-    pub dataset: Option<PathBuf>,
-    /// The IMU topic of a .bag or .mcap (sensor_msgs/Imu); by default the only one.
-    #[arg(long, value_name = "TOPIC")]
-    pub imu_topic: Option<String>,
-    /// The ground-truth topic of a .bag or .mcap; by default the only one.
-    #[arg(long, value_name = "TOPIC")]
-    pub pose_topic: Option<String>,
-    /// A calibrator model folder (DIR/gyro/, DIR/acc/: networks, static fits or seed ensembles)
-    /// held beside the bundled networks under the folder's name (repeatable): every set is
-    /// compared (`--figure compare`), and the last fills NN unless `--nn` names another.
-    #[arg(long, value_name = "DIR")]
-    pub calib: Vec<PathBuf>,
-    /// Which set fills NN: `bundled`, or a `--calib` folder's name.
-    #[arg(long, value_name = "NAME")]
-    pub nn: Option<String>,
-    /// The sequence to draw (default: the first with IMU data).
-    #[arg(long)]
-    pub sequence: Option<String>,
+    /// Where the sequences come from (every one enters the biases figure); `--sequence` names the
+    /// one to draw (default: the first with IMU data).
+    #[command(flatten)]
+    pub(crate) sources: Sources,
+    /// Which calibrators fill NN and are compared (`--figure compare`), as for `eval`.
+    #[command(flatten)]
+    pub(crate) nn: NnArgs,
     /// The figure: signals, density, allan, drift, position, trajectory, biases or compare.
     #[arg(long)]
     pub figure: String,
@@ -142,65 +130,62 @@ fn size(args: &ExportArgs, format: export::FigureFormat) -> Result<export::Figur
 }
 
 /// Runs `driftlab export`.
-pub fn run(args: &ExportArgs) -> Result<()> {
+pub fn run(mut args: ExportArgs) -> Result<()> {
     let figure = ViewKind::from_key(&args.figure).filter(|f| ViewKind::FIGURES.contains(f)).with_context(|| {
         let names: Vec<&str> = ViewKind::FIGURES.iter().map(|f| f.key()).collect();
         format!("no figure named {:?}; figures: {}", args.figure, names.join(", "))
     })?;
     // The format and size are checked before the data is loaded (which takes a while).
     let tum = args.format.as_deref().is_some_and(|f| f.eq_ignore_ascii_case("tum"));
-    let drawn = match output(args) {
+    let drawn = match output(&args) {
         _ if tum => None,
         Ok(Output::Csv) => None,
-        Ok(Output::Figure(format)) => Some((format, size(args, format)?)),
+        Ok(Output::Figure(format)) => Some((format, size(&args, format)?)),
         Err(e) => return Err(e),
     };
     // Never onto what it reads: refused before anything is loaded.
-    crate::cli::refuse_onto_inputs(&[("--out", Some(&args.out))], &args.dataset.iter().cloned().collect::<Vec<_>>())?;
-    let mut app = DriftlabApp::new(Settings { dark: args.dark, ..Settings::default() });
-    app.load_options.imu_topic = args.imu_topic.clone();
-    app.load_options.pose_topic = args.pose_topic.clone();
-    for dir in &args.calib {
-        app.backend.load(dir).with_context(|| format!("--calib {}", dir.display()))?;
+    crate::cli::refuse_onto_inputs(&[("--out", Some(&args.out))], &[args.sources.inputs(), args.nn.inputs()].concat())?;
+    // `--sequence` picks the figure's sequence, not what is loaded: the biases want every one.
+    let wanted = std::mem::take(&mut args.sources.sequences);
+    anyhow::ensure!(wanted.len() <= 1, "--sequence names the one sequence to draw, not {}", wanted.len());
+    let sequences = crate::cli::load_sources(&args.sources)?;
+    let sets = crate::cli::calibrator_sets(&args.nn)?;
+    let bar = Bar::new("evaluating");
+    let total = sequences.len() as u64;
+    let mut workspace = Workspace::default();
+    let mut entries = Vec::new();
+    for (i, seq) in sequences.into_iter().enumerate() {
+        bar.progress(i as u64, total, &seq.name);
+        let evaluated = pipeline::evaluate_one(seq, &sets, &OPTIONS);
+        crate::cli::checked(&evaluated.sequence.name, &evaluated.calibrators)?;
+        entries.push(SequenceData::of(evaluated));
     }
-    if let Some(name) = &args.nn {
-        let names: Vec<String> = app.backend.sets().into_iter().map(|s| s.name).collect();
-        anyhow::ensure!(app.backend.choose_nn(name), "--nn {name}: no such calibrator set; held: {}", names.join(", "));
-    }
-    match &args.dataset {
-        Some(path) => app.open_paths(vec![path.clone()]),
-        None => app.open_synthetic(SyntheticConfig::default_set()),
-    }
-    app.wait_idle(Duration::from_secs(3600));
-    for m in &app.messages {
-        eprintln!("{}", m.text);
-    }
-    if app.workspace.is_empty() {
-        bail!("nothing loaded");
-    }
-    let selected = match &args.sequence {
-        Some(name) => app.workspace.find(name).with_context(|| {
-            let names: Vec<&str> = app.workspace.entries.iter().map(|e| e.name()).collect();
+    drop(bar);
+    workspace.add(entries);
+    let settings = Settings { dark: args.dark, ..Settings::default() };
+    let selected = match wanted.first() {
+        Some(name) => workspace.find(name).with_context(|| {
+            let names: Vec<&str> = workspace.entries.iter().map(|e| e.name()).collect();
             format!("no sequence named {name}; loaded: {}", names.join(", "))
         })?,
-        None => app.workspace.entries.iter().position(|e| e.prepared.is_some()).unwrap_or(0),
+        None => workspace.entries.iter().position(|e| e.prepared.is_some()).unwrap_or(0),
     };
     if tum {
         anyhow::ensure!(figure == ViewKind::Trajectory, "--format tum writes trajectories: use --figure trajectory");
-        let written = super::tum_export::write(&app.workspace, selected, &args.out)?;
-        print!("{}", super::tum_export::summary(&app.workspace, selected, &written));
+        let written = tum_export::write(&workspace, selected, &args.out)?;
+        print!("{}", tum_export::summary(&workspace, selected, &written));
         return Ok(());
     }
     match drawn {
         None => {
-            let csv = export::figure_csv(figure, &app.workspace, selected).context("this figure has no numbers to export")?;
+            let csv = export::figure_csv(figure, &workspace, selected).context("this figure has no numbers to export")?;
             export::create_parent(&args.out)?;
             driftlab_engine::report::write_atomic(&args.out, csv.as_bytes()).with_context(|| format!("writing {}", args.out.display()))?;
         }
         Some((format, size)) => {
-            export::write_figure(figure, &app.workspace, selected, &app.settings, args.cursor, &size, format, &args.out)?;
+            export::write_figure(figure, &workspace, selected, &settings, args.cursor, &size, format, &args.out)?;
         }
     }
-    eprintln!("wrote {} ({} of {})", args.out.display(), figure.key(), app.workspace.entries[selected].name());
+    eprintln!("wrote {} ({} of {})", args.out.display(), figure.key(), workspace.entries[selected].name());
     Ok(())
 }
