@@ -8,10 +8,11 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use driftlab_engine::calib::sets::CalibratorSets;
 use driftlab_engine::dataset::{self, synthetic::SyntheticConfig, LoadOptions};
+use driftlab_engine::files::write_atomic;
 use driftlab_engine::outliers::{BiasSource, OutlierRule};
 use driftlab_engine::pipeline;
 use driftlab_engine::progress::Observer;
-use driftlab_engine::report::{self, write_atomic, EvalOptions, Report};
+use driftlab_engine::report::{self, EvalOptions, Report};
 use driftlab_engine::{allan, Sensor, Sequence, Variant};
 use indicatif::{ProgressBar, ProgressStyle};
 

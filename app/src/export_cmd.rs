@@ -180,7 +180,7 @@ pub fn run(mut args: ExportArgs) -> Result<()> {
         None => {
             let csv = export::figure_csv(figure, &workspace, selected).context("this figure has no numbers to export")?;
             export::create_parent(&args.out)?;
-            driftlab_engine::report::write_atomic(&args.out, csv.as_bytes()).with_context(|| format!("writing {}", args.out.display()))?;
+            driftlab_engine::files::write_atomic(&args.out, csv.as_bytes()).with_context(|| format!("writing {}", args.out.display()))?;
         }
         Some((format, size)) => {
             export::write_figure(figure, &workspace, selected, &settings, args.cursor, &size, format, &args.out)?;

@@ -11,10 +11,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
 use driftlab_engine::calib::sets::CalibratorSets;
+use driftlab_engine::files::write_atomic;
 use driftlab_engine::paper::{self, Paper};
 use driftlab_engine::pipeline;
 use driftlab_engine::progress::Observer;
-use driftlab_engine::report::{self, write_atomic, EvalOptions, Evaluation, Report, IN_SAMPLE_MARK};
+use driftlab_engine::report::{self, EvalOptions, Evaluation, Report, IN_SAMPLE_MARK};
 use driftlab_engine::Sequence;
 
 use crate::cli::{Bar, NnArgs, Sources};

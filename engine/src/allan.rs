@@ -28,7 +28,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use crate::report::PerVariant;
+use crate::base::PerVariant;
 use crate::signals::{Sensor, Variant};
 use crate::{Prepared, Vec3};
 
@@ -105,18 +105,7 @@ pub struct JointFit {
     pub random_walk: [f64; 3],
 }
 
-/// What `imu0/sensor.yaml` records, continuous-time.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct SensorYamlNoise {
-    /// rad/s/√Hz.
-    pub gyroscope_noise_density: Option<f64>,
-    /// rad/s²/√Hz.
-    pub gyroscope_random_walk: Option<f64>,
-    /// m/s²/√Hz.
-    pub accelerometer_noise_density: Option<f64>,
-    /// m/s³/√Hz.
-    pub accelerometer_random_walk: Option<f64>,
-}
+pub use crate::base::SensorYamlNoise;
 
 /// The Allan analysis of one sequence.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -2,40 +2,13 @@
 //! `R_k = R_{k−1} Exp(ω_{k−1} Δt)`, `v_k = v_{k−1} + (R_{k−1} a_{k−1} + g) Δt`,
 //! `p_k = p_{k−1} + v_{k−1} Δt + ½ (R_{k−1} a_{k−1} + g) Δt²`.
 
-use std::f64::consts::PI;
-
-use nalgebra::{Rotation3, UnitQuaternion};
+use nalgebra::Rotation3;
 
 use crate::align::Trajectory;
+use crate::base::GRAVITY_IN_WORLD;
 use crate::dataset::Vec3;
-use crate::signals::GRAVITY_IN_WORLD;
 
-/// The skew-symmetric part of `r` as a vector: `sin θ · axis`.
-fn sin_axis(r: &Rotation3<f64>) -> Vec3 {
-    let m = r.matrix();
-    0.5 * Vec3::new(m[(2, 1)] - m[(1, 2)], m[(0, 2)] - m[(2, 0)], m[(1, 0)] - m[(0, 1)])
-}
-
-/// Rotation angle `‖Log(r)‖` in [0, π], radians. `atan2` of the sine and cosine parts, since
-/// `acos((tr − 1)/2)` turns rounding into NaN for the tiny angles that errors are made of.
-pub fn angle(r: &Rotation3<f64>) -> f64 {
-    sin_axis(r).norm().atan2(0.5 * (r.matrix().trace() - 1.0))
-}
-
-/// `Log(r)`: the rotation vector (axis times angle), rad.
-pub fn log(r: &Rotation3<f64>) -> Vec3 {
-    let s = sin_axis(r);
-    let sin = s.norm();
-    let theta = sin.atan2(0.5 * (r.matrix().trace() - 1.0));
-    if theta < 1e-6 {
-        s * (1.0 + theta * theta / 6.0)
-    } else if theta < PI - 1e-3 {
-        s * (theta / sin)
-    } else {
-        // Near π the skew part vanishes; the quaternion keeps the axis.
-        UnitQuaternion::from_rotation_matrix(r).scaled_axis()
-    }
-}
+pub use crate::base::motion::{angle, log};
 
 /// `Exp(ω_k Δt_k)` for every interval: the orientation increments of an angular-rate signal.
 pub fn increments(gyro: &[Vec3], dt_s: &[f64]) -> Vec<Rotation3<f64>> {
@@ -130,6 +103,7 @@ pub fn position_sq_errors(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     #[test]
     fn log_inverts_exp_at_every_scale() {

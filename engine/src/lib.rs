@@ -6,6 +6,7 @@
 
 pub mod align;
 pub mod allan;
+pub mod base;
 pub mod calib;
 pub mod dataset;
 pub mod error;
@@ -25,7 +26,8 @@ pub mod signals;
 pub mod still;
 pub mod style;
 
-pub use dataset::{Sequence, Vec3};
+pub use base::{Sensor, Variant, Vec3};
+pub use dataset::Sequence;
 pub use error::{Error, Result, Warning};
 pub use report::{EvalOptions, Evaluation, Report};
-pub use signals::{Prepared, Sensor, Variant};
+pub use signals::Prepared;

@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::align::{Aligned, Trajectory};
+use crate::base::Sensor;
 use crate::dataset::Vec3;
-use crate::signals::Sensor;
 
 /// The stretch of one sequence that training or validation used.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

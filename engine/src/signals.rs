@@ -1,113 +1,13 @@
 //! The four signal variants of METHOD.md §2 for both sensors: RAW, NN, PB and PGT.
 
 use std::collections::BTreeMap;
-use std::fmt;
-
-use nalgebra::Rotation3;
-use serde::{Deserialize, Serialize};
 
 use crate::align::{align, Aligned};
 use crate::dataset::{GroundTruthKind, Sequence, Vec3};
 use crate::error::{Error, Result};
 
-/// `g` in the world frame, m/s².
-pub const GRAVITY_IN_WORLD: Vec3 = Vec3::new(0.0, 0.0, -9.81);
-
-/// A signal variant, in the paper's names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Variant {
-    /// The measurements as recorded.
-    Raw,
-    /// RAW corrected by a data-driven calibrator.
-    Nn,
-    /// RAW minus the dataset's provided bias.
-    Pb,
-    /// Pseudo ground truth, derived from the ground-truth states.
-    Pgt,
-}
-
-impl Variant {
-    /// All four, in the paper's order.
-    pub const ALL: [Variant; 4] = [Variant::Raw, Variant::Nn, Variant::Pb, Variant::Pgt];
-    /// The three compared against PGT.
-    pub const MEASURED: [Variant; 3] = [Variant::Raw, Variant::Nn, Variant::Pb];
-    /// Lower-case key used in reports (`raw`, `nn`, `pb`, `pgt`).
-    pub fn key(self) -> &'static str {
-        match self {
-            Variant::Raw => "raw",
-            Variant::Nn => "nn",
-            Variant::Pb => "pb",
-            Variant::Pgt => "pgt",
-        }
-    }
-    /// Upper-case label used in tables and figures.
-    pub fn label(self) -> &'static str {
-        match self {
-            Variant::Raw => "RAW",
-            Variant::Nn => "NN",
-            Variant::Pb => "PB",
-            Variant::Pgt => "PGT",
-        }
-    }
-}
-
-impl fmt::Display for Variant {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.label())
-    }
-}
-
-/// Which inertial sensor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Sensor {
-    /// Gyroscope: angular rate, rad/s.
-    Gyro,
-    /// Accelerometer: specific force, m/s².
-    Acc,
-}
-
-impl Sensor {
-    /// Both sensors.
-    pub const ALL: [Sensor; 2] = [Sensor::Gyro, Sensor::Acc];
-    /// Report key (`gyro`, `acc`).
-    pub fn key(self) -> &'static str {
-        match self {
-            Sensor::Gyro => "gyro",
-            Sensor::Acc => "acc",
-        }
-    }
-    /// Unit of the signal.
-    pub fn unit(self) -> &'static str {
-        match self {
-            Sensor::Gyro => "rad/s",
-            Sensor::Acc => "m/s²",
-        }
-    }
-    /// Quantity measured.
-    pub fn quantity(self) -> &'static str {
-        match self {
-            Sensor::Gyro => "angular rate",
-            Sensor::Acc => "acceleration",
-        }
-    }
-}
-
-/// PGT angular rate: `ω_k = Log(R_kᵀ R_{k+1}) / Δt` (n − 1 samples).
-pub fn pgt_gyro(world_from_imu: &[Rotation3<f64>], dt_s: &[f64]) -> Vec<Vec3> {
-    world_from_imu.windows(2).zip(dt_s).map(|(r, &dt)| crate::kinematics::log(&(r[0].transpose() * r[1])) / dt).collect()
-}
-
-/// PGT acceleration: `a_k = R_kᵀ ((v_{k+1} − v_k)/Δt − g)` (n − 1 samples).
-pub fn pgt_acc(world_from_imu: &[Rotation3<f64>], velocity_in_world: &[Vec3], dt_s: &[f64]) -> Vec<Vec3> {
-    velocity_in_world
-        .windows(2)
-        .zip(dt_s)
-        .zip(world_from_imu)
-        .map(|((v, &dt), r)| r.transpose() * ((v[1] - v[0]) / dt - GRAVITY_IN_WORLD))
-        .collect()
-}
+pub use crate::base::motion::{pgt_acc, pgt_gyro, GRAVITY_IN_WORLD};
+pub use crate::base::{Sensor, Variant};
 
 /// One sensor's variants, each with one value per interval (`n − 1`: sample k drives k → k+1).
 #[derive(Debug, Clone)]

@@ -96,7 +96,7 @@ pub fn still_spans(imu: &Imu, rule: &StillRule) -> Vec<StillSpan> {
             (window.sq[c] / w as f64 - mean * mean).max(0.0).sqrt()
         };
         let calm = (0..3).all(|c| std(c) <= rule.gyro_std_max) && (3..6).all(|c| std(c) <= rule.acc_std_max);
-        let gravity = (window.norm / w as f64 - crate::signals::GRAVITY_IN_WORLD.norm()).abs() <= rule.gravity_tolerance;
+        let gravity = (window.norm / w as f64 - crate::base::GRAVITY_IN_WORLD.norm()).abs() <= rule.gravity_tolerance;
         if calm && gravity && gaps == 0 {
             cover[i] += 1;
             cover[j] -= 1;

@@ -13,7 +13,7 @@
 //! - what marks the time cursor (the cursor line, the body axes in 3D) is Okabe–Ito reddish
 //!   purple, a colour no series uses.
 
-use crate::signals::Variant;
+use crate::base::Variant;
 
 /// An sRGB colour, 8 bits per channel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

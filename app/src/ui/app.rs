@@ -650,7 +650,7 @@ impl DriftlabApp {
                 export::write_figure(figure, &self.workspace, self.selected, &self.settings, self.cursor.t_s, &size, format, path)
             }
             None => match export::figure_csv_with(figure, &self.workspace, self.selected, &self.settings) {
-                Some(csv) => driftlab_engine::report::write_atomic(path, csv.as_bytes()).map_err(anyhow::Error::from),
+                Some(csv) => driftlab_engine::files::write_atomic(path, csv.as_bytes()).map_err(anyhow::Error::from),
                 None => Err(anyhow::anyhow!("{} has no numbers to export", figure.title())),
             },
         };

@@ -6,7 +6,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use driftlab_engine::report::{write_atomic, Table};
+use driftlab_engine::files::write_atomic;
+use driftlab_engine::report::Table;
 
 use super::state::{Settings, ViewKind};
 use super::workspace::Workspace;
@@ -480,7 +481,7 @@ mod offscreen {
             }
         };
         super::create_parent(path)?;
-        driftlab_engine::report::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
+        driftlab_engine::files::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
     }
 
     /// Writes `image` as a PNG to `path` (atomically).
@@ -490,7 +491,7 @@ mod offscreen {
         image
             .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
             .with_context(|| format!("encoding {}", path.display()))?;
-        driftlab_engine::report::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
+        driftlab_engine::files::write_atomic(path, &bytes).with_context(|| format!("writing {}", path.display()))
     }
 }
 

@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use driftlab_engine::report::{self, tum};
+use driftlab_engine::report::tum;
 use driftlab_engine::Variant;
 
 use super::workspace::Workspace;
@@ -22,7 +22,7 @@ pub fn write(ws: &Workspace, selected: usize, dir: &Path) -> Result<Vec<PathBuf>
     let mut written = Vec::new();
     for (name, text) in tum::files(curves, prepared.aligned.start_ns) {
         let path = dir.join(name);
-        report::write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+        driftlab_engine::files::write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
         written.push(path);
     }
     Ok(written)

@@ -5,14 +5,11 @@ use std::path::{Path, PathBuf};
 
 use super::network::BLOCK;
 use super::static_fit::{StaticKind, StaticMeta};
-use super::weights::{self, GyroInput, LoadedNet, ModelMeta, META_FILE, WEIGHTS_FILE};
+use super::weights::{self, GyroInput, LoadedNet, ModelMeta, META_FILE, SEED_PREFIX, TORCHSCRIPT_FILE, WEIGHTS_FILE};
 use crate::dataset::Vec3;
 use crate::error::{Error, Result};
 use crate::provenance::{DataSpan, Network};
 use crate::signals::{Prepared, Sensor};
-
-/// File name of a TorchScript calibrator inside a sensor folder.
-pub const TORCHSCRIPT_FILE: &str = "model.pt";
 
 /// What runs driftlab's own networks.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -52,9 +49,6 @@ pub struct SensorCalibrator {
     /// What its plausibility checks ([`SensorCalibrator::checked`]) warned of, until taken.
     warnings: std::sync::Mutex<Vec<crate::error::Warning>>,
 }
-
-/// Prefix of the member folders of an ensemble (`seed0/`, `seed1/`, …) inside a sensor folder.
-pub const SEED_PREFIX: &str = "seed";
 
 /// What kind of calibrator, as reports name it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

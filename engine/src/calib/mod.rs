@@ -47,9 +47,7 @@ pub mod static_fit;
 pub mod weights;
 
 pub use config::{EpochReport, GyroLoss, MeanVarianceLoss, NetInit, TrainConfig, TrainObserver};
-pub use inference::{
-    imu_rows, Calibrated, Calibration, CalibratorKind, Calibrators, Engine, Seeded, SensorCalibrator, SEED_PREFIX, TORCHSCRIPT_FILE,
-};
+pub use inference::{imu_rows, Calibrated, Calibration, CalibratorKind, Calibrators, Engine, Seeded, SensorCalibrator};
 pub use network::{Architecture, Net};
 pub use static_fit::{StaticKind, StaticMeta};
-pub use weights::{GyroInput, ModelMeta};
+pub use weights::{GyroInput, ModelMeta, SEED_PREFIX, TORCHSCRIPT_FILE};

@@ -20,6 +20,10 @@ use crate::files::write_atomic;
 pub const META_FILE: &str = "model.json";
 /// File name of the weights inside a model folder.
 pub const WEIGHTS_FILE: &str = "weights.safetensors";
+/// File name of a TorchScript calibrator inside a sensor folder.
+pub const TORCHSCRIPT_FILE: &str = "model.pt";
+/// Prefix of the member folders of an ensemble (`seed0/`, `seed1/`, …) inside a sensor folder.
+pub const SEED_PREFIX: &str = "seed";
 /// The `format` field every metadata file carries.
 pub const FORMAT: &str = "driftlab-calibrator";
 /// The metadata version this build reads and writes.
@@ -229,7 +233,7 @@ pub fn check_folder_files(dir: &Path) -> Result<()> {
         for (name, what, limit) in [
             (META_FILE, "model.json", META_LIMIT),
             (WEIGHTS_FILE, "weights file", WEIGHTS_LIMIT),
-            (super::inference::TORCHSCRIPT_FILE, "TorchScript module", WEIGHTS_LIMIT),
+            (TORCHSCRIPT_FILE, "TorchScript module", WEIGHTS_LIMIT),
         ] {
             let path = here.join(name);
             if std::fs::symlink_metadata(&path).is_ok() {
@@ -241,7 +245,7 @@ pub fn check_folder_files(dir: &Path) -> Result<()> {
             .filter_map(|e| e.ok())
             .filter(|e| {
                 let name = e.file_name().to_string_lossy().to_string();
-                (name == "gyro" || name == "acc" || name.starts_with(super::inference::SEED_PREFIX)) && e.path().is_dir()
+                (name == "gyro" || name == "acc" || name.starts_with(SEED_PREFIX)) && e.path().is_dir()
             })
             .map(|e| e.path())
             .collect();

@@ -2,8 +2,10 @@
 //! files, ROS 1 bags and MCAP files, or the built-in synthetic generator.
 
 mod euroc;
+mod load;
 #[cfg(not(target_arch = "wasm32"))]
 mod mcap;
+mod options;
 mod poses;
 #[cfg(not(target_arch = "wasm32"))]
 mod ros;
@@ -12,22 +14,21 @@ mod ros1;
 #[cfg(not(target_arch = "wasm32"))]
 mod ros_msgs;
 mod sensor_yaml;
+mod source;
 pub mod synthetic;
 pub mod table;
 
-pub use euroc::{
-    load, load_sequence, load_zip_bytes, write as write_euroc, InflateLimit, LoadOptions, Loaded, ACC_RANGE_M_S2, GROUND_TRUTH_RADIUS_M,
-    GROUND_TRUTH_SPEED_M_S, GYRO_RANGE_RAD_S,
-};
+pub use euroc::{write as write_euroc, ACC_RANGE_M_S2, GROUND_TRUTH_RADIUS_M, GROUND_TRUTH_SPEED_M_S, GYRO_RANGE_RAD_S};
+pub use load::{load, load_sequence, load_zip_bytes, Loaded};
+pub use options::{InflateLimit, LoadOptions};
 pub use poses::{differentiate, noise_floor, smooth_orientation, PgtNoiseFloor, SMOOTH_ORIENTATION_ABOVE_RAD_S};
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 
 use crate::error::Warning;
 
-/// A 3-vector in f64, the type of every signal sample.
-pub type Vec3 = Vector3<f64>;
+pub use crate::base::Vec3;
 
 /// IMU measurements as recorded (EuRoC `mav0/imu0/data.csv`).
 #[derive(Debug, Clone, Default)]
@@ -102,7 +103,7 @@ pub struct Sequence {
     pub imu_serial: Option<String>,
     /// The noise densities and random walks `mav0/imu0/sensor.yaml` records (continuous-time),
     /// where it has any.
-    pub imu_noise: Option<crate::allan::SensorYamlNoise>,
+    pub imu_noise: Option<crate::base::SensorYamlNoise>,
 }
 
 /// Median interval of increasing timestamps, seconds (1 for fewer than two).

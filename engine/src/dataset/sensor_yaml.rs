@@ -109,7 +109,7 @@ pub(crate) fn text(bytes: &[u8], key: &str) -> Option<String> {
 /// The noise densities and random walks of an IMU's `sensor.yaml` (continuous-time, as
 /// Kalibr writes them); `None` where it records none. A value that is not a positive number is
 /// warned about with its line and left out: it documents the IMU, loading need not fail on it.
-pub(crate) fn noise(path: &str, bytes: &[u8], warnings: &mut Vec<Warning>) -> Option<crate::allan::SensorYamlNoise> {
+pub(crate) fn noise(path: &str, bytes: &[u8], warnings: &mut Vec<Warning>) -> Option<crate::base::SensorYamlNoise> {
     let mut read = |key: &str| match positive_scalar(path, bytes, key) {
         Ok(v) => v.map(|(_, v)| v),
         Err(Error::Parse { line, reason, .. }) => {
@@ -121,7 +121,7 @@ pub(crate) fn noise(path: &str, bytes: &[u8], warnings: &mut Vec<Warning>) -> Op
             None
         }
     };
-    let noise = crate::allan::SensorYamlNoise {
+    let noise = crate::base::SensorYamlNoise {
         gyroscope_noise_density: read("gyroscope_noise_density"),
         gyroscope_random_walk: read("gyroscope_random_walk"),
         accelerometer_noise_density: read("accelerometer_noise_density"),
@@ -194,7 +194,7 @@ mod tests {
         assert!(noise_of(b"sensor_type: imu\n").is_none());
     }
 
-    fn noise_of(yaml: &[u8]) -> Option<crate::allan::SensorYamlNoise> {
+    fn noise_of(yaml: &[u8]) -> Option<crate::base::SensorYamlNoise> {
         noise("i.yaml", yaml, &mut Vec::new())
     }
 

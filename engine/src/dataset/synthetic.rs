@@ -14,7 +14,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::{GroundTruth, GroundTruthKind, Imu, Sequence, Vec3};
-use crate::signals::{pgt_acc, pgt_gyro, GRAVITY_IN_WORLD};
+use crate::base::motion::{pgt_acc, pgt_gyro, GRAVITY_IN_WORLD};
 
 /// Errors of one sensor (gyroscope in rad/s, accelerometer in m/s²).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -279,7 +279,7 @@ pub fn generate(config: &SyntheticConfig) -> Sequence {
         imu_model: Some(SIMULATED_IMU.to_string()),
         imu_serial: None,
         // The simulated unit's densities are continuous-time already, as sensor.yaml's.
-        imu_noise: Some(crate::allan::SensorYamlNoise {
+        imu_noise: Some(crate::base::SensorYamlNoise {
             gyroscope_noise_density: Some(config.gyro.noise_density),
             gyroscope_random_walk: Some(config.gyro.bias_random_walk),
             accelerometer_noise_density: Some(config.acc.noise_density),

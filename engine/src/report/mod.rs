@@ -9,7 +9,7 @@ mod write;
 
 pub use compare::{calibrated_report, comparison_table, BiasRemoved, CalibratedReport, CalibratorInfo, ErrorStats, Metric, Spread};
 pub use tables::{format_number, in_sample_note, seq_name, tables, Cell, Table, IN_SAMPLE_MARK};
-pub use write::{write_atomic, write_csv_dir};
+pub use write::write_csv_dir;
 
 use std::collections::BTreeMap;
 
@@ -23,45 +23,7 @@ use crate::outliers::{BiasSource, OutlierRule, MIN_SEQUENCES};
 use crate::provenance::{Network, NnInSample};
 use crate::signals::{Prepared, Sensor, Variant};
 
-/// A value for each of RAW, NN and PB, `null` where the variant is absent, with the reason.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PerVariant<T> {
-    pub raw: Option<T>,
-    pub nn: Option<T>,
-    pub pb: Option<T>,
-    /// Why a variant is `null`.
-    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub missing: BTreeMap<Variant, String>,
-}
-
-impl<T> Default for PerVariant<T> {
-    fn default() -> Self {
-        PerVariant { raw: None, nn: None, pb: None, missing: BTreeMap::new() }
-    }
-}
-
-impl<T> PerVariant<T> {
-    /// The value of a measured variant (`None` for PGT, the reference).
-    pub fn get(&self, variant: Variant) -> Option<&T> {
-        match variant {
-            Variant::Raw => self.raw.as_ref(),
-            Variant::Nn => self.nn.as_ref(),
-            Variant::Pb => self.pb.as_ref(),
-            Variant::Pgt => None,
-        }
-    }
-    pub fn set(&mut self, variant: Variant, value: Option<T>, why: Option<&str>) {
-        if value.is_none() {
-            self.missing.insert(variant, why.unwrap_or("not computed").to_string());
-        }
-        match variant {
-            Variant::Raw => self.raw = value,
-            Variant::Nn => self.nn = value,
-            Variant::Pb => self.pb = value,
-            Variant::Pgt => {}
-        }
-    }
-}
+pub use crate::base::PerVariant;
 
 /// Values per window length, keyed by the window in seconds as a string (`"1"`, `"10"`, …);
 /// `null` where the sequence is not longer than the window.

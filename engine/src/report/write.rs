@@ -6,7 +6,7 @@ use std::path::Path;
 use super::{tables, Report};
 use crate::error::{Error, Result};
 
-pub use crate::files::write_atomic;
+use crate::files::write_atomic;
 
 /// Writes every table of `report` as `<dir>/<name>.csv` (the folder is created if needed).
 pub fn write_csv_dir(report: &Report, dir: &Path) -> Result<Vec<std::path::PathBuf>> {

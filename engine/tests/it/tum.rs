@@ -39,7 +39,7 @@ fn write_files(e: &Evaluation, p: &Prepared, dir: &Path) -> Vec<PathBuf> {
         .into_iter()
         .map(|(name, text)| {
             let path = dir.join(name);
-            report::write_atomic(&path, text.as_bytes()).expect("writes");
+            driftlab_engine::files::write_atomic(&path, text.as_bytes()).expect("writes");
             path
         })
         .collect()
