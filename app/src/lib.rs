@@ -2,21 +2,11 @@
 //! It asks the engine and draws; it holds no science.
 
 #[cfg(not(target_arch = "wasm32"))]
-pub mod bench;
+pub mod args;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod cli;
 #[cfg(not(target_arch = "wasm32"))]
-pub mod export_cmd;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod figures;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod merge;
-#[cfg(feature = "rerun")]
-pub mod record;
-#[cfg(feature = "rerun")]
-pub mod rerun_launch;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod train;
+pub mod commands;
 pub mod ui;
 #[cfg(target_arch = "wasm32")]
 pub mod web;

@@ -124,6 +124,32 @@ pub struct AllanReport {
     pub gaps: Vec<String>,
 }
 
+impl AllanReport {
+    /// The curves of `sensor`.
+    pub fn curves(&self, sensor: Sensor) -> &PerVariant<AllanCurve> {
+        match sensor {
+            Sensor::Gyro => &self.gyro,
+            Sensor::Acc => &self.acc,
+        }
+    }
+}
+
+/// Units of σ, N, K and B of `sensor`, as figures and tables print them.
+pub fn units(sensor: Sensor) -> [&'static str; 4] {
+    match sensor {
+        Sensor::Gyro => ["rad/s", "rad/s/√Hz", "rad/s²/√Hz", "rad/s"],
+        Sensor::Acc => ["m/s²", "m/s²/√Hz", "m/s³/√Hz", "m/s²"],
+    }
+}
+
+/// The same units in ASCII, for CSV.
+pub fn ascii_units(sensor: Sensor) -> [&'static str; 4] {
+    match sensor {
+        Sensor::Gyro => ["rad/s", "rad/s/sqrt(Hz)", "rad/s^2/sqrt(Hz)", "rad/s"],
+        Sensor::Acc => ["m/s^2", "m/s^2/sqrt(Hz)", "m/s^3/sqrt(Hz)", "m/s^2"],
+    }
+}
+
 /// The cluster sizes of `n` samples: about [`POINTS_PER_DECADE`] per decade, unique, from 1
 /// to `n / 10`.
 pub fn cluster_sizes(n: usize) -> Vec<usize> {

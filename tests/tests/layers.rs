@@ -6,8 +6,12 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-/// The engine's top-level modules, bottom first: each may import those before it.
-const ENGINE: &[&str] = &[
+/// A crate's modules, bottom first: each may import only those before it. Modules in one entry
+/// (`a|b`) are one layer and import none of each other.
+type Layers<'a> = &'a [&'a str];
+
+/// The engine's top-level modules.
+const ENGINE: Layers = &[
     "error",
     "progress",
     "base",
@@ -29,6 +33,39 @@ const ENGINE: &[&str] = &[
     "record",
     "paper",
 ];
+
+/// The application's top-level modules: the window's code, then the command line.
+const APP: Layers = &["ui", "args", "commands", "cli", "web"];
+
+/// Within the window's code: the platform, the model, plots, figures and panels, export, the shell.
+const APP_UI: Layers = &[
+    "fonts",
+    "download",
+    "dialogs",
+    "jobs",
+    "inbox",
+    "message",
+    "cursor",
+    "training",
+    "rerun_launch",
+    "state",
+    "workspace",
+    "calibrators",
+    "fleet",
+    "plot",
+    "vector",
+    "views",
+    "panels",
+    "export",
+    "tum_export",
+    "figure_set",
+    "rerun_hook",
+    "app",
+    "bench",
+];
+
+/// The subcommands: one layer, none importing another.
+const APP_COMMANDS: Layers = &["allan|bench|eval|export|figures|merge|open|record|train"];
 
 /// Items the engine's root re-exports, by the module that defines them.
 const ENGINE_ROOT: &[(&str, &str)] = &[
@@ -169,25 +206,45 @@ fn circle(edges: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
     edges.keys().find_map(|n| visit(n, edges, &mut state, &mut Vec::new()))
 }
 
+/// The place of module `name` in `layers`.
+fn rank(layers: Layers, name: &str) -> Option<usize> {
+    layers.iter().position(|l| l.split('|').any(|n| n == name))
+}
+
 /// Checks that `src`'s modules import only down the order `layers` states (one entry per
-/// top-level module) and that no modules import one another in a circle; `least` imports must
-/// be found (a reader that finds none would pass anything).
-fn check(src: &Path, layers: &[&str], root_items: &[(&str, &str)], least: usize) {
+/// top-level module; `nested`, the order inside a top-level module, where one is stated) and
+/// that no modules import one another in a circle; `least` imports must be found (a reader that
+/// finds none would pass anything).
+fn check(src: &Path, layers: Layers, nested: &[(&str, Layers)], root_items: &[(&str, &str)], least: usize) {
     let modules = modules(src);
     let edges = imports(&modules, root_items);
     assert!(edges.values().map(BTreeSet::len).sum::<usize>() >= least, "{}: too few imports found to be read right", src.display());
-    let top = |m: &str| m.split('/').next().unwrap_or(m).to_string();
-    let rank = |m: &str| layers.iter().position(|l| *l == top(m));
+    let part = |m: &str, k: usize| m.split('/').nth(k).map(str::to_string);
     let mut wrong = Vec::new();
     for (from, deps) in &edges {
-        let Some(r) = rank(from) else {
+        let top = part(from, 0).unwrap_or_default();
+        let Some(r) = rank(layers, &top) else {
             wrong.push(format!("{from}: not in the stated order"));
             continue;
         };
-        for to in deps.iter().filter(|to| top(to) != top(from)) {
-            match rank(to) {
-                Some(t) if t < r => {}
-                _ => wrong.push(format!("{from} imports {to}, which is not below it")),
+        let inner = nested.iter().find(|(t, _)| *t == top).map(|(_, l)| *l);
+        for to in deps {
+            let below = if part(to, 0).as_deref() != Some(&top) {
+                rank(layers, &part(to, 0).unwrap_or_default()).is_some_and(|t| t < r)
+            } else {
+                // Inside one top-level module: by its stated order (its root above all of it).
+                let Some(inner) = inner else { continue };
+                let place = |m: &str| part(m, 1).map_or(Some(usize::MAX), |p| rank(inner, &p));
+                match (place(from), place(to)) {
+                    (Some(f), Some(t)) => t < f,
+                    _ => {
+                        wrong.push(format!("{from} or {to}: not in the stated order of {top}"));
+                        continue;
+                    }
+                }
+            };
+            if !below {
+                wrong.push(format!("{from} imports {to}, which is not below it"));
             }
         }
     }
@@ -203,7 +260,12 @@ fn crate_src(name: &str) -> PathBuf {
 
 #[test]
 fn the_engine_imports_only_down_its_layers() {
-    check(&crate_src("engine"), ENGINE, ENGINE_ROOT, 100);
+    check(&crate_src("engine"), ENGINE, &[], ENGINE_ROOT, 100);
+}
+
+#[test]
+fn the_app_imports_only_down_its_layers_and_no_command_imports_another() {
+    check(&crate_src("app"), APP, &[("ui", APP_UI), ("commands", APP_COMMANDS)], &[], 100);
 }
 
 #[test]
@@ -216,11 +278,15 @@ fn a_module_that_imports_up_is_caught() {
     std::fs::write(src.join("dataset/a.rs"), "use super::b::Y;").expect("write");
     std::fs::write(src.join("dataset/b.rs"), "fn f() { super::a::g() }").expect("write");
     std::fs::write(src.join("base.rs"), "use crate::{error::E, dataset::Sequence};").expect("write");
-    let up = std::panic::catch_unwind(|| check(src, &["base", "dataset"], &[], 2)).expect_err("base imports dataset");
+    let up = std::panic::catch_unwind(|| check(src, &["base", "dataset"], &[], &[], 2)).expect_err("base imports dataset");
     let up = up.downcast_ref::<String>().cloned().unwrap_or_default();
     assert!(up.contains("base imports dataset, which is not below it"), "{up}");
     std::fs::write(src.join("base.rs"), "").expect("write");
-    let round = std::panic::catch_unwind(|| check(src, &["base", "dataset"], &[], 2)).expect_err("a and b import each other");
+    let round = std::panic::catch_unwind(|| check(src, &["base", "dataset"], &[], &[], 2)).expect_err("a and b import each other");
     let round = round.downcast_ref::<String>().cloned().unwrap_or_default();
     assert!(round.contains("a circle of imports") && round.contains("dataset/a") && round.contains("dataset/b"), "{round}");
+    // Stated as one layer, the two may not import each other at all.
+    let apart = std::panic::catch_unwind(|| check(src, &["base", "dataset"], &[("dataset", &["a|b"])], &[], 2)).expect_err("one layer");
+    let apart = apart.downcast_ref::<String>().cloned().unwrap_or_default();
+    assert!(apart.contains("dataset/a imports dataset/b, which is not below it"), "{apart}");
 }

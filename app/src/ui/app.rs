@@ -9,12 +9,14 @@ use egui::{Color32, RichText, Ui};
 
 use super::calibrators::{default_backend, CalibratorBackend};
 use super::cursor::{TimeCursor, SPEEDS};
+use super::dialogs;
 use super::fleet::FleetState;
 use super::jobs::Job;
+use super::panels::calibrators::CalibratorsView;
+use super::panels::tables::TablesView;
+use super::panels::teaching::{TeachingView, TEACHING_NAME};
 use super::plot::variant_color;
 use super::state::{Settings, ViewKind};
-use super::views::calibrators::CalibratorsView;
-use super::views::teaching::{TeachingView, TEACHING_NAME};
 use super::views::ViewCtx;
 use super::workspace::{Opened, Opening, Source, Workspace};
 use super::{export, inbox, rerun_hook};
@@ -39,25 +41,7 @@ pub const SETTINGS_KEY: &str = "driftlab-settings";
 /// One view of every figure (the registry's), and Tables.
 pub use super::views::Views;
 
-/// A message to the user: an error (file, line, reason), a warning or a notice.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Message {
-    /// How serious.
-    pub level: Level,
-    /// The text.
-    pub text: String,
-}
-
-/// How serious a [`Message`] is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Level {
-    /// Something failed.
-    Error,
-    /// Something was skipped or repaired.
-    Warning,
-    /// Something was done.
-    Info,
-}
+pub use super::message::{Level, Message};
 
 /// The desktop application.
 pub struct DriftlabApp {
@@ -73,6 +57,8 @@ pub struct DriftlabApp {
     pub views: Views,
     /// The Calibrators panel.
     pub calibrators: CalibratorsView,
+    /// The Tables panel.
+    pub tables: TablesView,
     /// Teaching mode.
     pub teaching: TeachingView,
     /// The calibrators behind NN.
@@ -143,6 +129,7 @@ impl DriftlabApp {
             cursor,
             views: Views::default(),
             calibrators: CalibratorsView::default(),
+            tables: TablesView::default(),
             teaching: TeachingView::default(),
             backend: default_backend(),
             load_options: Default::default(),
@@ -156,7 +143,7 @@ impl DriftlabApp {
             #[cfg(target_arch = "wasm32")]
             capture: None,
             #[cfg(not(target_arch = "wasm32"))]
-            save_dialog: export::save_file,
+            save_dialog: dialogs::save_file,
             #[cfg(not(target_arch = "wasm32"))]
             fallback_dir: None,
             #[cfg(not(target_arch = "wasm32"))]
@@ -198,7 +185,7 @@ impl DriftlabApp {
         if let Some(job) = &self.job {
             job.cancel();
         }
-        self.job = Some(Opening::start(&title, self.repaint.clone(), sources, self.load_options.clone(), self.backend.clone()));
+        self.job = Some(Opening::start(&title, self.repaint.clone(), sources, self.load_options.clone(), self.backend.calibrator_sets()));
     }
 
     /// Generates and evaluates the built-in default: five synthetic flights.
@@ -455,14 +442,14 @@ impl DriftlabApp {
                 .on_hover_text("EuRoC sequence folders (holding mav0/), folders of them, or folders of summaries (the Fleet view)")
                 .on_disabled_hover_text("a browser cannot open folders: choose the sequences' EuRoC .zip files, or drop them on the page");
             if folders.clicked() {
-                let paths = export::pick_folders("EuRoC sequence folders");
+                let paths = dialogs::pick_folders("EuRoC sequence folders");
                 self.open_paths(paths);
             }
             if ui.button("Open .zip…").clicked() {
                 if cfg!(target_arch = "wasm32") {
                     inbox::pick("EuRoC zip", &["zip"]);
                 } else {
-                    let paths = export::pick_zips();
+                    let paths = dialogs::pick_zips();
                     self.open_paths(paths);
                 }
             }
@@ -601,7 +588,7 @@ impl DriftlabApp {
                 #[cfg(target_arch = "wasm32")]
                 {
                     let file = format!("{name}_{}.csv", figure.key());
-                    self.messages.push(match crate::web::download(&file, csv.as_bytes()) {
+                    self.messages.push(match super::download::download(&file, csv.as_bytes()) {
                         Ok(()) => Message { level: Level::Info, text: format!("downloaded {file}") },
                         Err(e) => Message { level: Level::Error, text: format!("download of {file} failed: {e}") },
                     });
@@ -681,7 +668,7 @@ impl DriftlabApp {
             let (file, rect, ppp, wake) = (capture.file.clone(), self.figure_rect, ctx.pixels_per_point(), ctx.clone());
             ctx.request_screenshot(move |image| {
                 let figure = image.region(&rect, Some(ppp));
-                let result = export::encode_png(&figure).and_then(|png| crate::web::download(&file, &png).map_err(anyhow::Error::msg));
+                let result = export::encode_png(&figure).and_then(|png| super::download::download(&file, &png).map_err(anyhow::Error::msg));
                 let message = match result {
                     Ok(()) => Message {
                         level: Level::Info,
@@ -890,7 +877,7 @@ impl DriftlabApp {
                 self.calibrators.ui(ui, &backend, &self.workspace, self.settings.dark);
             }
             ViewKind::Fleet => {
-                if let Some(paths) = super::views::fleet::ui(ui, &mut self.fleet, self.settings.dark) {
+                if let Some(paths) = super::panels::fleet::ui(ui, &mut self.fleet, self.settings.dark) {
                     self.open_paths(paths);
                 }
             }
@@ -931,6 +918,7 @@ impl DriftlabApp {
                     }
                 });
             }
+            ViewKind::Tables => self.tables.ui(ui, &self.workspace),
             _ => {
                 self.views.figure_ui(view, ui, &self.workspace, &mut self.selected, &mut self.settings, &mut self.cursor, false);
             }

@@ -133,11 +133,11 @@ pub fn frame_times(app: &mut DriftlabApp, frames: usize, size: [f32; 2]) -> Vec<
 }
 
 /// An app in the Fleet view with `n` summaries loaded (held in memory, no files: copies of one
-/// real evaluation's, [`crate::bench::varied_summaries`], dealt to 20 units, every 97th an
+/// real evaluation's, [`crate::ui::fleet::varied_summaries`], dealt to 20 units, every 97th an
 /// outlier).
 pub fn fleet_app(n: usize) -> Result<DriftlabApp> {
     let mut app = DriftlabApp::new(Settings { view: ViewKind::Fleet, ..Settings::default() });
-    let refused = app.fleet.add(crate::bench::varied_summaries(n, 20, 97)?);
+    let refused = app.fleet.add(crate::ui::fleet::varied_summaries(n, 20, 97)?);
     if !refused.is_empty() || app.fleet.entries().len() != n {
         bail!("the fleet of {n} did not merge: {refused:?} {:?}", app.fleet.error);
     }

@@ -15,6 +15,12 @@ use driftlab_engine::{Sensor, Sequence};
 use super::jobs::JobObserver;
 use super::workspace::SequenceData;
 
+/// Prepares, calibrates and evaluates one sequence with the figures' time series: the engine's
+/// one pipeline ([`pipeline::evaluate_one`]), with the sets `calibrators` hold now.
+pub fn evaluate_sequence(sequence: Sequence, calibrators: &dyn CalibratorBackend) -> SequenceData {
+    SequenceData::of(driftlab_engine::pipeline::evaluate_one(sequence, &calibrators.calibrator_sets(), &super::workspace::OPTIONS))
+}
+
 /// What the app shows about one loaded network.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibratorInfo {
@@ -423,19 +429,19 @@ impl CalibratorBackend for NnCalibrators {
             sensor,
             architecture: Architecture::for_sensor(sensor),
             config,
-            train: crate::train::write_for_helper(&train, data.path())?,
+            train: super::training::write_for_helper(&train, data.path())?,
             validation: Vec::new(),
             gyro,
             out: root.join(sensor.key()),
             // One libtorch thread: the UI keeps a core.
             threads: Some(1),
         };
-        let observe = |run: &crate::train::SeedRun| {
+        let observe = |run: &super::training::SeedRun| {
             let feed = Feed { observer, index: run.index as u64, count: run.count as u64, folder: format!("{SEED_PREFIX}{}", run.seed) };
             feed.report(0, request.epochs as usize, "starting");
             feed
         };
-        let ran = crate::train::train_seeds(&template, seeds, seeds.len() > 1, observe, |_, _| ())?;
+        let ran = super::training::train_seeds(&template, seeds, seeds.len() > 1, observe, |_, _| ())?;
         let trained = Calibrators::load(&root).with_context(|| format!("loading the trained model from {}", root.display()))?;
         let new = match sensor {
             Sensor::Gyro => trained.gyro.as_ref(),

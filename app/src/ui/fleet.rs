@@ -1,6 +1,6 @@
 //! The fleet: summaries written by `driftlab eval --summary`, opened in the window without their
 //! raw data and tested together by [`driftlab_engine::fleet::merge`]; the Fleet view
-//! ([`super::views::fleet`]) draws it.
+//! ([`super::panels::fleet`]) draws it.
 //!
 //! A summary is told from an evaluation report by its content (a top-level `schema`,
 //! `statistic` or `checksum`), not by its name. What is opened — paths, a folder's `.json`
@@ -16,9 +16,9 @@ use std::time::Duration;
 use driftlab_engine::fleet::{self, Checksums, Fleet, FleetEntry, Grouping, MergeRule, SequenceSummary, SummaryFile};
 use driftlab_engine::outliers::AXIS_KEYS;
 
-use super::app::{Level, Message};
 use super::inbox::FileBytes;
 use super::jobs::{Job, JobObserver, Progress};
+use super::message::{Level, Message};
 use super::state::ViewKind;
 use super::workspace::Source;
 
@@ -679,6 +679,50 @@ pub struct Row {
     pub smallest_p: Option<f64>,
 }
 
+/// `n` one-recording summaries, `(path, summary)`, copies of one real evaluation's (a synthetic
+/// flight of 20 s) with their names (`r00000` …), checksums and biases varied: a deterministic
+/// spread of ±0.5 mrad/s and ±0.5 mm/s² (a fixed low-discrepancy sequence) on the provided bias
+/// and RAW − PGT. `units` labels (`unit00` …) are dealt in turn (one: all `unit`); every
+/// `outlier_every`-th recording (none at 0) has its gyroscope's x offset by 5 mrad/s, about 17
+/// spreads. What `driftlab bench` merges and `driftlab bench --ui` shows in the Fleet view.
+pub fn varied_summaries(
+    n: usize,
+    units: usize,
+    outlier_every: usize,
+) -> anyhow::Result<Vec<(String, driftlab_engine::fleet::SummaryFile)>> {
+    use driftlab_engine::dataset::synthetic;
+    use driftlab_engine::fleet::SummaryFile;
+    let seq = synthetic::generate(&synthetic::SyntheticConfig { duration_s: 20.0, ..synthetic::SyntheticConfig::adis16448(1) });
+    let prepared = driftlab_engine::Prepared::new(&seq)?;
+    let e = driftlab_engine::report::evaluate(&seq, &prepared, &driftlab_engine::EvalOptions::default());
+    let one = SummaryFile::of(std::slice::from_ref(&seq), std::slice::from_ref(&e), Some("unit"));
+    Ok((0..n)
+        .map(|i| {
+            let mut file = one.clone();
+            let s = &mut file.sequences[0];
+            s.name = format!("r{i:05}");
+            s.checksums.ground_truth_sha256 = format!("{i:064x}");
+            s.checksums.imu_sha256 = Some(format!("{i:064x}"));
+            if units > 1 {
+                s.unit.label = Some(format!("unit{:02}", i % units));
+            }
+            let shift = ((i as f64 * 0.618_033_988_75).fract() - 0.5) * 1e-3;
+            let outlier = outlier_every > 0 && i % outlier_every == outlier_every / 2;
+            for m in [&mut s.biases.provided, &mut s.biases.raw_error] {
+                for (k, axes) in [&mut m.gyro, &mut m.acc].into_iter().enumerate() {
+                    if let Some(axes) = axes {
+                        axes.mean.iter_mut().for_each(|x| *x += shift);
+                        if outlier && k == 0 {
+                            axes.mean[0] += 5e-3;
+                        }
+                    }
+                }
+            }
+            (format!("out/r{i:05}.json"), file)
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -699,7 +743,7 @@ mod tests {
 
     #[test]
     fn duplicates_are_refused_in_merges_words_and_the_rest_kept() {
-        let files = crate::bench::varied_summaries(4, 2, 0).expect("summaries");
+        let files = varied_summaries(4, 2, 0).expect("summaries");
         let mut state = FleetState::default();
         assert!(state.add(files[..3].to_vec()).is_empty());
         assert_eq!(state.entries().len(), 3);

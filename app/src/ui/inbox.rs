@@ -246,6 +246,7 @@ pub fn read_dropped(files: Vec<egui::DroppedFileHandle>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ui::calibrators::CalibratorBackend as _;
     use crate::ui::calibrators::NoCalibrators;
     use crate::ui::jobs::Job;
     use crate::ui::workspace::{Opened, Opening, Source};
@@ -253,7 +254,6 @@ mod tests {
     use driftlab_engine::dataset::LoadOptions;
     use driftlab_engine::report::{evaluate, EvalOptions};
     use driftlab_engine::Prepared;
-    use std::sync::Arc;
 
     #[test]
     fn a_json_report_becomes_table_only_sequences() {
@@ -334,7 +334,7 @@ mod tests {
     }
 
     fn open(files: Vec<FileBytes>, obs: &crate::ui::jobs::JobObserver) -> Opened {
-        Opening::new(files.into_iter().map(Source::File).collect(), LoadOptions::default(), Arc::new(NoCalibrators)).run(obs)
+        Opening::new(files.into_iter().map(Source::File).collect(), LoadOptions::default(), NoCalibrators.calibrator_sets()).run(obs)
     }
 
     /// A zip of the EuRoC files under `dir` (deflated, as EuRoC ships them).

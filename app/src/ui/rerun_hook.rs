@@ -21,7 +21,7 @@ pub fn available() -> Result<(), String> {
 /// Runs on a worker: writing takes about a second per minute of flight.
 #[cfg(feature = "rerun")]
 pub fn open(entries: &[Arc<SequenceData>], observer: &JobObserver) -> anyhow::Result<String> {
-    use crate::rerun_launch::{self, RecordItem, Viewer};
+    use crate::ui::rerun_launch::{self, RecordItem, Viewer};
     let items: Vec<RecordItem<'_>> =
         entries.iter().filter_map(|e| Some(RecordItem { name: e.name(), prepared: e.prepared.as_ref()?, curves: e.curves()? })).collect();
     if items.is_empty() {

@@ -1,7 +1,7 @@
 //! The app's settings: plain serde data that eframe persistence saves between runs (with the
 //! window and panel layout, which egui keeps itself).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use driftlab_engine::allan::AllanSignal;
 use driftlab_engine::outliers::OutlierRule;
@@ -9,13 +9,12 @@ use driftlab_engine::Variant;
 use serde::{Deserialize, Serialize};
 
 use super::cursor::TimeCursor;
-use super::export::FigureFormat;
 
 /// A figure or panel of the app, by its stable key (`signals`, `allan`, …: the command line's
 /// `--figure` names, file names and the saved settings). Figures come from the registry
 /// ([`views::FIGURES`](super::views::FIGURES)); the three panels are the app's own.
 #[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub struct ViewKind(&'static str);
+pub struct ViewKind(pub(super) &'static str);
 
 /// The built-in keys, named like the variants of the enum this replaced, so that matches and
 /// tests read as before.
@@ -48,56 +47,12 @@ impl ViewKind {
 }
 
 /// The panels after the figures in the view bar.
-const PANELS: [ViewKind; 4] = [ViewKind::Tables, ViewKind::Fleet, ViewKind::Calibrators, ViewKind::Teaching];
-const N_FIGURES: usize = super::views::FIGURES.len();
+pub const PANELS: [ViewKind; 4] = [ViewKind::Tables, ViewKind::Fleet, ViewKind::Calibrators, ViewKind::Teaching];
 
 impl ViewKind {
-    /// The figures (exportable to PNG, SVG, PDF and CSV), in the registry's order.
-    pub const FIGURES: [ViewKind; N_FIGURES] = {
-        let mut out = [ViewKind(""); N_FIGURES];
-        let mut i = 0;
-        while i < N_FIGURES {
-            out[i] = ViewKind(super::views::FIGURES[i].key);
-            i += 1;
-        }
-        out
-    };
-    /// All views, in the order of the view bar: the figures, then the panels.
-    pub const ALL: [ViewKind; N_FIGURES + PANELS.len()] = {
-        let mut out = [ViewKind(""); N_FIGURES + PANELS.len()];
-        let mut i = 0;
-        while i < N_FIGURES + PANELS.len() {
-            out[i] = if i < N_FIGURES { ViewKind::FIGURES[i] } else { PANELS[i - N_FIGURES] };
-            i += 1;
-        }
-        out
-    };
-
-    /// The registry's entry of this view, if it is a figure.
-    pub fn figure(self) -> Option<&'static super::views::FigureDef> {
-        super::views::figure(self.0)
-    }
-    /// Title in the view bar.
-    pub fn title(self) -> &'static str {
-        match self {
-            ViewKind::Tables => "Tables",
-            ViewKind::Fleet => "Fleet",
-            ViewKind::Calibrators => "Calibrators",
-            ViewKind::Teaching => "Teaching",
-            _ => self.figure().map_or(self.0, |f| f.title),
-        }
-    }
     /// Name on the command line (`driftlab export --figure NAME`) and in file names.
     pub fn key(self) -> &'static str {
         self.0
-    }
-    /// The view named `key`.
-    pub fn from_key(key: &str) -> Option<ViewKind> {
-        ViewKind::ALL.into_iter().find(|v| v.key() == key)
-    }
-    /// Whether the view draws over time (and so follows the time cursor).
-    pub fn is_time_view(self) -> bool {
-        self == ViewKind::Teaching || self.figure().is_some_and(|f| f.time_view)
     }
 }
 
@@ -110,15 +65,6 @@ impl std::fmt::Debug for ViewKind {
 impl Serialize for ViewKind {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(self.0)
-    }
-}
-
-impl<'de> Deserialize<'de> for ViewKind {
-    /// A key no longer known (a figure since removed) reads as the first view, so that the
-    /// rest of the saved settings still load.
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let key = String::deserialize(d)?;
-        Ok(ViewKind::from_key(&key).unwrap_or(ViewKind::ALL[0]))
     }
 }
 
@@ -277,6 +223,44 @@ impl Settings {
                 self.combos.remove(i);
             }
             None => self.combos.push((acc, gyro)),
+        }
+    }
+}
+
+/// A figure file's format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FigureFormat {
+    /// A raster image (the wgpu renderer's pixels).
+    Png,
+    /// Vector: text as text, lines as paths, cells as rectangles.
+    Svg,
+    /// Vector, the fonts embedded (from the SVG).
+    Pdf,
+}
+
+impl FigureFormat {
+    /// All three, as the Export menu lists them.
+    pub const ALL: [FigureFormat; 3] = [FigureFormat::Png, FigureFormat::Svg, FigureFormat::Pdf];
+    /// The format of a file named `path` (by its extension, any case).
+    pub fn from_path(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?;
+        Self::ALL.into_iter().find(|f| f.extension().eq_ignore_ascii_case(ext))
+    }
+    /// File extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            FigureFormat::Png => "png",
+            FigureFormat::Svg => "svg",
+            FigureFormat::Pdf => "pdf",
+        }
+    }
+    /// Button text.
+    pub fn name(self) -> &'static str {
+        match self {
+            FigureFormat::Png => "PNG",
+            FigureFormat::Svg => "SVG",
+            FigureFormat::Pdf => "PDF",
         }
     }
 }

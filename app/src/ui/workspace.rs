@@ -15,7 +15,6 @@ use driftlab_engine::progress::Observer as _;
 use driftlab_engine::report::{self, BiasReport, EvalOptions, Evaluation, Report};
 use driftlab_engine::{Error, Prepared, Sequence};
 
-use super::calibrators::CalibratorBackend;
 use super::inbox::{self, FileBytes};
 use super::jobs::{Job, JobObserver};
 
@@ -98,12 +97,6 @@ impl SequenceData {
     }
 }
 
-/// Prepares, calibrates and evaluates one sequence with the figures' time series: the engine's
-/// one pipeline ([`pipeline::evaluate_one`]), with the sets `calibrators` hold now.
-pub fn evaluate_sequence(sequence: Sequence, calibrators: &dyn CalibratorBackend) -> SequenceData {
-    SequenceData::of(pipeline::evaluate_one(sequence, &calibrators.calibrator_sets(), &OPTIONS))
-}
-
 /// What a worker hands back: the sequences that were evaluated, and why others were not.
 #[derive(Debug, Default)]
 pub struct Opened {
@@ -158,17 +151,9 @@ pub struct Opening {
 }
 
 impl Opening {
-    /// The work of opening `sources`, NN from `calibrators`.
-    pub fn new(sources: Vec<Source>, options: LoadOptions, calibrators: Arc<dyn CalibratorBackend>) -> Opening {
-        Opening {
-            sources: sources.into(),
-            loaded: VecDeque::new(),
-            evaluating: None,
-            options,
-            sets: calibrators.calibrator_sets(),
-            done: 0,
-            out: Opened::default(),
-        }
+    /// The work of opening `sources`, NN by `sets`.
+    pub fn new(sources: Vec<Source>, options: LoadOptions, sets: CalibratorSets) -> Opening {
+        Opening { sources: sources.into(), loaded: VecDeque::new(), evaluating: None, options, sets, done: 0, out: Opened::default() }
     }
 
     /// A job that opens `sources` with a progress bar and Cancel.
@@ -177,9 +162,9 @@ impl Opening {
         repaint: Option<egui::Context>,
         sources: Vec<Source>,
         options: LoadOptions,
-        calibrators: Arc<dyn CalibratorBackend>,
+        sets: CalibratorSets,
     ) -> Job<Opened> {
-        let mut opening = Opening::new(sources, options, calibrators);
+        let mut opening = Opening::new(sources, options, sets);
         Job::stepped(title, repaint, move |obs| opening.step(obs))
     }
 

@@ -1,6 +1,5 @@
 //! The format dispatcher: a path or a file's bytes to sequences (a EuRoC folder, its zip, a ROS 1 bag, an MCAP file, or a folder of them).
 
-use std::fs::File;
 use std::io::{Cursor, Read, Seek};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -102,7 +101,7 @@ fn read_recording(path: &Path, options: &LoadOptions, observer: &dyn Observer) -
     if is_bag {
         super::ros1::scan(path, &mut collector, observer)?;
     } else {
-        let file = File::open(path).map_err(|e| Error::io(&shown, e))?;
+        let file = std::fs::File::open(path).map_err(|e| Error::io(&shown, e))?;
         let len = file.metadata().map_err(|e| Error::io(&shown, e))?.len();
         super::mcap::scan(file, len, &mut collector, observer)?;
     }

@@ -36,7 +36,7 @@ fn train(
 ) -> driftlab_engine::Result<ModelMeta> {
     let data = tempfile::tempdir().expect("tempdir");
     let write = |seqs: &[Sequence], sub: &str| {
-        driftlab::train::write_for_helper(&seqs.iter().collect::<Vec<_>>(), &data.path().join(sub)).expect("writes")
+        driftlab::ui::training::write_for_helper(&seqs.iter().collect::<Vec<_>>(), &data.path().join(sub)).expect("writes")
     };
     let request = TrainRequest {
         sensor,
@@ -313,9 +313,9 @@ fn bundled_synthetic_weights_calibrate_the_built_in_flights() {
 
 #[test]
 fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
+    use driftlab::ui::calibrators::evaluate_sequence;
     use driftlab::ui::calibrators::{default_backend, NoCalibrators, TrainRequest};
     use driftlab::ui::jobs::Job;
-    use driftlab::ui::workspace::evaluate_sequence;
 
     let backend = default_backend();
     assert_eq!(backend.status(), Ok(()), "this build has the calibrators");
@@ -365,9 +365,9 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
 
 #[test]
 fn the_window_trains_an_accelerometer_calibrator_on_the_bundled_gyroscope() {
+    use driftlab::ui::calibrators::evaluate_sequence;
     use driftlab::ui::calibrators::{default_backend, NoCalibrators, TrainRequest};
     use driftlab::ui::jobs::Job;
-    use driftlab::ui::workspace::evaluate_sequence;
 
     let backend = default_backend();
     let bundled_gyro =
@@ -419,7 +419,7 @@ fn a_helper_that_dies_mid_training_is_a_clear_error_and_keeps_its_checkpoint() {
             sensor: Sensor::Gyro,
             architecture: Architecture::gyro(),
             config,
-            train: driftlab::train::write_for_helper(&[&seq], data.path()).expect("writes"),
+            train: driftlab::ui::training::write_for_helper(&[&seq], data.path()).expect("writes"),
             validation: Vec::new(),
             gyro: None,
             out: out.clone(),

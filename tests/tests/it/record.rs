@@ -8,8 +8,8 @@ use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use driftlab::record::RecordArgs;
-use driftlab::rerun_launch::{self, RecordItem, Viewer};
+use driftlab::commands::record::RecordArgs;
+use driftlab::ui::rerun_launch::{self, RecordItem, Viewer};
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::progress::Silent;
 use driftlab_engine::record::{display_step, RecordOptions, Recorder};
@@ -300,7 +300,7 @@ fn cli_records_v1_01_easy() {
         OsStr::new("--no-calib"),
     ])
     .expect("arguments");
-    let summary = driftlab::record::run(&args).expect("record");
+    let summary = driftlab::commands::record::run(&args).expect("record");
     assert_eq!(summary.sequences.len(), 1);
 
     let printed = read_back(&exe, &file);

@@ -298,7 +298,7 @@ fn fleet_app(n: Option<usize>, dark: bool) -> DriftlabApp {
     let mut app = DriftlabApp::new(Settings { view: ViewKind::Fleet, dark, ..Settings::default() });
     match n {
         Some(n) => {
-            let refused = app.fleet.add(driftlab::bench::varied_summaries(n, 20, 97).expect("summaries"));
+            let refused = app.fleet.add(driftlab::ui::fleet::varied_summaries(n, 20, 97).expect("summaries"));
             assert!(refused.is_empty(), "{refused:?}");
         }
         None => {

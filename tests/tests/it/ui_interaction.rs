@@ -301,7 +301,7 @@ fn the_allan_view_draws_raw_nn_and_pb_and_exports_without_controls() {
 
 #[test]
 fn a_still_flight_shows_the_noise_slider_in_the_fitted_n() {
-    use driftlab::ui::views::teaching::TEACHING_NAME;
+    use driftlab::ui::panels::teaching::TEACHING_NAME;
     use driftlab_engine::allan::AllanSignal;
     // Every worker of the window: the flight, then the Allan deviation its dashboard asks for.
     fn settle(h: &mut Harness<'static, DriftlabApp>) {
@@ -452,7 +452,7 @@ fn teaching_sliders_regenerate_the_flight() {
     h.run_steps(2);
     h.state_mut().wait_idle(Duration::from_secs(600));
     h.run_steps(2);
-    let name = driftlab::ui::views::teaching::TEACHING_NAME;
+    let name = driftlab::ui::panels::teaching::TEACHING_NAME;
     assert_eq!(h.state().selected_name(), Some(name));
     h.get_by_label("Only 0.01 rad/s gyro bias").click();
     h.run_steps(2);
@@ -474,7 +474,7 @@ fn teaching_sliders_regenerate_the_flight() {
 /// (Cancel before training leaves NN alone), and NN then beats RAW on the teaching flight.
 #[test]
 fn training_nn_for_the_sliders_unit_makes_it_beat_raw() {
-    use driftlab::ui::views::teaching::{Retrain, TEACHING_NAME};
+    use driftlab::ui::panels::teaching::{Retrain, TEACHING_NAME};
     use driftlab_engine::Variant;
     let aoe = |app: &DriftlabApp, v: Variant| -> f64 {
         let e = &app.workspace.entries[app.workspace.find(TEACHING_NAME).expect("teaching flight")].evaluation;

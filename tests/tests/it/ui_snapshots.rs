@@ -44,7 +44,7 @@ fn snapshot_view(view: ViewKind, dark: bool) {
         h.run_steps(2);
         h.state_mut().wait_idle(Duration::from_secs(600));
         h.run_steps(6);
-        assert_eq!(h.state().selected_name(), Some(driftlab::ui::views::teaching::TEACHING_NAME));
+        assert_eq!(h.state().selected_name(), Some(driftlab::ui::panels::teaching::TEACHING_NAME));
         h.snapshot_options(format!("ui_{}", view.key()), &SnapshotOptions::new().output_path(snapshot_dir()));
         return;
     }
@@ -121,7 +121,7 @@ fn teaching_view() {
 fn fleet_view() {
     driftlab_tests::private_runtime_dir();
     let mut app = DriftlabApp::new(Settings { view: ViewKind::Fleet, ..Settings::default() });
-    let refused = app.fleet.add(driftlab::bench::varied_summaries(40, 4, 40).expect("summaries"));
+    let refused = app.fleet.add(driftlab::ui::fleet::varied_summaries(40, 4, 40).expect("summaries"));
     assert!(refused.is_empty(), "{refused:?}");
     let mut h = harness(app);
     h.run_steps(6);
@@ -141,7 +141,7 @@ fn teaching_still_view() {
         h.state_mut().wait_idle(Duration::from_secs(600));
     }
     h.run_steps(6);
-    assert_eq!(h.state().selected_name(), Some(driftlab::ui::views::teaching::TEACHING_NAME));
+    assert_eq!(h.state().selected_name(), Some(driftlab::ui::panels::teaching::TEACHING_NAME));
     assert!(h.query_by_label_contains("Noise of the still flight").is_some());
     h.snapshot_options("ui_teaching_still", &SnapshotOptions::new().output_path(snapshot_dir()));
 }

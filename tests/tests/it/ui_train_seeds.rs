@@ -10,8 +10,8 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use driftlab::ui::calibrators::TRAINED;
+use driftlab::ui::panels::calibrators::{Training, CANCEL_KEEPS};
 use driftlab::ui::state::{Settings, ViewKind};
-use driftlab::ui::views::calibrators::{Training, CANCEL_KEEPS};
 use driftlab::ui::DriftlabApp;
 use driftlab_engine::calib::helper;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use driftlab_engine::allan::{self, AllanCurve, AllanReport, AllanSignal};
-use driftlab_engine::report::{format_number, PerVariant};
+use driftlab_engine::report::format_number;
 use driftlab_engine::{Sensor, Variant};
 use egui::{Color32, RichText, Ui, Vec2};
 use egui_plot::{FilledArea, GridInput, GridMark, LineStyle, PlotBounds, PlotPoint};
@@ -202,29 +202,6 @@ fn sensor_index(sensor: Sensor) -> usize {
     }
 }
 
-/// The curves of `sensor`.
-pub fn curves(report: &AllanReport, sensor: Sensor) -> &PerVariant<AllanCurve> {
-    match sensor {
-        Sensor::Gyro => &report.gyro,
-        Sensor::Acc => &report.acc,
-    }
-}
-
-/// Units of σ, N, K and B of `sensor`, as figures print them.
-pub fn units(sensor: Sensor) -> [&'static str; 4] {
-    match sensor {
-        Sensor::Gyro => ["rad/s", "rad/s/√Hz", "rad/s²/√Hz", "rad/s"],
-        Sensor::Acc => ["m/s²", "m/s²/√Hz", "m/s³/√Hz", "m/s²"],
-    }
-}
-
-/// The same units in ASCII, for CSV.
-fn ascii_units(sensor: Sensor) -> [&'static str; 4] {
-    match sensor {
-        Sensor::Gyro => ["rad/s", "rad/s/sqrt(Hz)", "rad/s^2/sqrt(Hz)", "rad/s"],
-        Sensor::Acc => ["m/s^2", "m/s^2/sqrt(Hz)", "m/s^3/sqrt(Hz)", "m/s^2"],
-    }
-}
 
 /// Colour of the reference lines: a neutral grey no variant uses.
 pub fn reference_color(dark: bool) -> Color32 {
@@ -447,8 +424,8 @@ pub fn adev_plot_ui(
     dark: bool,
     size: Vec2,
 ) {
-    let [unit, ..] = units(sensor);
-    let per = curves(report, sensor);
+    let [unit, ..] = allan::units(sensor);
+    let per = report.curves(sensor);
     let series: Vec<(Variant, &AllanCurve)> = shown.iter().filter_map(|&v| per.get(v).map(|c| (v, c))).collect();
     // Bounds from the data and intervals only: guide lines run on beyond them.
     let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -557,8 +534,8 @@ pub fn adev_plot_ui(
 
 /// The fitted N, K and B of `sensor` per axis and shown variant, beside the reference's N, K.
 pub fn fit_table_ui(ui: &mut Ui, report: &AllanReport, sensor: Sensor, shown: &[Variant], reference: Option<&Reference>, dark: bool) {
-    let [_, n_unit, k_unit, b_unit] = units(sensor);
-    let per = curves(report, sensor);
+    let [_, n_unit, k_unit, b_unit] = allan::units(sensor);
+    let per = report.curves(sensor);
     let title = match sensor {
         Sensor::Gyro => "Gyroscope",
         Sensor::Acc => "Accelerometer",
@@ -638,8 +615,8 @@ pub fn csv(data: &SequenceData, report: &AllanReport) -> String {
     let mut s = String::from("signal,sensor,variant,axis,quantity,tau_s,value,unit\n");
     let reference = Reference::of(data, report);
     for sensor in Sensor::ALL {
-        let [sigma, n_unit, k_unit, b_unit] = ascii_units(sensor);
-        let per = curves(report, sensor);
+        let [sigma, n_unit, k_unit, b_unit] = allan::ascii_units(sensor);
+        let per = report.curves(sensor);
         for v in Variant::MEASURED {
             let Some(c) = per.get(v) else { continue };
             for (axis, a) in AXES.iter().enumerate() {

@@ -29,10 +29,6 @@ register_figures! {
 }
 
 // The panels, drawn by the app itself.
-pub mod calibrators;
-pub mod fleet;
-pub mod tables;
-pub mod teaching;
 
 use std::time::Duration;
 
@@ -41,7 +37,7 @@ use egui::{Color32, RichText, Ui, Vec2};
 
 use super::cursor::TimeCursor;
 use super::plot::variant_color;
-use super::state::{Settings, ViewKind};
+use super::state::{Settings, ViewKind, PANELS};
 use super::workspace::{SequenceData, Workspace};
 
 /// A figure: what the window, the exports and the figure set need to know of it.
@@ -76,16 +72,14 @@ pub trait FigureView: std::any::Any {
 }
 
 /// One view of every registered figure, in the registry's order (each keeps its caches and
-/// camera), and the Tables panel.
+/// camera).
 pub struct Views {
     figures: Vec<Box<dyn FigureView>>,
-    /// Tables.
-    pub tables: tables::TablesView,
 }
 
 impl Default for Views {
     fn default() -> Self {
-        Views { figures: FIGURES.iter().map(|f| (f.new_view)()).collect(), tables: tables::TablesView::default() }
+        Views { figures: FIGURES.iter().map(|f| (f.new_view)()).collect() }
     }
 }
 
@@ -113,8 +107,8 @@ impl Views {
             v.wait(timeout);
         }
     }
-    /// Draws figure `kind` of sequence `selected` (the panels other than Tables are the app's);
-    /// `export`: the figure alone, for a file (no controls, no hints).
+    /// Draws figure `kind` of sequence `selected` (the panels are the app's); `export`: the
+    /// figure alone, for a file (no controls, no hints).
     #[allow(clippy::too_many_arguments)]
     pub fn figure_ui(
         &mut self,
@@ -126,10 +120,6 @@ impl Views {
         cursor: &mut TimeCursor,
         export: bool,
     ) {
-        if kind == ViewKind::Tables {
-            self.tables.ui(ui, ws);
-            return;
-        }
         let Some(data) = ws.entries.get(*selected).cloned() else {
             ui.label("No sequence loaded.");
             return;
@@ -353,3 +343,61 @@ pub const IN_SAMPLE: Color32 = Color32::from_rgb(0x9E, 0x4F, 0x7F);
 
 /// Axis names.
 pub const AXES: [&str; 3] = ["x", "y", "z"];
+
+const N_FIGURES: usize = FIGURES.len();
+
+/// The registry's half of [`ViewKind`]: which views are figures, their titles, the keys read back.
+impl ViewKind {
+    /// The figures (exportable to PNG, SVG, PDF and CSV), in the registry's order.
+    pub const FIGURES: [ViewKind; N_FIGURES] = {
+        let mut out = [ViewKind(""); N_FIGURES];
+        let mut i = 0;
+        while i < N_FIGURES {
+            out[i] = ViewKind(FIGURES[i].key);
+            i += 1;
+        }
+        out
+    };
+    /// All views, in the order of the view bar: the figures, then the panels.
+    pub const ALL: [ViewKind; N_FIGURES + PANELS.len()] = {
+        let mut out = [ViewKind(""); N_FIGURES + PANELS.len()];
+        let mut i = 0;
+        while i < N_FIGURES + PANELS.len() {
+            out[i] = if i < N_FIGURES { ViewKind::FIGURES[i] } else { PANELS[i - N_FIGURES] };
+            i += 1;
+        }
+        out
+    };
+
+    /// The registry's entry of this view, if it is a figure.
+    pub fn figure(self) -> Option<&'static FigureDef> {
+        figure(self.0)
+    }
+    /// Title in the view bar.
+    pub fn title(self) -> &'static str {
+        match self {
+            ViewKind::Tables => "Tables",
+            ViewKind::Fleet => "Fleet",
+            ViewKind::Calibrators => "Calibrators",
+            ViewKind::Teaching => "Teaching",
+            _ => self.figure().map_or(self.0, |f| f.title),
+        }
+    }
+    /// The view named `key`.
+    pub fn from_key(key: &str) -> Option<ViewKind> {
+        ViewKind::ALL.into_iter().find(|v| v.key() == key)
+    }
+    /// Whether the view draws over time (and so follows the time cursor).
+    pub fn is_time_view(self) -> bool {
+        self == ViewKind::Teaching || self.figure().is_some_and(|f| f.time_view)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for ViewKind {
+    /// A key no longer known (a figure since removed) reads as the first view, so that the
+    /// rest of the saved settings still load.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let key = <String as serde::Deserialize>::deserialize(d)?;
+        Ok(ViewKind::from_key(&key).unwrap_or(ViewKind::ALL[0]))
+    }
+}

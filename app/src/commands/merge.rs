@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use driftlab_engine::fleet::{self, Grouping, MergeRule, SummaryFile};
 use driftlab_engine::outliers::Adjustment;
 
-use crate::cli::{output, refuse_onto_inputs, BiasSourceArg};
+use crate::args::{output, refuse_onto_inputs, BiasSourceArg};
 
 #[derive(clap::Args)]
 pub struct MergeArgs {

@@ -1,14 +1,76 @@
 //! `driftlab bench`: load and evaluation time and peak heap, on a recording and on synthetic
-//! flights of growing length (to show linear growth). Figures are minima over repeats.
+//! flights of growing length (to show linear growth), the figure set, the calibrators, merges,
+//! the window's frames (`--ui`) and whole processes (`--process`). Figures are minima over repeats.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use driftlab_engine::calib::helper::{self, TrainRequest};
+use driftlab_engine::calib::sets::CalibratorSets;
+use driftlab_engine::calib::{Architecture, Calibrators, Engine, TrainConfig, TrainObserver};
 use driftlab_engine::dataset::{self, synthetic, LoadOptions};
 use driftlab_engine::report::{evaluate, EvalOptions};
-use driftlab_engine::{Prepared, Sequence};
+use driftlab_engine::{Prepared, Sensor, Sequence};
 use peak_alloc::PeakAlloc;
+
+use crate::ui::export::FigureFormat;
+use crate::ui::figure_set::write_set;
+use crate::ui::fleet::varied_summaries;
+use crate::ui::training::write_for_helper;
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// A EuRoC sequence with IMU and ground truth (for example V1_01_easy).
+    #[arg(long)]
+    dataset: Option<PathBuf>,
+    /// Also time the calibrators of this folder: inference on the whole sequence (pure Rust and libtorch), seconds per training epoch.
+    #[arg(long)]
+    calib: Option<PathBuf>,
+    /// Longest synthetic flight, minutes (timed at 1/8, 1/4, 1/2 and all of it).
+    #[arg(long, default_value_t = 60.0)]
+    minutes: f64,
+    /// Repetitions of each timing (the minimum is reported).
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    /// Time the app's frames instead (every view, five EuRoC-length flights; CPU, no GPU).
+    #[arg(long)]
+    ui: bool,
+    /// Frames per view and scenario with --ui.
+    #[arg(long, default_value_t = 120)]
+    frames: usize,
+    /// With --ui: summaries in the Fleet view's frames (0: not timed).
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    fleet: usize,
+    /// Time whole processes instead: `driftlab --version` and `driftlab eval` of --dataset (or of
+    /// --sequence of --dataset), this binary against --against, alternating.
+    #[arg(long)]
+    process: bool,
+    /// The other driftlab binary (for example an earlier build) for --process.
+    #[arg(long, value_name = "BINARY")]
+    against: Option<PathBuf>,
+    /// With --process: also time `eval --dataset DATASET --sequence NAME`.
+    #[arg(long, value_name = "NAME")]
+    sequence: Option<String>,
+    /// Runs of each command with --process (minimum and median are reported).
+    #[arg(long, default_value_t = 10)]
+    runs: usize,
+}
+
+/// Runs `driftlab bench`; `heap` is the binary's counting allocator.
+pub fn run(heap: &PeakAlloc, args: &BenchArgs) -> Result<()> {
+    if args.ui {
+        return crate::ui::bench::run(args.frames, args.fleet);
+    }
+    if args.process {
+        return processes(args.against.as_deref(), args.dataset.as_deref(), args.sequence.as_deref(), args.runs);
+    }
+    engine(heap, args.dataset.as_deref(), args.minutes, args.repeat)?;
+    match &args.calib {
+        Some(dir) => calibrators(dir, args.dataset.as_deref(), args.repeat),
+        None => Ok(()),
+    }
+}
 
 /// Minimum time of `repeat` runs of `f`, and the peak heap above the start over all of them, MiB.
 fn measure<T>(heap: &PeakAlloc, repeat: usize, mut f: impl FnMut() -> Result<T>) -> Result<(Duration, f64, T)> {
@@ -34,7 +96,8 @@ fn full_evaluation(seq: &Sequence) -> Result<()> {
     Ok(())
 }
 
-pub fn run(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize) -> Result<()> {
+/// The engine's timings (`driftlab bench` without `--ui` or `--process`).
+fn engine(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize) -> Result<()> {
     println!("driftlab bench ({} threads available)", std::thread::available_parallelism().map_or(1, |n| n.get()));
     if let Some(path) = dataset {
         let imu = path.join("mav0/imu0/data.csv");
@@ -60,7 +123,7 @@ pub fn run(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize
             peak
         );
         static_fits(heap, &seq, repeat)?;
-        crate::figures::bench(path)?;
+        figure_set(path)?;
     }
     println!("{:>10} {:>10} {:>12} {:>12} {:>14} {:>12}", "minutes", "samples", "generate ms", "evaluate ms", "µs per sample", "peak MiB");
     let mut length = minutes / 8.0;
@@ -74,45 +137,6 @@ pub fn run(heap: &PeakAlloc, dataset: Option<&Path>, minutes: f64, repeat: usize
     }
     allan(heap, repeat)?;
     fleet_merge(heap, repeat)
-}
-
-/// `n` one-recording summaries, `(path, summary)`, copies of one real evaluation's (a synthetic
-/// flight of 20 s) with their names (`r00000` …), checksums and biases varied: a deterministic
-/// spread of ±0.5 mrad/s and ±0.5 mm/s² (a fixed low-discrepancy sequence) on the provided bias
-/// and RAW − PGT. `units` labels (`unit00` …) are dealt in turn (one: all `unit`); every
-/// `outlier_every`-th recording (none at 0) has its gyroscope's x offset by 5 mrad/s, about 17
-/// spreads. What `driftlab bench` merges and `driftlab bench --ui` shows in the Fleet view.
-pub fn varied_summaries(n: usize, units: usize, outlier_every: usize) -> Result<Vec<(String, driftlab_engine::fleet::SummaryFile)>> {
-    use driftlab_engine::fleet::SummaryFile;
-    let seq = synthetic::generate(&synthetic::SyntheticConfig { duration_s: 20.0, ..synthetic::SyntheticConfig::adis16448(1) });
-    let prepared = Prepared::new(&seq)?;
-    let e = evaluate(&seq, &prepared, &EvalOptions::default());
-    let one = SummaryFile::of(std::slice::from_ref(&seq), std::slice::from_ref(&e), Some("unit"));
-    Ok((0..n)
-        .map(|i| {
-            let mut file = one.clone();
-            let s = &mut file.sequences[0];
-            s.name = format!("r{i:05}");
-            s.checksums.ground_truth_sha256 = format!("{i:064x}");
-            s.checksums.imu_sha256 = Some(format!("{i:064x}"));
-            if units > 1 {
-                s.unit.label = Some(format!("unit{:02}", i % units));
-            }
-            let shift = ((i as f64 * 0.618_033_988_75).fract() - 0.5) * 1e-3;
-            let outlier = outlier_every > 0 && i % outlier_every == outlier_every / 2;
-            for m in [&mut s.biases.provided, &mut s.biases.raw_error] {
-                for (k, axes) in [&mut m.gyro, &mut m.acc].into_iter().enumerate() {
-                    if let Some(axes) = axes {
-                        axes.mean.iter_mut().for_each(|x| *x += shift);
-                        if outlier && k == 0 {
-                            axes.mean[0] += 5e-3;
-                        }
-                    }
-                }
-            }
-            (format!("out/r{i:05}.json"), file)
-        })
-        .collect())
 }
 
 /// `driftlab merge` of 10 000 one-recording summaries against the goal of 1 s and 500 MB:
@@ -272,3 +296,117 @@ pub fn processes(against: Option<&Path>, dataset: Option<&Path>, sequence: Optio
     }
     Ok(())
 }
+
+/// `driftlab bench --dataset`: the whole figure set of one recording (PDF, the bundled NN), with
+/// the time and size of each file.
+fn figure_set(path: &Path) -> Result<()> {
+    use driftlab_engine::dataset::{self, LoadOptions};
+    let seq = dataset::load_sequence(path, &LoadOptions::default()).with_context(|| format!("loading {}", path.display()))?;
+    let name = seq.name.clone();
+    let sets = CalibratorSets::bundled();
+    let out = std::env::temp_dir().join(format!("driftlab-bench-figures-{}", std::process::id()));
+    let start = Instant::now();
+    let summary = write_set(vec![seq], &sets, &[], &out, FigureFormat::Pdf, &driftlab_engine::progress::Silent);
+    let total = start.elapsed();
+    let _ = std::fs::remove_dir_all(&out);
+    let summary = summary?;
+    println!(
+        "figures {name} (PDF at the page preset's width, NN by the bundled networks): evaluate and calibrate {:.0} ms",
+        summary.evaluate.as_secs_f64() * 1e3
+    );
+    let mut bytes = 0;
+    for (path, size, t) in &summary.written {
+        let file = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        println!("  {file:<28} {:>8.0} ms {:>9.1} kB", t.as_secs_f64() * 1e3, *size as f64 / 1e3);
+        bytes += size;
+    }
+    println!(
+        "  total {:.1} s, {} files, {:.2} MB{}",
+        total.as_secs_f64(),
+        summary.written.len(),
+        bytes as f64 / 1e6,
+        if summary.failed.is_empty() { String::new() } else { format!(", {} FAILED", summary.failed.len()) }
+    );
+    Ok(())
+}
+
+/// `driftlab bench --calib DIR`: inference of both networks on a whole sequence, pure Rust
+/// against libtorch (in the helper, its start-up timed apart), and seconds per training epoch of
+/// each network, on `dataset` or a synthetic flight of EuRoC length.
+fn calibrators(dir: &Path, dataset: Option<&Path>, repeat: usize) -> Result<()> {
+    use driftlab_engine::dataset::{self, synthetic, LoadOptions};
+    use driftlab_engine::Prepared;
+    use std::time::{Duration, Instant};
+
+    let seq = match dataset {
+        Some(path) => dataset::load_sequence(path, &LoadOptions::default()).with_context(|| format!("loading {}", path.display()))?,
+        None => synthetic::generate(&synthetic::SyntheticConfig { duration_s: 145.6, ..synthetic::SyntheticConfig::adis16448(1) }),
+    };
+    let prepared = Prepared::new(&seq)?;
+    let time = |calibrators: &Calibrators| -> Result<(Duration, driftlab_engine::calib::Calibrated)> {
+        let mut best = Duration::MAX;
+        let mut out = (None, None);
+        for _ in 0..repeat.max(1) {
+            let start = Instant::now();
+            out = calibrators.calibrate(&prepared.aligned.gyro_raw, &prepared.aligned.acc_raw)?;
+            best = best.min(start.elapsed());
+        }
+        Ok((best, out))
+    };
+    let rust = Calibrators::load(dir).with_context(|| format!("loading calibrators from {}", dir.display()))?;
+    let (rust_time, rust_out) = time(&rust)?;
+    let n = prepared.aligned.len();
+    let networks = [rust.gyro.is_some(), rust.acc.is_some()].iter().filter(|&&b| b).count();
+    println!("calibrate {} ({n} samples, {networks} networks), pure Rust: {:.1} ms", seq.name, rust_time.as_secs_f64() * 1e3);
+    let torch = Calibrators::load_with(dir, Engine::Torch)?;
+    // The helper's start-up alone: a run on one sample, each network.
+    let start = Instant::now();
+    torch.calibrate(&prepared.aligned.gyro_raw[..1], &prepared.aligned.acc_raw[..1])?;
+    let startup = start.elapsed();
+    let (torch_time, torch_out) = time(&torch)?;
+    let diff = |a: &Option<Vec<driftlab_engine::Vec3>>, b: &Option<Vec<driftlab_engine::Vec3>>| {
+        a.iter().zip(b).flat_map(|(a, b)| a.iter().zip(b)).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max)
+    };
+    println!(
+        "calibrate {}, libtorch in {} ({networks} processes): {:.1} ms, of which start-up about {:.1} ms; pure Rust takes {:.2}× its time, {:.2}× without start-up",
+        seq.name,
+        helper::HELPER,
+        torch_time.as_secs_f64() * 1e3,
+        startup.as_secs_f64() * 1e3,
+        rust_time.as_secs_f64() / torch_time.as_secs_f64(),
+        rust_time.as_secs_f64() / (torch_time.saturating_sub(startup)).as_secs_f64().max(1e-9),
+    );
+    println!(
+        "largest difference, pure Rust against libtorch: {:.2e} rad/s (gyro), {:.2e} m/s² (acc)",
+        diff(&rust_out.0, &torch_out.0),
+        diff(&rust_out.1, &torch_out.1)
+    );
+    let tmp = tempfile::tempdir().context("temporary folder")?;
+    let data = write_for_helper(&[&seq], &tmp.path().join("data"))?;
+    for sensor in [Sensor::Gyro, Sensor::Acc] {
+        let config = TrainConfig { epochs: 6, validate_every: 1000, ..TrainConfig::default() };
+        let gyro = (sensor == Sensor::Acc && rust.gyro.is_some()).then(|| dir.join(Sensor::Gyro.key()));
+        let request = TrainRequest {
+            sensor,
+            architecture: Architecture::for_sensor(sensor),
+            config,
+            train: data.clone(),
+            validation: Vec::new(),
+            gyro,
+            out: tmp.path().join(sensor.key()),
+            threads: Some(2),
+        };
+        let meta = helper::train(&request, &Silent)?;
+        println!(
+            "train {} on {} (window {} samples, batch 1, 2 threads): {:.3} s per epoch",
+            sensor.key(),
+            seq.name,
+            meta.training.window,
+            meta.training_time_s / meta.epochs as f64
+        );
+    }
+    Ok(())
+}
+
+struct Silent;
+impl TrainObserver for Silent {}

@@ -5,16 +5,15 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use driftlab_engine::calib::helper::{self, SequenceRef, TrainRequest};
+use driftlab_engine::calib::helper::TrainRequest;
 use driftlab_engine::calib::static_fit::{self, StaticKind};
-use driftlab_engine::calib::{
-    Architecture, Calibrators, Engine, EpochReport, ModelMeta, NetInit, SensorCalibrator, TrainConfig, TrainObserver, SEED_PREFIX,
-};
+use driftlab_engine::calib::{Architecture, EpochReport, ModelMeta, NetInit, SensorCalibrator, TrainConfig, TrainObserver};
 use driftlab_engine::progress::CancelFlag;
 use driftlab_engine::{Sensor, Sequence};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::cli::{load_sources, Sources};
+use crate::args::{load_sources, Sources};
+use crate::ui::training::{parse_seeds, train_seeds, write_for_helper, SeedRun};
 
 /// Which calibrator to train.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -149,121 +148,6 @@ fn pick(all: &[Sequence], names: &[String], what: &str) -> Result<Vec<Sequence>>
             })
         })
         .collect()
-}
-
-/// Writes `sequences` in the EuRoC layout under `dir` for the helper to read (numbers in
-/// round-trip form: it reads the same values, and so the same data checksums).
-pub fn write_for_helper(sequences: &[&Sequence], dir: &Path) -> Result<Vec<SequenceRef>> {
-    sequences
-        .iter()
-        .enumerate()
-        .map(|(i, seq)| {
-            // The folder's name is the sequence's name, as the metadata records it.
-            let path = dir.join(i.to_string()).join(&seq.name);
-            driftlab_engine::dataset::write_euroc(seq, &path).with_context(|| format!("writing {} for training", seq.name))?;
-            Ok(SequenceRef { path, source: seq.source.clone() })
-        })
-        .collect()
-}
-
-/// The seeds of a spec such as `--seeds` or the app's seeds field: `0-4`, `0,3,7`, or both
-/// (`0-2,9`), each once, in the order named.
-pub fn parse_seeds(spec: &str) -> Result<Vec<u64>> {
-    let mut seeds = Vec::new();
-    for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let range = match part.split_once('-') {
-            Some((a, b)) => {
-                let range = || format!("seeds {part}: not a range of seeds");
-                let (a, b): (u64, u64) = (a.trim().parse().with_context(range)?, b.trim().parse().with_context(range)?);
-                if b < a || b - a >= 1000 {
-                    bail!("seeds {part}: a range from low to high, at most 1000 seeds");
-                }
-                a..=b
-            }
-            None => {
-                let s: u64 = part.parse().with_context(|| format!("seeds {part}: not a seed"))?;
-                s..=s
-            }
-        };
-        for s in range {
-            if !seeds.contains(&s) {
-                seeds.push(s);
-            }
-        }
-    }
-    if seeds.is_empty() {
-        bail!("seeds {spec:?}: names no seed");
-    }
-    Ok(seeds)
-}
-
-/// One seed's training in a run of several: which, and the helper's request for it.
-pub struct SeedRun {
-    /// Its place in the run, from 0.
-    pub index: usize,
-    /// Seeds in the run.
-    pub count: usize,
-    /// The seed.
-    pub seed: u64,
-    /// What the helper is asked: this seed's folder and the gyroscope it reads.
-    pub request: TrainRequest,
-}
-
-/// What a run of seeds left.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SeedsTrained {
-    /// The seeds trained, in order; a cancelled seed counts (its last checkpoint is kept).
-    pub trained: Vec<u64>,
-    /// Seeds asked for.
-    pub count: usize,
-    /// Whether the run was cancelled.
-    pub cancelled: bool,
-}
-
-impl SeedsTrained {
-    /// What a cancel left, where it left fewer seeds than asked.
-    pub fn cancel_note(&self) -> Option<String> {
-        (self.cancelled && self.count > 1 && self.trained.len() < self.count)
-            .then(|| format!("cancelled: {} of {} seeds trained; the ensemble holds those", self.trained.len(), self.count))
-    }
-}
-
-/// Trains `template` once per seed, in turn, in the helper. With `ensemble`, seed k writes
-/// `template.out/seedk/` and, where `template.gyro` (the gyroscope folder the accelerometer
-/// reads) is an ensemble too, reads its `seedk/`: each accelerometer seed learns on the output
-/// of the gyroscope seed it will be averaged with. Otherwise one seed writes `template.out`.
-/// `observe` makes each seed's observer: its cancel stops that seed after the current epoch
-/// (its checkpoint kept) and starts no other, so the folder holds the seeds trained so far.
-/// `done` hears of each seed as it ends. A seed that fails is an error naming it.
-pub fn train_seeds<O: TrainObserver>(
-    template: &TrainRequest,
-    seeds: &[u64],
-    ensemble: bool,
-    mut observe: impl FnMut(&SeedRun) -> O,
-    mut done: impl FnMut(&SeedRun, &ModelMeta),
-) -> Result<SeedsTrained> {
-    if seeds.is_empty() || (!ensemble && seeds.len() > 1) {
-        bail!("{} seeds: one network, or an ensemble of at least one", seeds.len());
-    }
-    let mut trained = SeedsTrained { trained: Vec::new(), count: seeds.len(), cancelled: false };
-    for (index, &seed) in seeds.iter().enumerate() {
-        let member = |dir: &Path| if ensemble { dir.join(format!("{SEED_PREFIX}{seed}")) } else { dir.to_path_buf() };
-        let gyro = template.gyro.as_deref().map(|g| if member(g).is_dir() { member(g) } else { g.to_path_buf() });
-        let request =
-            TrainRequest { config: TrainConfig { seed, ..template.config.clone() }, gyro, out: member(&template.out), ..template.clone() };
-        let run = SeedRun { index, count: seeds.len(), seed, request };
-        let observer = observe(&run);
-        let result = helper::train(&run.request, &observer);
-        trained.cancelled = observer.cancelled();
-        drop(observer);
-        let meta = result.with_context(|| format!("training the {} calibrator (seed {seed})", template.sensor.key()))?;
-        trained.trained.push(seed);
-        done(&run, &meta);
-        if trained.cancelled {
-            break;
-        }
-    }
-    Ok(trained)
 }
 
 /// Runs `driftlab train`.
@@ -435,84 +319,3 @@ fn fit_static(kind: StaticKind, sensor: Sensor, train: &[Sequence], val: &[Seque
     }
     Ok(())
 }
-
-/// `driftlab bench --calib DIR`: inference of both networks on a whole sequence, pure Rust
-/// against libtorch (in the helper, its start-up timed apart), and seconds per training epoch of
-/// each network, on `dataset` or a synthetic flight of EuRoC length.
-pub fn bench(dir: &Path, dataset: Option<&Path>, repeat: usize) -> Result<()> {
-    use driftlab_engine::dataset::{self, synthetic, LoadOptions};
-    use driftlab_engine::Prepared;
-    use std::time::{Duration, Instant};
-
-    let seq = match dataset {
-        Some(path) => dataset::load_sequence(path, &LoadOptions::default()).with_context(|| format!("loading {}", path.display()))?,
-        None => synthetic::generate(&synthetic::SyntheticConfig { duration_s: 145.6, ..synthetic::SyntheticConfig::adis16448(1) }),
-    };
-    let prepared = Prepared::new(&seq)?;
-    let time = |calibrators: &Calibrators| -> Result<(Duration, driftlab_engine::calib::Calibrated)> {
-        let mut best = Duration::MAX;
-        let mut out = (None, None);
-        for _ in 0..repeat.max(1) {
-            let start = Instant::now();
-            out = calibrators.calibrate(&prepared.aligned.gyro_raw, &prepared.aligned.acc_raw)?;
-            best = best.min(start.elapsed());
-        }
-        Ok((best, out))
-    };
-    let rust = Calibrators::load(dir).with_context(|| format!("loading calibrators from {}", dir.display()))?;
-    let (rust_time, rust_out) = time(&rust)?;
-    let n = prepared.aligned.len();
-    let networks = [rust.gyro.is_some(), rust.acc.is_some()].iter().filter(|&&b| b).count();
-    println!("calibrate {} ({n} samples, {networks} networks), pure Rust: {:.1} ms", seq.name, rust_time.as_secs_f64() * 1e3);
-    let torch = Calibrators::load_with(dir, Engine::Torch)?;
-    // The helper's start-up alone: a run on one sample, each network.
-    let start = Instant::now();
-    torch.calibrate(&prepared.aligned.gyro_raw[..1], &prepared.aligned.acc_raw[..1])?;
-    let startup = start.elapsed();
-    let (torch_time, torch_out) = time(&torch)?;
-    let diff = |a: &Option<Vec<driftlab_engine::Vec3>>, b: &Option<Vec<driftlab_engine::Vec3>>| {
-        a.iter().zip(b).flat_map(|(a, b)| a.iter().zip(b)).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max)
-    };
-    println!(
-        "calibrate {}, libtorch in {} ({networks} processes): {:.1} ms, of which start-up about {:.1} ms; pure Rust takes {:.2}× its time, {:.2}× without start-up",
-        seq.name,
-        helper::HELPER,
-        torch_time.as_secs_f64() * 1e3,
-        startup.as_secs_f64() * 1e3,
-        rust_time.as_secs_f64() / torch_time.as_secs_f64(),
-        rust_time.as_secs_f64() / (torch_time.saturating_sub(startup)).as_secs_f64().max(1e-9),
-    );
-    println!(
-        "largest difference, pure Rust against libtorch: {:.2e} rad/s (gyro), {:.2e} m/s² (acc)",
-        diff(&rust_out.0, &torch_out.0),
-        diff(&rust_out.1, &torch_out.1)
-    );
-    let tmp = tempfile::tempdir().context("temporary folder")?;
-    let data = write_for_helper(&[&seq], &tmp.path().join("data"))?;
-    for sensor in [Sensor::Gyro, Sensor::Acc] {
-        let config = TrainConfig { epochs: 6, validate_every: 1000, ..TrainConfig::default() };
-        let gyro = (sensor == Sensor::Acc && rust.gyro.is_some()).then(|| dir.join(Sensor::Gyro.key()));
-        let request = TrainRequest {
-            sensor,
-            architecture: Architecture::for_sensor(sensor),
-            config,
-            train: data.clone(),
-            validation: Vec::new(),
-            gyro,
-            out: tmp.path().join(sensor.key()),
-            threads: Some(2),
-        };
-        let meta = helper::train(&request, &Silent)?;
-        println!(
-            "train {} on {} (window {} samples, batch 1, 2 threads): {:.3} s per epoch",
-            sensor.key(),
-            seq.name,
-            meta.training.window,
-            meta.training_time_s / meta.epochs as f64
-        );
-    }
-    Ok(())
-}
-
-struct Silent;
-impl TrainObserver for Silent {}

@@ -14,10 +14,10 @@ use egui::{Align, Color32, Layout, RichText, Sense, Stroke, Ui, Vec2};
 use egui_extras::{Column, TableBuilder};
 use egui_plot::{GridInput, GridMark, PlotPoint, VLine};
 
-use super::biases::symbol;
-use super::{count, key_entry_ui, number, AXES, IN_SAMPLE, OUTLIER};
 use crate::ui::fleet::{FleetState, Reach, SortKey};
 use crate::ui::plot;
+use crate::ui::views::biases::symbol;
+use crate::ui::views::{count, key_entry_ui, number, AXES, IN_SAMPLE, OUTLIER};
 
 /// The three tests, as the controls name them, with what each assumes.
 pub const GROUPINGS: [(Grouping, &str, &str); 3] = [

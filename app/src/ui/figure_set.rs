@@ -1,10 +1,8 @@
-//! `driftlab figures`: the seed paper's figure set (its Figs. 3–10) in one command, drawn by the
-//! app's own views, with a `figures.tex` that includes them, the report's tables as LaTeX, and
-//! the reproduction report that sets the paper's Tables 3–6 and claims beside this run
-//! ([`driftlab_engine::paper`]).
-//!
+//! The seed paper's figure set (its Figs. 3–10), drawn by the app's own views, with a
+//! `figures.tex` that includes them, the report's tables as LaTeX, and the reproduction report
+//! that sets the paper's Tables 3–6 and claims beside the run ([`driftlab_engine::paper`]).
 //! Every file is written atomically, and a figure that fails names itself and does not stop the
-//! others: the command reports every failure at the end and then exits non-zero.
+//! others. What `driftlab figures` writes and `driftlab bench` times.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -15,48 +13,12 @@ use driftlab_engine::files::write_atomic;
 use driftlab_engine::paper::{self, Paper};
 use driftlab_engine::pipeline;
 use driftlab_engine::progress::Observer;
-use driftlab_engine::report::{self, EvalOptions, Evaluation, Report, IN_SAMPLE_MARK};
+use driftlab_engine::report::{self, Evaluation, Report, IN_SAMPLE_MARK};
 use driftlab_engine::Sequence;
 
-use crate::cli::{Bar, NnArgs, Sources};
-use crate::ui::export::{write_figure, FigureFormat, FigureSize};
-use crate::ui::state::{Settings, ViewKind};
-use crate::ui::workspace::{SequenceData, Workspace};
-
-/// The arguments of `driftlab figures`.
-#[derive(clap::Args)]
-pub struct FiguresArgs {
-    /// Where the sequences come from; `--sequence` picks which get the per-sequence figures
-    /// (every loaded sequence still enters the biases figure, the tables and the reproduction report).
-    #[command(flatten)]
-    pub(crate) sources: Sources,
-    #[command(flatten)]
-    pub(crate) nn: NnArgs,
-    /// The folder to write into (created if needed).
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Format of the figures (PDF and SVG: vector, text as text; PNG: 300 dpi).
-    #[arg(long, value_enum, default_value_t = FormatArg::Pdf)]
-    pub format: FormatArg,
-}
-
-/// `--format`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum FormatArg {
-    Pdf,
-    Svg,
-    Png,
-}
-
-impl FormatArg {
-    fn format(self) -> FigureFormat {
-        match self {
-            FormatArg::Pdf => FigureFormat::Pdf,
-            FormatArg::Svg => FigureFormat::Svg,
-            FormatArg::Png => FigureFormat::Png,
-        }
-    }
-}
+use super::export::{write_figure, FigureFormat, FigureSize};
+use super::state::{Settings, ViewKind};
+use super::workspace::{SequenceData, Workspace, OPTIONS};
 
 /// One of the app's figures standing for figures of the paper.
 struct Kind {
@@ -153,37 +115,6 @@ pub struct Summary {
     pub claims: (usize, usize, usize),
 }
 
-/// Runs `driftlab figures`.
-pub fn run(mut args: FiguresArgs) -> Result<()> {
-    // `--sequence` picks the figures, not what is loaded: the biases and the report want every sequence.
-    let wanted = std::mem::take(&mut args.sources.sequences);
-    crate::cli::refuse_onto_inputs(&[("--out", Some(&args.out))], &[args.sources.inputs(), args.nn.inputs()].concat())?;
-    let sequences = crate::cli::load_sources(&args.sources)?;
-    let known: Vec<&str> = sequences.iter().map(|s| s.name.as_str()).collect();
-    if let Some(missing) = wanted.iter().find(|w| !known.contains(&w.as_str())) {
-        bail!("no sequence named {missing}; found: {}", known.join(", "));
-    }
-    let sets = crate::cli::calibrator_sets(&args.nn)?;
-    let bar = Bar::new("figures");
-    let summary = write_set(sequences, &sets, &wanted, &args.out, args.format.format(), &bar)?;
-    drop(bar);
-    for (path, bytes, _) in &summary.written {
-        eprintln!("wrote {} ({bytes} bytes)", path.display());
-    }
-    let (holds, fails, not) = summary.claims;
-    eprintln!("reproduction: {holds} claim(s) hold, {fails} fail, {not} not checkable on this run (reproduction.md)");
-    if summary.failed.is_empty() {
-        eprintln!("{} files in {}", summary.written.len(), args.out.display());
-        return Ok(());
-    }
-    for (path, why) in &summary.failed {
-        eprintln!("FAILED {}: {why}", path.display());
-    }
-    let names: Vec<String> =
-        summary.failed.iter().map(|(p, _)| p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into())).collect();
-    Err(anyhow!("{} of {} files failed: {}", summary.failed.len(), summary.failed.len() + summary.written.len(), names.join(", ")))
-}
-
 /// Evaluates `sequences` (NN by `sets`) and writes the figure set, `figures.tex`,
 /// `tables.tex`, `reproduction.md` and `reproduction.tex` into `out`. Per-sequence figures for
 /// the sequences named in `wanted`, or for every sequence with IMU data when it is empty.
@@ -205,8 +136,13 @@ pub fn write_set(
     let mut entries = Vec::new();
     for (i, seq) in sequences.into_iter().enumerate() {
         observer.progress(i as u64, total, &format!("evaluating {}", seq.name));
-        let evaluated = pipeline::evaluate_one(seq, sets, &EvalOptions { curves: true, densities: true });
-        crate::cli::checked(&evaluated.sequence.name, &evaluated.calibrators)?;
+        let evaluated = pipeline::evaluate_one(seq, sets, &OPTIONS);
+        for w in &evaluated.calibrators.warnings {
+            eprintln!("warning: {}: {w}", evaluated.sequence.name);
+        }
+        if let Some((set, e)) = evaluated.calibrators.errors.first() {
+            bail!("calibrating {}: calibrator {set}: {e}", evaluated.sequence.name);
+        }
         entries.push(SequenceData::of(evaluated));
     }
     summary.evaluate = start.elapsed();
@@ -381,39 +317,6 @@ fn figures_tex(included: &[(&Planned, PathBuf)], failed: &[(String, String)], re
     }
     s.push_str("\\clearpage\n\\section*{The report's tables}\n\\input{tables.tex}\n\\end{document}\n");
     s
-}
-
-/// `driftlab bench --dataset`: the whole figure set of one recording (PDF, the bundled NN), with
-/// the time and size of each file.
-pub fn bench(path: &Path) -> Result<()> {
-    use driftlab_engine::dataset::{self, LoadOptions};
-    let seq = dataset::load_sequence(path, &LoadOptions::default()).with_context(|| format!("loading {}", path.display()))?;
-    let name = seq.name.clone();
-    let sets = CalibratorSets::bundled();
-    let out = std::env::temp_dir().join(format!("driftlab-bench-figures-{}", std::process::id()));
-    let start = Instant::now();
-    let summary = write_set(vec![seq], &sets, &[], &out, FigureFormat::Pdf, &driftlab_engine::progress::Silent);
-    let total = start.elapsed();
-    let _ = std::fs::remove_dir_all(&out);
-    let summary = summary?;
-    println!(
-        "figures {name} (PDF at the page preset's width, NN by the bundled networks): evaluate and calibrate {:.0} ms",
-        summary.evaluate.as_secs_f64() * 1e3
-    );
-    let mut bytes = 0;
-    for (path, size, t) in &summary.written {
-        let file = path.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-        println!("  {file:<28} {:>8.0} ms {:>9.1} kB", t.as_secs_f64() * 1e3, *size as f64 / 1e3);
-        bytes += size;
-    }
-    println!(
-        "  total {:.1} s, {} files, {:.2} MB{}",
-        total.as_secs_f64(),
-        summary.written.len(),
-        bytes as f64 / 1e6,
-        if summary.failed.is_empty() { String::new() } else { format!(", {} FAILED", summary.failed.len()) }
-    );
-    Ok(())
 }
 
 #[cfg(test)]

@@ -9,8 +9,8 @@ use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::files::format_bytes;
 use driftlab_engine::record::{self, RecordOptions};
 
-use crate::cli::{load_sources, Bar, Sources};
-use crate::rerun_launch::{self, Viewer};
+use crate::args::{load_sources, Bar, Sources};
+use crate::ui::rerun_launch::{self, Viewer};
 
 /// The arguments of `driftlab record`.
 #[derive(clap::Args)]
@@ -30,7 +30,7 @@ pub struct RecordArgs {
     #[arg(long)]
     pub open: bool,
     #[command(flatten)]
-    pub nn: crate::cli::NnArgs,
+    pub nn: crate::args::NnArgs,
 }
 
 /// `driftlab record` on its own, for callers that hold the words of a command line.
@@ -69,7 +69,7 @@ pub fn run(args: &RecordArgs) -> Result<record::RecordingSummary> {
     if !(args.display_rate.is_finite() && args.display_rate > 0.0) {
         bail!("--display-rate must be a positive number of Hz, not {}", args.display_rate);
     }
-    crate::cli::refuse_onto_inputs(&[("--out", Some(&args.out))], &[args.sources.inputs(), args.nn.inputs()].concat())?;
+    crate::args::refuse_onto_inputs(&[("--out", Some(&args.out))], &[args.sources.inputs(), args.nn.inputs()].concat())?;
     let long_flight = match args.flight_minutes {
         Some(minutes) => {
             if !(minutes.is_finite() && minutes > 0.0) {
@@ -101,7 +101,7 @@ pub fn run(args: &RecordArgs) -> Result<record::RecordingSummary> {
     }
     let options = RecordOptions { display_rate_hz: args.display_rate, ..RecordOptions::default() };
     let bar = Bar::new("recording");
-    let sets = crate::cli::calibrator_sets(&args.nn)?;
+    let sets = crate::args::calibrator_sets(&args.nn)?;
     let (summary, skipped) = record::record_sequences(&args.out, sequences, options, &sets, &bar)?;
     drop(bar);
     for (name, why) in &skipped {

@@ -12,12 +12,12 @@ use egui::{RichText, Ui};
 use egui_plot::PlotPoint;
 use std::sync::Arc;
 
-use super::allan::{self as noise, AllanCache, Reference};
-use super::position::{ate_heatmap_ui, metres};
-use super::{number, ViewCtx, AXES};
 use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest};
 use crate::ui::jobs::{Job, JobObserver};
 use crate::ui::plot::{self, LineCache};
+use crate::ui::views::allan::{self as noise, AllanCache, Reference};
+use crate::ui::views::position::{ate_heatmap_ui, metres};
+use crate::ui::views::{number, ViewCtx, AXES};
 use crate::ui::workspace::{Opened, Opening, SequenceData, Source};
 
 /// Name of the teaching flight in the sequence list.
@@ -181,7 +181,7 @@ impl TeachingView {
     pub fn start(&mut self, backend: &Arc<dyn CalibratorBackend>, repaint: Option<egui::Context>) {
         self.backend = Some(backend.clone());
         let sources = vec![Source::Synthetic(Box::new(self.flight_config()))];
-        self.job = Some(Opening::start("teaching", repaint, sources, Default::default(), backend.clone()));
+        self.job = Some(Opening::start("teaching", repaint, sources, Default::default(), backend.calibrator_sets()));
     }
 
     /// Starts "Train NN for this unit" on a worker: see [`retrain_for_unit`].
@@ -315,7 +315,7 @@ impl TeachingView {
         egui::Grid::new("teaching-numbers").num_columns(4).striped(true).show(ui, |ui| {
             ui.label("");
             for v in Variant::MEASURED {
-                ui.label(super::variant_label(v, dark));
+                ui.label(crate::ui::views::variant_label(v, dark));
             }
             ui.end_row();
             ui.label("AOE [°]");
@@ -423,7 +423,7 @@ impl TeachingView {
         let reference = Reference::of(data, &report).map(|r| Reference { source: "sliders", ..r });
         ui.horizontal_wrapped(|ui| {
             ui.set_max_width(w);
-            super::variant_key_ui(ui, &Variant::MEASURED, dark, &|v| super::why_missing(data, Sensor::Gyro, v));
+            crate::ui::views::variant_key_ui(ui, &Variant::MEASURED, dark, &|v| crate::ui::views::why_missing(data, Sensor::Gyro, v));
             noise::guide_key_ui(ui, dark, reference.as_ref(), true);
         });
         // Each sensor: its name, the plot, the two-row table under it; the caption at the end.
@@ -448,13 +448,13 @@ impl TeachingView {
 
 /// Fitted N and K on axis x of `sensor`, per variant, beside the sliders' values.
 fn still_fit_ui(ui: &mut Ui, report: &driftlab_engine::allan::AllanReport, sensor: Sensor, reference: Option<&Reference>, dark: bool) {
-    let [_, n_unit, k_unit, _] = noise::units(sensor);
-    let per = noise::curves(report, sensor);
+    let [_, n_unit, k_unit, _] = driftlab_engine::allan::units(sensor);
+    let per = report.curves(sensor);
     let finite = |x: f64| x.is_finite().then_some(x);
     egui::Grid::new(("teaching-allan-fit", sensor.key())).striped(true).num_columns(5).show(ui, |ui| {
         ui.label("");
         for v in Variant::MEASURED {
-            ui.label(super::variant_label(v, dark));
+            ui.label(crate::ui::views::variant_label(v, dark));
         }
         ui.label(RichText::new(reference.map_or("", |r| r.source)).italics());
         ui.end_row();

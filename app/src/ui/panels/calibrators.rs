@@ -14,10 +14,10 @@ use driftlab_engine::{Sensor, Variant};
 use egui::{RichText, Ui};
 use egui_plot::{Legend, Plot, PlotPoint};
 
-use crate::ui::app::{Level, Message};
 use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest, Trained, BUNDLED, NO_TRAINING_WEB};
 use crate::ui::inbox::{self, ModelFiles};
 use crate::ui::jobs::Job;
+use crate::ui::message::{Level, Message};
 use crate::ui::plot;
 use crate::ui::workspace::{SequenceData, Workspace};
 
@@ -106,7 +106,7 @@ pub const CANCEL_KEEPS: &str = "Cancel stops within the current seed and keeps t
 /// The seeds a spec names, by the command line's rule, or why it names none.
 pub fn seeds_of(spec: &str) -> Result<Vec<u64>, String> {
     #[cfg(not(target_arch = "wasm32"))]
-    return crate::train::parse_seeds(spec).map_err(|e| format!("{e:#}"));
+    return crate::ui::training::parse_seeds(spec).map_err(|e| format!("{e:#}"));
     // Nothing trains in the browser, so nothing reads the seeds there.
     #[cfg(target_arch = "wasm32")]
     {
@@ -330,7 +330,7 @@ impl CalibratorsView {
             if !WEB {
                 let r = ui.add_enabled(can, egui::Button::new("Load model folder…"));
                 if r.on_hover_text("a folder holding gyro/ and acc/ (model.json + weights.safetensors, or model.pt)").clicked() {
-                    if let Some(path) = crate::ui::export::pick_folders("Calibrator model folder").into_iter().next() {
+                    if let Some(path) = crate::ui::dialogs::pick_folders("Calibrator model folder").into_iter().next() {
                         self.start_load(backend, path, Some(ui.ctx().clone()));
                     }
                 }

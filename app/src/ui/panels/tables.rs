@@ -4,7 +4,7 @@
 use driftlab_engine::report::{Cell, Table};
 use egui::{RichText, Ui};
 
-use crate::ui::export::{self, TableFormat};
+use crate::ui::dialogs::{self, TableFormat};
 use crate::ui::workspace::Workspace;
 
 /// The tables view.
@@ -23,7 +23,7 @@ impl TablesView {
             ui.label(format!("{} tables over {} sequences.", tables.len(), ws.entries.len()));
             for format in TableFormat::ALL {
                 if ui.button(format!("Save all as {}…", format.name())).clicked() {
-                    self.status = Some(export::save_tables_dialog(&tables, format));
+                    self.status = Some(dialogs::save_tables_dialog(&tables, format));
                 }
             }
         });
@@ -45,7 +45,7 @@ impl TablesView {
                             }
                             for format in TableFormat::ALL {
                                 if ui.button(format!("Save {}…", format.name())).clicked() {
-                                    self.status = Some(export::save_tables_dialog(std::slice::from_ref(table), format));
+                                    self.status = Some(dialogs::save_tables_dialog(std::slice::from_ref(table), format));
                                 }
                             }
                         });
@@ -69,7 +69,7 @@ pub fn table_ui(ui: &mut Ui, table: &Table) {
             for cell in row {
                 match cell {
                     Cell::Text(s) => ui.label(s),
-                    Cell::Number(x) => ui.monospace(super::number(*x)),
+                    Cell::Number(x) => ui.monospace(crate::ui::views::number(*x)),
                 };
             }
             ui.end_row();

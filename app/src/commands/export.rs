@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use driftlab_engine::pipeline;
 use driftlab_engine::progress::Observer as _;
 
-use crate::cli::{Bar, NnArgs, Sources};
+use crate::args::{Bar, NnArgs, Sources};
 use crate::ui::export;
 use crate::ui::state::{Settings, ViewKind};
 use crate::ui::tum_export;
@@ -144,12 +144,12 @@ pub fn run(mut args: ExportArgs) -> Result<()> {
         Err(e) => return Err(e),
     };
     // Never onto what it reads: refused before anything is loaded.
-    crate::cli::refuse_onto_inputs(&[("--out", Some(&args.out))], &[args.sources.inputs(), args.nn.inputs()].concat())?;
+    crate::args::refuse_onto_inputs(&[("--out", Some(&args.out))], &[args.sources.inputs(), args.nn.inputs()].concat())?;
     // `--sequence` picks the figure's sequence, not what is loaded: the biases want every one.
     let wanted = std::mem::take(&mut args.sources.sequences);
     anyhow::ensure!(wanted.len() <= 1, "--sequence names the one sequence to draw, not {}", wanted.len());
-    let sequences = crate::cli::load_sources(&args.sources)?;
-    let sets = crate::cli::calibrator_sets(&args.nn)?;
+    let sequences = crate::args::load_sources(&args.sources)?;
+    let sets = crate::args::calibrator_sets(&args.nn)?;
     let bar = Bar::new("evaluating");
     let total = sequences.len() as u64;
     let mut workspace = Workspace::default();
@@ -157,7 +157,7 @@ pub fn run(mut args: ExportArgs) -> Result<()> {
     for (i, seq) in sequences.into_iter().enumerate() {
         bar.progress(i as u64, total, &seq.name);
         let evaluated = pipeline::evaluate_one(seq, &sets, &OPTIONS);
-        crate::cli::checked(&evaluated.sequence.name, &evaluated.calibrators)?;
+        crate::args::checked(&evaluated.sequence.name, &evaluated.calibrators)?;
         entries.push(SequenceData::of(evaluated));
     }
     drop(bar);
@@ -179,7 +179,7 @@ pub fn run(mut args: ExportArgs) -> Result<()> {
     match drawn {
         None => {
             let csv = export::figure_csv(figure, &workspace, selected).context("this figure has no numbers to export")?;
-            export::create_parent(&args.out)?;
+            crate::ui::dialogs::create_parent(&args.out)?;
             driftlab_engine::files::write_atomic(&args.out, csv.as_bytes()).with_context(|| format!("writing {}", args.out.display()))?;
         }
         Some((format, size)) => {
