@@ -345,12 +345,17 @@ pub(crate) fn calibrator_sets(nn: &NnArgs) -> Result<CalibratorSets> {
     Ok(CalibratorSets::given(given, nn.nn.as_deref()))
 }
 
-/// Says on standard error what the calibrators warned of on a sequence, and refuses a sequence
-/// on which a calibrator the run asked for failed.
-pub(crate) fn checked(name: &str, calibrators: &pipeline::Outcome) -> Result<()> {
+/// Says on standard error what the calibrators warned of on sequence `name`.
+pub(crate) fn warn(name: &str, calibrators: &pipeline::Outcome) {
     for w in &calibrators.warnings {
         eprintln!("warning: {name}: {w}");
     }
+}
+
+/// Says on standard error what the calibrators warned of on a sequence, and refuses a sequence
+/// on which a calibrator the run asked for failed.
+pub(crate) fn checked(name: &str, calibrators: &pipeline::Outcome) -> Result<()> {
+    warn(name, calibrators);
     match calibrators.errors.first() {
         Some((_, e)) => Err(anyhow::anyhow!("{e}").context(format!("calibrating {name}"))),
         None => Ok(()),

@@ -102,7 +102,9 @@ pub fn run(args: &RecordArgs) -> Result<record::RecordingSummary> {
     let options = RecordOptions { display_rate_hz: args.display_rate, ..RecordOptions::default() };
     let bar = Bar::new("recording");
     let sets = crate::args::calibrator_sets(&args.nn)?;
-    let (summary, skipped) = record::record_sequences(&args.out, sequences, options, &sets, &bar)?;
+    // The calibrators' warnings said; their failure is record_sequences' error.
+    let mut warn = |e: &driftlab_engine::pipeline::Evaluated| crate::args::warn(&e.sequence.name, &e.calibrators);
+    let (summary, skipped) = record::record_sequences(&args.out, sequences, options, &sets, &bar, &mut warn)?;
     drop(bar);
     for (name, why) in &skipped {
         eprintln!("skipped {name}: {why}");

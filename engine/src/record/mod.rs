@@ -308,12 +308,14 @@ impl Recorder {
 /// pipeline ([`crate::pipeline`], `sets` filling NN), recorded and dropped before the next.
 /// Sequences without aligned IMU data are skipped with their reason in the second part of the
 /// result; a calibrator that fails is an error (the recording would lack what was asked for).
+/// `each` sees every sequence once evaluated (to say what its calibrators warned of).
 pub fn record_sequences(
     path: &Path,
     sequences: Vec<crate::Sequence>,
     options: RecordOptions,
     sets: &CalibratorSets,
     observer: &dyn Observer,
+    each: &mut dyn FnMut(&pipeline::Evaluated),
 ) -> Result<(RecordingSummary, Vec<(String, String)>)> {
     let names: Vec<&str> = sequences.iter().map(|s| s.name.as_str()).collect();
     let mut recorder = Recorder::create(path, &format!("driftlab: {}", names.join(", ")), options)?;
@@ -326,6 +328,7 @@ pub fn record_sequences(
         }
         observer.progress(i as u64, total, &seq.name);
         let mut evaluated = pipeline::evaluate_one(seq, sets, &eval_options);
+        each(&evaluated);
         if let Some((_, e)) = evaluated.calibrators.errors.pop() {
             return Err(e);
         }
