@@ -140,7 +140,7 @@ impl eframe::App for WebApp {
         if !self.app.busy() && !self.app.workspace.is_empty() {
             if let Some(figure) = self.export.take() {
                 let name = self.app.selected_name().unwrap_or("figure").to_string();
-                self.app.export_png(figure, &name);
+                self.app.export.png(figure, &name, &mut self.app.settings);
             }
         }
         let now = now_ms();

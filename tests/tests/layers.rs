@@ -59,6 +59,7 @@ const APP_UI: Layers = &[
     "export",
     "tum_export",
     "figure_set",
+    "export_menu",
     "rerun_hook",
     "app",
     "bench",

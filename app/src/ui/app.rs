@@ -10,6 +10,7 @@ use egui::{Color32, RichText, Ui};
 use super::calibrators::{default_backend, CalibratorBackend};
 use super::cursor::{TimeCursor, SPEEDS};
 use super::dialogs;
+use super::export_menu::{ExportMenu, Scene};
 use super::fleet::FleetState;
 use super::jobs::Job;
 use super::panels::calibrators::CalibratorsView;
@@ -19,7 +20,7 @@ use super::plot::variant_color;
 use super::state::{Settings, ViewKind};
 use super::views::ViewCtx;
 use super::workspace::{Opened, Opening, Source, Workspace};
-use super::{export, inbox, rerun_hook};
+use super::{inbox, rerun_hook};
 
 /// The interactions, as the "?" overlay lists them.
 pub const HELP: &[(&str, &str)] = &[
@@ -80,42 +81,10 @@ pub struct DriftlabApp {
     settle_frames: u8,
     /// Where the current figure was drawn (the central panel), in points.
     figure_rect: egui::Rect,
-    /// In the browser: a PNG export waiting for its screenshot.
-    #[cfg(target_arch = "wasm32")]
-    capture: Option<Capture>,
-    /// The native save dialog (title, suggested name, extension); replaceable for tests.
-    #[cfg(not(target_arch = "wasm32"))]
-    pub save_dialog: fn(&str, &str, &str) -> Option<PathBuf>,
-    /// Where an export goes when no file was chosen and the user asks for it anyway (the
-    /// current folder unless set).
-    #[cfg(not(target_arch = "wasm32"))]
-    pub fallback_dir: Option<PathBuf>,
-    /// An export whose dialog gave no file, offered in the messages bar.
-    #[cfg(not(target_arch = "wasm32"))]
-    pub pending_save: Option<PendingSave>,
+    /// The Export menu: its dialog, fallback folder and pending save.
+    pub export: ExportMenu,
     /// The "?" overlay documenting the interactions is open.
     pub help_open: bool,
-}
-
-/// An export that can be written to a fallback path: what, and where.
-#[cfg(not(target_arch = "wasm32"))]
-#[derive(Debug, Clone, PartialEq)]
-pub struct PendingSave {
-    /// The figure.
-    pub figure: ViewKind,
-    /// The figure as PNG, SVG or PDF; `None`: the numbers behind it, as CSV.
-    pub format: Option<export::FigureFormat>,
-    /// Where it would be written.
-    pub path: PathBuf,
-}
-
-/// A browser PNG export: the figure is captured from the screen once it has settled.
-#[cfg(target_arch = "wasm32")]
-struct Capture {
-    file: String,
-    frames_to_wait: u8,
-    /// Filled by the screenshot's callback: the message to show.
-    done: Option<Arc<std::sync::Mutex<Option<Message>>>>,
 }
 
 impl DriftlabApp {
@@ -140,14 +109,7 @@ impl DriftlabApp {
             repaint: None,
             settle_frames: 0,
             figure_rect: egui::Rect::NOTHING,
-            #[cfg(target_arch = "wasm32")]
-            capture: None,
-            #[cfg(not(target_arch = "wasm32"))]
-            save_dialog: dialogs::save_file,
-            #[cfg(not(target_arch = "wasm32"))]
-            fallback_dir: None,
-            #[cfg(not(target_arch = "wasm32"))]
-            pending_save: None,
+            export: ExportMenu::default(),
             help_open: false,
         }
     }
@@ -365,7 +327,7 @@ impl DriftlabApp {
         egui::Panel::left("sequences").resizable(true).default_size(230.0).show(ui, |ui| self.sidebar_ui(ui));
         self.figure_rect = egui::CentralPanel::default().show(ui, |ui| self.central_ui(ui)).response.rect;
         #[cfg(target_arch = "wasm32")]
-        self.capture_ui(&ctx);
+        self.export.capture_ui(&ctx, self.figure_rect, &mut self.messages);
         self.settings.cursor.speed = self.cursor.speed;
         self.settings.cursor.follow_hover = self.cursor.follow_hover;
         self.drop_overlay_ui(&ctx);
@@ -480,7 +442,12 @@ impl DriftlabApp {
             ui.separator();
             let figure = ViewKind::FIGURES.contains(&self.settings.view);
             ui.add_enabled_ui(figure && !self.workspace.is_empty(), |ui| {
-                ui.menu_button("Export", |ui| self.export_menu_ui(ui));
+                ui.menu_button("Export", |ui| {
+                    let name = self.selected_name().unwrap_or("figure").to_string();
+                    let (workspace, selected, cursor_s) = (&self.workspace, self.selected, self.cursor.t_s);
+                    let mut scene = Scene { workspace, selected, settings: &mut self.settings, cursor_s, name };
+                    self.export.menu_ui(ui, &mut scene, &mut self.messages)
+                });
             });
             let rerun_ok = rerun_hook::available();
             let r = ui.add_enabled(
@@ -524,180 +491,14 @@ impl DriftlabApp {
         });
     }
 
-    fn export_menu_ui(&mut self, ui: &mut Ui) {
-        let figure = self.settings.view;
+    /// Writes `figure` of the selected sequence to `path` (as `format`, or its numbers as CSV
+    /// when `None`) and says so in the message bar.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn write_export(&mut self, figure: ViewKind, format: Option<super::export::FigureFormat>, path: &std::path::Path) {
         let name = self.selected_name().unwrap_or("figure").to_string();
-        // The browser captures the figure as drawn; only the offscreen renderer takes a size.
-        #[cfg(target_arch = "wasm32")]
-        {
-            ui.label(RichText::new("PNG: the figure as on screen (the desktop app renders any size, and SVG and PDF)").weak());
-            if ui.button(format!("{} as PNG…", figure.title())).clicked() {
-                ui.close();
-                self.export_png(figure, &name);
-            }
-        }
-        #[cfg(not(target_arch = "wasm32"))]
-        {
-            use super::state::ExportPreset;
-            let choice = &mut self.settings.export;
-            ui.horizontal(|ui| {
-                let l = ui.label("format");
-                for f in export::FigureFormat::ALL {
-                    ui.selectable_value(&mut choice.format, f, f.name()).labelled_by(l.id);
-                }
-            });
-            ui.horizontal(|ui| {
-                let l = ui.label("size");
-                for p in ExportPreset::ALL {
-                    let text = match p {
-                        ExportPreset::Screen => "screen".to_string(),
-                        _ => {
-                            let s = preset_size(p, self.settings.export_size);
-                            format!("{} {:.0} mm, {:.0} pt", p.key(), s.width_mm, s.font_pt)
-                        }
-                    };
-                    ui.selectable_value(&mut choice.preset, p, text).labelled_by(l.id).on_hover_text(match p {
-                        ExportPreset::Screen => "laid out as on screen at the pixel size below",
-                        ExportPreset::Column => "one IEEE column: 88 × 66 mm, 8 pt text",
-                        ExportPreset::Page => "the page's width: 181 × 100 mm, 8 pt text",
-                        ExportPreset::Slide => "a 16:9 slide: 254 × 142.9 mm, 14 pt text",
-                    });
-                }
-            });
-            if choice.preset == ExportPreset::Screen {
-                ui.horizontal(|ui| {
-                    let size_label = ui.label("PNG size");
-                    ui.add(egui::DragValue::new(&mut self.settings.export_size[0]).range(320..=8000).suffix(" px"))
-                        .labelled_by(size_label.id);
-                    ui.label("×");
-                    ui.add(egui::DragValue::new(&mut self.settings.export_size[1]).range(240..=8000).suffix(" px"))
-                        .labelled_by(size_label.id);
-                });
-            } else if choice.format == export::FigureFormat::Png {
-                ui.label(RichText::new("PNG at 300 dpi").weak());
-            }
-            let format = self.settings.export.format;
-            if ui.button(format!("{} as {}…", figure.title(), format.name())).clicked() {
-                ui.close();
-                self.export_native(figure, &name, Some(format));
-            }
-        }
-        if ui.button("Numbers behind it as CSV…").clicked() {
-            ui.close();
-            if let Some(csv) = export::figure_csv_with(figure, &self.workspace, self.selected, &self.settings) {
-                #[cfg(target_arch = "wasm32")]
-                {
-                    let file = format!("{name}_{}.csv", figure.key());
-                    self.messages.push(match super::download::download(&file, csv.as_bytes()) {
-                        Ok(()) => Message { level: Level::Info, text: format!("downloaded {file}") },
-                        Err(e) => Message { level: Level::Error, text: format!("download of {file} failed: {e}") },
-                    });
-                }
-                #[cfg(not(target_arch = "wasm32"))]
-                {
-                    let _ = csv;
-                    self.export_native(figure, &name, None);
-                }
-            }
-        }
-    }
-
-    /// Asks where to save `figure` (`format`, or CSV when `None`) and writes it. When the
-    /// dialog gives no file, says so, and offers to write it into the fallback folder: a desktop
-    /// without a file-dialog service (no xdg-desktop-portal) gives no file without showing anything.
-    #[cfg(not(target_arch = "wasm32"))]
-    fn export_native(&mut self, figure: ViewKind, name: &str, format: Option<export::FigureFormat>) {
-        let ext = format.map_or("csv", |f| f.extension());
-        let file = format!("{name}_{}.{ext}", figure.key());
-        let title = format!("Save {}", format.map_or("CSV", |f| f.name()));
-        match (self.save_dialog)(&title, &file, ext) {
-            Some(path) => self.write_export(figure, format, &path),
-            None => {
-                let dir = self.fallback_dir.clone().or_else(|| std::env::current_dir().ok()).unwrap_or_default();
-                let path = dir.join(&file);
-                self.messages.push(Message {
-                    level: Level::Warning,
-                    text: format!(
-                        "Export: no file was chosen: the save dialog was cancelled, or this desktop has no file-dialog service (xdg-desktop-portal). \"Save to {}\" below writes it there.",
-                        path.display()
-                    ),
-                });
-                self.pending_save = Some(PendingSave { figure, format, path });
-            }
-        }
-    }
-
-    /// Writes `figure` of the selected sequence to `path` (as `format` at the chosen size, or
-    /// its numbers as CSV when `None`) and says so.
-    #[cfg(not(target_arch = "wasm32"))]
-    pub fn write_export(&mut self, figure: ViewKind, format: Option<export::FigureFormat>, path: &std::path::Path) {
-        let result = match format {
-            Some(format) => {
-                let size = preset_size(self.settings.export.preset, self.settings.export_size);
-                export::write_figure(figure, &self.workspace, self.selected, &self.settings, self.cursor.t_s, &size, format, path)
-            }
-            None => match export::figure_csv_with(figure, &self.workspace, self.selected, &self.settings) {
-                Some(csv) => driftlab_engine::files::write_atomic(path, csv.as_bytes()).map_err(anyhow::Error::from),
-                None => Err(anyhow::anyhow!("{} has no numbers to export", figure.title())),
-            },
-        };
-        self.report_write(path, result);
-    }
-
-    /// In the browser: shows `figure`, then captures it from the screen (at the screen's size:
-    /// the offscreen renderer of the desktop app does not exist here) and downloads it.
-    #[cfg(target_arch = "wasm32")]
-    pub(crate) fn export_png(&mut self, figure: ViewKind, name: &str) {
-        self.settings.view = figure;
-        self.capture = Some(Capture { file: format!("{name}_{}.png", figure.key()), frames_to_wait: 3, done: None });
-    }
-
-    /// Drives a browser PNG export: waits for the figure to settle, asks for a screenshot, and
-    /// turns the figure's part of it into a downloaded PNG.
-    #[cfg(target_arch = "wasm32")]
-    fn capture_ui(&mut self, ctx: &egui::Context) {
-        let Some(capture) = self.capture.as_mut() else { return };
-        let Some(done) = &capture.done else {
-            ctx.request_repaint();
-            if capture.frames_to_wait > 0 {
-                capture.frames_to_wait -= 1;
-                return;
-            }
-            let done = Arc::new(std::sync::Mutex::new(None));
-            capture.done = Some(done.clone());
-            let (file, rect, ppp, wake) = (capture.file.clone(), self.figure_rect, ctx.pixels_per_point(), ctx.clone());
-            ctx.request_screenshot(move |image| {
-                let figure = image.region(&rect, Some(ppp));
-                let result = export::encode_png(&figure).and_then(|png| super::download::download(&file, &png).map_err(anyhow::Error::msg));
-                let message = match result {
-                    Ok(()) => Message {
-                        level: Level::Info,
-                        text: format!(
-                            "downloaded {file} ({} × {} px, as on screen: the desktop app renders any size)",
-                            figure.width(),
-                            figure.height()
-                        ),
-                    },
-                    Err(e) => Message { level: Level::Error, text: format!("PNG export of {file} failed: {e:#}") },
-                };
-                *done.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(message);
-                wake.request_repaint();
-            });
-            return;
-        };
-        let message = done.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take();
-        if let Some(message) = message {
-            self.messages.push(message);
-            self.capture = None;
-        }
-    }
-
-    #[cfg(not(target_arch = "wasm32"))]
-    fn report_write(&mut self, path: &std::path::Path, result: anyhow::Result<()>) {
-        self.messages.push(match result {
-            Ok(()) => Message { level: Level::Info, text: format!("wrote {}", path.display()) },
-            Err(e) => Message { level: Level::Error, text: format!("{e:#}") },
-        });
+        let (workspace, selected, cursor_s) = (&self.workspace, self.selected, self.cursor.t_s);
+        let scene = Scene { workspace, selected, settings: &mut self.settings, cursor_s, name };
+        super::export_menu::write(figure, format, path, &scene, &mut self.messages);
     }
 
     fn view_bar_ui(&mut self, ui: &mut Ui) {
@@ -847,13 +648,13 @@ impl DriftlabApp {
                 self.messages.clear();
             }
             #[cfg(not(target_arch = "wasm32"))]
-            if let Some(p) = self.pending_save.clone() {
+            if let Some(p) = self.export.pending_save.clone() {
                 if ui.button(format!("Save to {}", p.path.display())).clicked() {
-                    self.pending_save = None;
+                    self.export.pending_save = None;
                     self.write_export(p.figure, p.format, &p.path);
                 }
                 if ui.small_button("Dismiss").clicked() {
-                    self.pending_save = None;
+                    self.export.pending_save = None;
                 }
             }
         });
@@ -923,18 +724,6 @@ impl DriftlabApp {
                 self.views.figure_ui(view, ui, &self.workspace, &mut self.selected, &mut self.settings, &mut self.cursor, false);
             }
         }
-    }
-}
-
-/// The size of the Export menu's `preset` (the screen's: `pixels`).
-#[cfg(not(target_arch = "wasm32"))]
-fn preset_size(preset: super::state::ExportPreset, pixels: [u32; 2]) -> export::FigureSize {
-    use super::state::ExportPreset;
-    match preset {
-        ExportPreset::Screen => export::FigureSize::from_pixels(pixels),
-        ExportPreset::Column => export::FigureSize::COLUMN,
-        ExportPreset::Page => export::FigureSize::PAGE,
-        ExportPreset::Slide => export::FigureSize::SLIDE,
     }
 }
 

@@ -12,6 +12,7 @@ pub mod cursor;
 pub mod dialogs;
 pub mod download;
 pub mod export;
+pub mod export_menu;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod figure_set;
 pub mod fleet;

@@ -341,8 +341,8 @@ fn a_still_flight_shows_the_noise_slider_in_the_fitted_n() {
 fn export_without_a_file_dialog_says_so_and_offers_a_place() {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut app = small_app(ViewKind::Position);
-    app.save_dialog = |_, _, _| None;
-    app.fallback_dir = Some(dir.path().to_path_buf());
+    app.export.save_dialog = |_, _, _| None;
+    app.export.fallback_dir = Some(dir.path().to_path_buf());
     let mut h = harness(app, false);
     h.run_steps(2);
     h.get_by_label("Export").click();
