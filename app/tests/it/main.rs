@@ -2,6 +2,7 @@
 //! tests. `cargo test -p driftlab --test it cli::` runs one module.
 
 mod cli;
+mod entry_points;
 mod figures;
 mod fleet;
 mod hostile;

@@ -3,6 +3,7 @@
 
 mod calib;
 mod euroc;
+mod layers;
 mod model_drop;
 // Rerun recordings: only with the `rerun` feature (the module's own `#![cfg]`).
 mod record;
