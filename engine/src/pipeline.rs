@@ -112,16 +112,11 @@ impl Evaluating {
         match serving {
             Ok(set) => match Calibration::new(&set, &prepared.aligned.gyro_raw, &prepared.aligned.acc_raw) {
                 Ok(calibration) => evaluating.work = Work::Nn { set, calibration },
-                Err(e) => evaluating.fail("NN", e),
+                Err(e) => evaluating.fail("NN", true, e),
             },
             Err(why) => prepared.set_nn_missing(&why),
         }
         evaluating
-    }
-
-    /// The sequence's name.
-    pub fn name(&self) -> &str {
-        &self.sequence.name
     }
 
     /// What the next step does, and the share of the calibration done (0 to 1).
@@ -143,15 +138,15 @@ impl Evaluating {
                 Ok(false) => self.work = Work::Nn { set, calibration },
                 Ok(true) => {
                     if let Err(e) = set.fill(prepared, calibration.finish()) {
-                        self.fail("NN", e);
+                        self.fail("NN", true, e);
                     }
                 }
-                Err(e) => self.fail("NN", e),
+                Err(e) => self.fail("NN", true, e),
             },
             Work::Compared(mut queue) => {
                 if let Some(next) = queue.pop_front() {
                     if let Err(e) = next.set.apply_named(&next.name, prepared, next.nn) {
-                        self.fail(&next.name, e);
+                        self.fail(&next.name, next.nn, e);
                     }
                 }
                 if !queue.is_empty() {
@@ -162,9 +157,10 @@ impl Evaluating {
         matches!(self.work, Work::None)
     }
 
-    /// A calibrator's failure: its outputs missing with the error as the reason.
-    fn fail(&mut self, set: &str, e: Error) {
-        if let Ok(prepared) = &mut self.prepared {
+    /// A calibrator's failure: its outputs missing (NN too, with the error as the reason, where
+    /// `nn`: it was NN's set), and the failure named.
+    fn fail(&mut self, set: &str, nn: bool, e: Error) {
+        if let (true, Ok(prepared)) = (nn, &mut self.prepared) {
             prepared.set_nn_missing(&format!("calibrator {set}: {e}"));
         }
         self.errors.push((set.to_string(), e));
@@ -212,11 +208,7 @@ pub fn evaluate_all(
         observer.progress(i as u64, total, &seq.name);
         let evaluated = evaluate_one(seq, sets, options);
         each(&evaluated);
-        for c in evaluated.prepared.iter().flat_map(|p| &p.calibrated) {
-            if !report.calibrators.iter().any(|i| i.name == c.name) {
-                report.calibrators.push(CalibratorInfo::of(c));
-            }
-        }
+        report.add_calibrators(evaluated.prepared.iter().flat_map(|p| &p.calibrated).map(CalibratorInfo::of));
         report.sequences.push(evaluated.evaluation);
     }
     report.flag_bias_outliers(&OutlierRule::default());
@@ -252,5 +244,29 @@ mod tests {
         let e = evaluate_one(no_imu, &sets, &options);
         assert!(e.prepared.is_none() && e.evaluation.unavailable.as_deref() == Some("no IMU data"));
         assert!(e.evaluation.biases.gyro_mean.is_some());
+    }
+
+    #[test]
+    fn a_compared_set_that_fails_leaves_nn_and_its_reason_as_they_were() {
+        use crate::calib::sets::BUNDLED;
+        use crate::calib::static_fit::{self, StaticKind};
+        use crate::calib::SensorCalibrator;
+        use crate::{Sensor, Variant};
+        let flight = generate(&SyntheticConfig { duration_s: 20.0, ..SyntheticConfig::adis16448(3) });
+        // A bias fit whose offset puts its output beyond the gyroscope's physical range: refused.
+        let mut meta = static_fit::train(StaticKind::Bias, Sensor::Gyro, std::slice::from_ref(&flight), &[], 10.0).expect("fits");
+        meta.offset = [1e6; 3];
+        let bad = Calibrators { gyro: Some(SensorCalibrator::fitted("bad".into(), meta).expect("fitted")), acc: None };
+        // An IMU no bundled set was made for, NN chosen to be the bundled set's: NN stays empty.
+        let other = Sequence { synthetic: None, imu_model: Some("another IMU".into()), ..flight };
+        let mut sets = CalibratorSets::bundled();
+        sets.add("bad", Arc::new(bad));
+        assert!(sets.choose_nn(BUNDLED));
+        let Err(why) = sets.serving(&other) else { panic!("no bundled set was made for this IMU") };
+        let e = evaluate_one(other, &sets, &EvalOptions::default());
+        assert_eq!(e.calibrators.errors.iter().map(|(set, _)| set.as_str()).collect::<Vec<_>>(), ["bad"]);
+        let prepared = e.prepared.expect("prepared");
+        assert_eq!(prepared.why_missing(Sensor::Gyro, Variant::Nn), Some(why.as_str()), "NN's reason is the set rule's");
+        assert!(e.evaluation.orientation.aoe_deg.raw.is_some(), "RAW evaluated");
     }
 }

@@ -306,7 +306,8 @@ fn figure_set(path: &Path) -> Result<()> {
     let sets = CalibratorSets::bundled();
     let out = std::env::temp_dir().join(format!("driftlab-bench-figures-{}", std::process::id()));
     let start = Instant::now();
-    let summary = write_set(vec![seq], &sets, &[], &out, FigureFormat::Pdf, &driftlab_engine::progress::Silent);
+    let mut check = |e: &driftlab_engine::pipeline::Evaluated| crate::args::checked(&e.sequence.name, &e.calibrators);
+    let summary = write_set(vec![seq], &sets, &mut check, &[], &out, FigureFormat::Pdf, &driftlab_engine::progress::Silent);
     let total = start.elapsed();
     let _ = std::fs::remove_dir_all(&out);
     let summary = summary?;

@@ -4,14 +4,14 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
-use driftlab_engine::pipeline;
+use driftlab_engine::pipeline::Evaluated;
 use driftlab_engine::progress::Observer as _;
 
 use crate::args::{Bar, NnArgs, Sources};
 use crate::ui::export;
 use crate::ui::state::{Settings, ViewKind};
 use crate::ui::tum_export;
-use crate::ui::workspace::{SequenceData, Workspace, OPTIONS};
+use crate::ui::workspace::{evaluate_each, Workspace};
 
 /// The arguments of `driftlab export`.
 #[derive(clap::Args)]
@@ -152,15 +152,10 @@ pub fn run(mut args: ExportArgs) -> Result<()> {
     let sets = crate::args::calibrator_sets(&args.nn)?;
     let bar = Bar::new("evaluating");
     let total = sequences.len() as u64;
-    let mut workspace = Workspace::default();
-    let mut entries = Vec::new();
-    for (i, seq) in sequences.into_iter().enumerate() {
-        bar.progress(i as u64, total, &seq.name);
-        let evaluated = pipeline::evaluate_one(seq, &sets, &OPTIONS);
-        crate::args::checked(&evaluated.sequence.name, &evaluated.calibrators)?;
-        entries.push(SequenceData::of(evaluated));
-    }
+    let mut check = |e: &Evaluated| crate::args::checked(&e.sequence.name, &e.calibrators);
+    let entries = evaluate_each(sequences, &sets, &mut check, &mut |i, name| bar.progress(i, total, name))?;
     drop(bar);
+    let mut workspace = Workspace::default();
     workspace.add(entries);
     let settings = Settings { dark: args.dark, ..Settings::default() };
     let selected = match wanted.first() {

@@ -61,7 +61,8 @@ pub fn run(mut args: FiguresArgs) -> Result<()> {
     }
     let sets = crate::args::calibrator_sets(&args.nn)?;
     let bar = Bar::new("figures");
-    let summary = write_set(sequences, &sets, &wanted, &args.out, args.format.format(), &bar)?;
+    let mut check = |e: &driftlab_engine::pipeline::Evaluated| crate::args::checked(&e.sequence.name, &e.calibrators);
+    let summary = write_set(sequences, &sets, &mut check, &wanted, &args.out, args.format.format(), &bar)?;
     drop(bar);
     for (path, bytes, _) in &summary.written {
         eprintln!("wrote {} ({bytes} bytes)", path.display());

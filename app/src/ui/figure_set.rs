@@ -11,14 +11,14 @@ use anyhow::{anyhow, bail, Context, Result};
 use driftlab_engine::calib::sets::CalibratorSets;
 use driftlab_engine::files::write_atomic;
 use driftlab_engine::paper::{self, Paper};
-use driftlab_engine::pipeline;
+use driftlab_engine::pipeline::Evaluated;
 use driftlab_engine::progress::Observer;
 use driftlab_engine::report::{self, Evaluation, Report, IN_SAMPLE_MARK};
 use driftlab_engine::Sequence;
 
 use super::export::{write_figure, FigureFormat, FigureSize};
 use super::state::{Settings, ViewKind};
-use super::workspace::{SequenceData, Workspace, OPTIONS};
+use super::workspace::{evaluate_each, Workspace};
 
 /// One of the app's figures standing for figures of the paper.
 struct Kind {
@@ -122,6 +122,7 @@ pub struct Summary {
 pub fn write_set(
     sequences: Vec<Sequence>,
     sets: &CalibratorSets,
+    check: &mut dyn FnMut(&Evaluated) -> Result<()>,
     wanted: &[String],
     out: &Path,
     format: FigureFormat,
@@ -133,25 +134,15 @@ pub fn write_set(
     // Evaluation, then every figure, then the text files: one bar over all of it.
     let mut total = n + 1;
     let start = Instant::now();
-    let mut entries = Vec::new();
-    for (i, seq) in sequences.into_iter().enumerate() {
-        observer.progress(i as u64, total, &format!("evaluating {}", seq.name));
-        let evaluated = pipeline::evaluate_one(seq, sets, &OPTIONS);
-        for w in &evaluated.calibrators.warnings {
-            eprintln!("warning: {}: {w}", evaluated.sequence.name);
-        }
-        if let Some((set, e)) = evaluated.calibrators.errors.first() {
-            bail!("calibrating {}: calibrator {set}: {e}", evaluated.sequence.name);
-        }
-        entries.push(SequenceData::of(evaluated));
-    }
+    let entries = evaluate_each(sequences, sets, check, &mut |i, name| observer.progress(i, total, &format!("evaluating {name}")))?;
     summary.evaluate = start.elapsed();
-    let mut report = Report { sequences: entries.iter().map(|d| d.evaluation.clone()).collect(), ..Report::default() };
-    report.flag_bias_outliers(&Default::default());
+    // The workspace's report: the one the window shows (bias outliers by the default rule, the
+    // calibrators compared).
     let mut ws = Workspace::default();
     ws.add(entries);
+    let report = &ws.report;
 
-    let plan = plan(&ws, &report, wanted);
+    let plan = plan(&ws, report, wanted);
     total += plan.len() as u64;
     let settings = Settings::default();
     let mut included = Vec::new();
@@ -173,9 +164,9 @@ pub fn write_set(
     }
 
     observer.progress(total - 1, total, "writing the tables and the reproduction report");
-    let reproduction = Paper::liu2022().reproduce(&report);
+    let reproduction = Paper::liu2022().reproduce(report);
     summary.claims = reproduction.counts();
-    let tables: Vec<String> = report::tables(&report).iter().map(|t| paper::latex_unicode(&t.to_latex())).collect();
+    let tables: Vec<String> = report::tables(report).iter().map(|t| paper::latex_unicode(&t.to_latex())).collect();
     let failed: Vec<(String, String)> = summary
         .failed
         .iter()
@@ -183,7 +174,7 @@ pub fn write_set(
         .collect();
     let texts = [
         ("tables.tex", tables.join("\n")),
-        ("figures.tex", figures_tex(&included, &failed, &report, format)),
+        ("figures.tex", figures_tex(&included, &failed, report, format)),
         ("reproduction.md", reproduction.to_markdown()),
         ("reproduction.tex", reproduction.to_latex()),
     ];

@@ -97,6 +97,25 @@ impl SequenceData {
     }
 }
 
+/// Evaluates `sequences` one after another by the app's options (for drawing without the
+/// window); `check` sees each first (a command refuses what its calibrators failed on), and
+/// `progress` hears each one's index and name as it starts.
+pub fn evaluate_each(
+    sequences: Vec<Sequence>,
+    sets: &CalibratorSets,
+    check: &mut dyn FnMut(&Evaluated) -> anyhow::Result<()>,
+    progress: &mut dyn FnMut(u64, &str),
+) -> anyhow::Result<Vec<SequenceData>> {
+    let mut entries = Vec::new();
+    for (i, seq) in sequences.into_iter().enumerate() {
+        progress(i as u64, &seq.name);
+        let evaluated = pipeline::evaluate_one(seq, sets, &OPTIONS);
+        check(&evaluated)?;
+        entries.push(SequenceData::of(evaluated));
+    }
+    Ok(entries)
+}
+
 /// What a worker hands back: the sequences that were evaluated, and why others were not.
 #[derive(Debug, Default)]
 pub struct Opened {
@@ -293,9 +312,12 @@ impl Workspace {
     }
 
     fn refresh_report(&mut self) {
+        self.report = Report {
+            sequences: self.entries.iter().map(|e| Evaluation { curves: None, ..e.evaluation.clone() }).collect(),
+            ..Report::default()
+        };
         // The calibrators compared, in the order first met (one read from a report is known by
         // its name and kinds only).
-        let mut calibrators: Vec<report::CalibratorInfo> = Vec::new();
         for e in &self.entries {
             let infos: Vec<report::CalibratorInfo> = match &e.prepared {
                 Some(p) => p.calibrated.iter().map(report::CalibratorInfo::of).collect(),
@@ -312,17 +334,8 @@ impl Workspace {
                     })
                     .collect(),
             };
-            for info in infos {
-                if !calibrators.iter().any(|c| c.name == info.name) {
-                    calibrators.push(info);
-                }
-            }
+            self.report.add_calibrators(infos);
         }
-        self.report = Report {
-            calibrators,
-            sequences: self.entries.iter().map(|e| Evaluation { curves: None, ..e.evaluation.clone() }).collect(),
-            ..Report::default()
-        };
         self.report.flag_bias_outliers(&self.outlier_rule);
     }
 

@@ -127,11 +127,6 @@ impl CalibratorSets {
         self.user.len() < before
     }
 
-    /// The user's sets, in the order given.
-    pub fn user(&self) -> &[(String, Arc<Calibrators>)] {
-        &self.user
-    }
-
     /// The user's set that fills NN; `None`: the bundled set made for each sequence.
     pub fn nn_name(&self) -> Option<&str> {
         self.nn.as_deref()

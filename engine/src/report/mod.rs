@@ -227,6 +227,15 @@ impl Default for EvalOptions {
 }
 
 impl Report {
+    /// Adds `infos` to the calibrators compared, each name once, in the order first met.
+    pub fn add_calibrators(&mut self, infos: impl IntoIterator<Item = CalibratorInfo>) {
+        for info in infos {
+            if !self.calibrators.iter().any(|c| c.name == info.name) {
+                self.calibrators.push(info);
+            }
+        }
+    }
+
     /// Tests every (sequence, axis) cell of the bias `rule` examines against the other
     /// sequences, and flags those whose Holm-adjusted p-value is below `rule.alpha`.
     pub fn flag_bias_outliers(&mut self, rule: &OutlierRule) {
