@@ -76,8 +76,11 @@ pub(crate) fn refuse_onto_inputs(outputs: &[(&str, Option<&Path>)], inputs: &[Pa
 
 /// `seq` cut to `[from_s, to_s]` seconds from its first sample (of IMU and ground truth, the later).
 fn crop(seq: &mut Sequence, from_s: f64, to_s: f64) {
-    let gt = &mut seq.ground_truth;
-    let start = seq.imu.as_ref().map_or(gt.timestamp_ns[0], |imu| imu.timestamp_ns[0].max(gt.timestamp_ns[0]));
+    let gt_start = seq.truth().map(|gt| gt.timestamp_ns[0]);
+    let start = match (seq.imu.as_ref().map(|imu| imu.timestamp_ns[0]), gt_start) {
+        (Some(imu), Some(gt)) => imu.max(gt),
+        (imu, gt) => imu.or(gt).unwrap_or(0),
+    };
     let keep = |t: i64| {
         let s = (t - start) as f64 * 1e-9;
         s >= from_s && s <= to_s
@@ -91,6 +94,7 @@ fn crop(seq: &mut Sequence, from_s: f64, to_s: f64) {
         pick(&mut imu.acc_m_s2, &mask);
         imu.timestamp_ns.retain(|&t| keep(t));
     }
+    let Ok(gt) = &mut seq.ground_truth else { return };
     let mask: Vec<bool> = gt.timestamp_ns.iter().map(|&t| keep(t)).collect();
     pick(&mut gt.position_in_world, &mask);
     pick(&mut gt.world_from_imu, &mask);
@@ -280,7 +284,7 @@ pub(crate) fn load_sources_checked(sources: &Sources, strict: bool) -> Result<(V
         let (from_s, to_s) = (sources.from_s.unwrap_or(0.0), sources.to_s.unwrap_or(f64::INFINITY));
         for seq in &mut sequences {
             crop(seq, from_s, to_s);
-            if seq.ground_truth.timestamp_ns.len() < 2 || seq.imu.as_ref().is_some_and(|i| i.timestamp_ns.len() < 2) {
+            if seq.truth().is_some_and(|gt| gt.timestamp_ns.len() < 2) || seq.imu.as_ref().is_some_and(|i| i.timestamp_ns.len() < 2) {
                 bail!("{}: nothing left between {from_s} and {to_s} s", seq.name);
             }
             // The name stays: the cropped span is still data a network may have seen.
@@ -292,7 +296,7 @@ pub(crate) fn load_sources_checked(sources: &Sources, strict: bool) -> Result<(V
     // truth's span, at either end) leave nothing to evaluate: an error for the one sequence
     // asked for, said and skipped among several.
     let mut no_overlap = Vec::new();
-    sequences.retain(|seq| match seq.imu.as_ref().map(|imu| driftlab_engine::align::overlap(imu, &seq.ground_truth)) {
+    sequences.retain(|seq| match seq.imu.as_ref().zip(seq.truth()).map(|(imu, gt)| driftlab_engine::align::overlap(imu, gt)) {
         Some(Err(e)) => {
             no_overlap.push((seq.name.clone(), e));
             false

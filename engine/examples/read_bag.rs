@@ -74,10 +74,10 @@ fn folder_bytes(dir: &Path) -> std::io::Result<u64> {
 /// The flight as CSV, bag and MCAP under `dir`.
 fn generate(dir: &Path) -> Result<(Vec<PathBuf>, PathBuf), Failure> {
     let mut seq = synthetic::generate(&synthetic::SyntheticConfig { duration_s: 3600.0, ..synthetic::SyntheticConfig::adis16448(1) });
-    seq.ground_truth = every(&seq.ground_truth, 20);
+    seq.ground_truth = Ok(every(seq.truth().expect("ground truth"), 20));
     // Odometry carries no biases: the CSV gets the same states without them (8-column poses
     // would take the pose-only path instead, so velocity and biases are written, biases zero).
-    let gt = &mut seq.ground_truth;
+    let gt = seq.ground_truth.as_mut().expect("ground truth");
     gt.gyro_bias = Some(vec![Default::default(); gt.timestamp_ns.len()]);
     gt.acc_bias = Some(vec![Default::default(); gt.timestamp_ns.len()]);
     seq.imu_model = None;
@@ -148,7 +148,7 @@ fn messages(seq: &Sequence, cdr: bool) -> Vec<(i64, usize, Vec<u8>)> {
         }
     }
     let imu = seq.imu.as_ref().expect("imu");
-    let mut out = Vec::with_capacity(imu.timestamp_ns.len() + seq.ground_truth.timestamp_ns.len());
+    let mut out = Vec::with_capacity(imu.timestamp_ns.len() + seq.truth().expect("ground truth").timestamp_ns.len());
     for i in 0..imu.timestamp_ns.len() {
         let mut w = W::header(cdr, imu.timestamp_ns[i], "imu");
         let (g, a) = (imu.gyro_rad_s[i], imu.acc_m_s2[i]);
@@ -160,7 +160,7 @@ fn messages(seq: &Sequence, cdr: bool) -> Vec<(i64, usize, Vec<u8>)> {
         w.f64s(&[0.0; 9]);
         out.push((imu.timestamp_ns[i], 0, w.0));
     }
-    let gt = &seq.ground_truth;
+    let gt = seq.truth().expect("ground truth");
     for i in 0..gt.timestamp_ns.len() {
         let mut w = W::header(cdr, gt.timestamp_ns[i], "world");
         w.string("imu");

@@ -17,7 +17,8 @@ pub struct Trajectory {
     pub position_in_world: Vec<Vec3>,
 }
 
-/// IMU samples and ground truth on one clock: `n` IMU timestamps inside the ground truth's span.
+/// IMU samples and ground truth on one clock: `n` IMU timestamps inside the ground truth's span
+/// (every sample, and no truth, for an IMU-only recording).
 #[derive(Debug, Clone)]
 pub struct Aligned {
     /// Timestamp of the first kept IMU sample, ns.
@@ -30,14 +31,14 @@ pub struct Aligned {
     pub gyro_raw: Vec<Vec3>,
     /// Raw specific force at each sample, m/s².
     pub acc_raw: Vec<Vec3>,
-    /// Ground truth interpolated at each sample.
-    pub truth: Trajectory,
+    /// Ground truth interpolated at each sample; `None` for an IMU-only recording.
+    pub truth: Option<Trajectory>,
     /// Provided gyroscope bias at each sample, where the ground truth has it.
     pub gyro_bias: Option<Vec<Vec3>>,
     /// Provided accelerometer bias at each sample, where the ground truth has it.
     pub acc_bias: Option<Vec<Vec3>>,
-    /// Whether the ground truth was full or pose-only.
-    pub ground_truth_kind: GroundTruthKind,
+    /// Whether the ground truth was full or pose-only; `None` for an IMU-only recording.
+    pub ground_truth_kind: Option<GroundTruthKind>,
     /// IMU samples dropped before and after the ground truth's span.
     pub cropped: (usize, usize),
 }
@@ -118,17 +119,36 @@ pub fn align(imu: &Imu, gt: &GroundTruth) -> Result<Aligned> {
         dt_s,
         gyro_raw: imu.gyro_rad_s[first..end].to_vec(),
         acc_raw: imu.acc_m_s2[first..end].to_vec(),
-        truth: Trajectory {
+        truth: Some(Trajectory {
             world_from_imu,
             velocity_in_world: lerp(&gt.velocity_in_world),
             position_in_world: lerp(&gt.position_in_world),
-        },
+        }),
         gyro_bias: gt.gyro_bias.as_deref().map(lerp),
         acc_bias: gt.acc_bias.as_deref().map(lerp),
-        ground_truth_kind: gt.kind,
+        ground_truth_kind: Some(gt.kind),
         cropped: (first, imu.timestamp_ns.len() - end),
         time_s,
     })
+}
+
+/// Every IMU sample on its own clock, with no truth: an IMU-only recording (at least two samples,
+/// as loading ensures).
+pub fn imu_only(imu: &Imu) -> Aligned {
+    let start_ns = imu.timestamp_ns[0];
+    let time_s: Vec<f64> = imu.timestamp_ns.iter().map(|&t| (t - start_ns) as f64 * 1e-9).collect();
+    Aligned {
+        start_ns,
+        dt_s: time_s.windows(2).map(|w| w[1] - w[0]).collect(),
+        time_s,
+        gyro_raw: imu.gyro_rad_s.clone(),
+        acc_raw: imu.acc_m_s2.clone(),
+        truth: None,
+        gyro_bias: None,
+        acc_bias: None,
+        ground_truth_kind: None,
+        cropped: (0, 0),
+    }
 }
 
 /// Slerp from `a` to `b` along the shorter arc (q and −q are the same rotation).

@@ -23,12 +23,14 @@
 //!   with weights `edf / σ̂⁴` (the inverse variance of each σ̂²).
 
 use std::f64::consts::{LN_2, PI};
+use std::ops::Range;
 
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 use crate::base::PerVariant;
+use crate::dataset::Imu;
 use crate::signals::{Sensor, Variant};
 use crate::{Prepared, Vec3};
 
@@ -427,7 +429,7 @@ pub fn of_prepared(p: &Prepared, signal: AllanSignal) -> AllanReport {
         gyro: PerVariant::default(),
         acc: PerVariant::default(),
         sensor_yaml: None,
-        gaps: gap_notes(&p.aligned.dt_s, &p.aligned.time_s, dt_s),
+        gaps: gap_notes(p.aligned.dt_s.len(), |i| p.aligned.dt_s[i], |i| p.aligned.time_s[i], dt_s),
     };
     for sensor in Sensor::ALL {
         let signals = p.sensor(sensor);
@@ -437,10 +439,13 @@ pub fn of_prepared(p: &Prepared, signal: AllanSignal) -> AllanReport {
                 (AllanSignal::Raw, _) if variant != Variant::Raw => (None, "the raw-signal analysis is of RAW only".to_string()),
                 (_, None) => (None, p.why_missing(sensor, variant).unwrap_or("absent").to_string()),
                 (_, Some(x)) if x.len() < MIN_SAMPLES => (None, format!("{} samples: the Allan deviation needs {MIN_SAMPLES}", x.len())),
-                (AllanSignal::Error, Some(x)) => {
-                    let error: Vec<Vec3> = x.iter().zip(&signals.pgt).map(|(x, t)| x - t).collect();
-                    (Some(allan_deviation(&error, dt_s)), String::new())
-                }
+                (AllanSignal::Error, Some(x)) => match &signals.pgt {
+                    Some(pgt) => {
+                        let error: Vec<Vec3> = x.iter().zip(pgt).map(|(x, t)| x - t).collect();
+                        (Some(allan_deviation(&error, dt_s)), String::new())
+                    }
+                    None => (None, format!("X − PGT needs PGT: {}", p.why_missing(sensor, Variant::Pgt).unwrap_or("absent"))),
+                },
                 (AllanSignal::Raw, Some(x)) => (Some(allan_deviation(x, dt_s)), String::new()),
             };
             out.set(variant, curve, Some(why.as_str()));
@@ -453,24 +458,60 @@ pub fn of_prepared(p: &Prepared, signal: AllanSignal) -> AllanReport {
     report
 }
 
-/// What the Allan analysis says about uneven sampling: gaps over [`GAP_FACTOR`] × `median_s`,
-/// and jitter (intervals more than 10 % off the median) where over 1 % of them.
-fn gap_notes(dt_s: &[f64], time_s: &[f64], median_s: f64) -> Vec<String> {
+/// The Allan analysis of the raw signal of samples `range` of `imu` (a still span, or all of
+/// it): RAW only, read from the IMU alone, so that it is the same with ground truth or without.
+pub fn of_raw(imu: &Imu, range: Range<usize>) -> AllanReport {
+    let stamps = &imu.timestamp_ns[range.clone()];
+    let dt_s = crate::dataset::median_dt_s(stamps);
+    let interval = |i: usize| (stamps[i + 1] - stamps[i]) as f64 * 1e-9;
+    let at = |i: usize| (stamps[i] - stamps[0]) as f64 * 1e-9;
+    let curves = |samples: &[Vec3]| {
+        let mut out = PerVariant::default();
+        let why = "the raw-signal analysis is of RAW only";
+        for v in [Variant::Nn, Variant::Pb] {
+            out.set(v, None, Some(why));
+        }
+        let curve = (samples.len() >= MIN_SAMPLES).then(|| allan_deviation(samples, dt_s));
+        let short = format!("{} samples: the Allan deviation needs {MIN_SAMPLES}", samples.len());
+        out.set(Variant::Raw, curve, Some(short.as_str()));
+        out
+    };
+    AllanReport {
+        signal: AllanSignal::Raw,
+        gyro: curves(&imu.gyro_rad_s[range.clone()]),
+        acc: curves(&imu.acc_m_s2[range]),
+        sensor_yaml: None,
+        gaps: gap_notes(stamps.len().saturating_sub(1), interval, at, dt_s),
+    }
+}
+
+/// What the Allan analysis says about uneven sampling of `intervals` intervals (`dt_s(i)`, the
+/// one starting at `time_s(i)`): gaps over [`GAP_FACTOR`] × `median_s`, and jitter (intervals
+/// more than 10 % off the median) where over 1 % of them.
+fn gap_notes(intervals: usize, dt_s: impl Fn(usize) -> f64, time_s: impl Fn(usize) -> f64, median_s: f64) -> Vec<String> {
     let mut notes = Vec::new();
-    let gaps: Vec<usize> = (0..dt_s.len()).filter(|&i| dt_s[i] > GAP_FACTOR * median_s).collect();
-    if let Some(&longest) = gaps.iter().max_by(|&&a, &&b| dt_s[a].total_cmp(&dt_s[b])) {
+    let (mut gaps, mut longest, mut jitter) = (0usize, None::<usize>, 0usize);
+    for i in 0..intervals {
+        let dt = dt_s(i);
+        if dt > GAP_FACTOR * median_s {
+            gaps += 1;
+            if longest.is_none_or(|l| dt > dt_s(l)) {
+                longest = Some(i);
+            }
+        } else if (dt - median_s).abs() > 0.1 * median_s {
+            jitter += 1;
+        }
+    }
+    if let Some(longest) = longest {
         notes.push(format!(
-            "{} gap(s) over {GAP_FACTOR} × the median interval {median_s:.6} s (longest {:.3} s at t = {:.3} s): samples are taken as contiguous at the median interval, so τ spanning a gap is short by the missing time",
-            gaps.len(),
-            dt_s[longest],
-            time_s[longest]
+            "{gaps} gap(s) over {GAP_FACTOR} × the median interval {median_s:.6} s (longest {:.3} s at t = {:.3} s): samples are taken as contiguous at the median interval, so τ spanning a gap is short by the missing time",
+            dt_s(longest),
+            time_s(longest)
         ));
     }
-    let jitter = dt_s.iter().filter(|&&dt| (dt - median_s).abs() > 0.1 * median_s && dt <= GAP_FACTOR * median_s).count();
-    if jitter * 100 > dt_s.len() {
+    if jitter * 100 > intervals {
         notes.push(format!(
-            "{jitter} of {} intervals are more than 10 % off the median interval {median_s:.6} s: τ is in median intervals",
-            dt_s.len()
+            "{jitter} of {intervals} intervals are more than 10 % off the median interval {median_s:.6} s: τ is in median intervals"
         ));
     }
     notes

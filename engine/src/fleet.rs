@@ -174,20 +174,29 @@ impl SequenceSummary {
     /// The summary of `e`, the evaluation of `seq`; `unit` is `--unit`'s label.
     pub fn of(seq: &Sequence, e: &Evaluation, unit: Option<&str>) -> SequenceSummary {
         let intervals = e.imu_samples.saturating_sub(1);
-        let provided =
-            |m: Option<[f64; 3]>, b: &Option<Vec<crate::Vec3>>| m.map(|mean| AxisMeans { mean, samples: b.as_ref().map_or(0, Vec::len) });
+        let provided = |m: Option<[f64; 3]>, b: Option<&Vec<crate::Vec3>>| m.map(|mean| AxisMeans { mean, samples: b.map_or(0, Vec::len) });
         let signal = |s: Option<crate::metrics::SignalStats>| s.map(|s| AxisMeans { mean: s.mean, samples: intervals });
-        let gt = &seq.ground_truth;
+        let gt = seq.truth();
+        let biases = |f: fn(&crate::dataset::GroundTruth) -> &Option<Vec<crate::Vec3>>| gt.and_then(|gt| f(gt).as_ref());
         SequenceSummary {
             name: e.name.clone(),
             source: e.source.clone(),
             unit: Unit { label: unit.map(str::to_string), model: seq.imu_model.clone(), serial: seq.imu_serial.clone() },
-            start_time_ns: seq.imu.as_ref().and_then(|i| i.timestamp_ns.first()).or(gt.timestamp_ns.first()).copied().unwrap_or(0),
+            start_time_ns: seq
+                .imu
+                .as_ref()
+                .and_then(|i| i.timestamp_ns.first())
+                .or(gt.and_then(|gt| gt.timestamp_ns.first()))
+                .copied()
+                .unwrap_or(0),
             duration_s: e.duration_s,
             imu_samples: e.imu_samples,
             unavailable: e.unavailable.clone(),
             biases: SummaryBiases {
-                provided: SensorMeans { gyro: provided(e.biases.gyro_mean, &gt.gyro_bias), acc: provided(e.biases.acc_mean, &gt.acc_bias) },
+                provided: SensorMeans {
+                    gyro: provided(e.biases.gyro_mean, biases(|gt| &gt.gyro_bias)),
+                    acc: provided(e.biases.acc_mean, biases(|gt| &gt.acc_bias)),
+                },
                 raw_error: SensorMeans { gyro: signal(e.signals.gyro.raw), acc: signal(e.signals.acc.raw) },
                 nn_error: SensorMeans { gyro: signal(e.signals.gyro.nn), acc: signal(e.signals.acc.nn) },
             },
@@ -216,12 +225,14 @@ pub fn checksums(seq: &Sequence) -> Checksums {
         }
         hex(h)
     });
-    let gt = &seq.ground_truth;
+    // An IMU-only recording's is the checksum of no states.
     let mut h = Sha256::new();
-    for ((t, p), q) in gt.timestamp_ns.iter().zip(&gt.position_in_world).zip(&gt.world_from_imu) {
-        h.update(t.to_le_bytes());
-        for x in p.iter().chain(q.coords.iter()) {
-            h.update(x.to_le_bytes());
+    if let Some(gt) = seq.truth() {
+        for ((t, p), q) in gt.timestamp_ns.iter().zip(&gt.position_in_world).zip(&gt.world_from_imu) {
+            h.update(t.to_le_bytes());
+            for x in p.iter().chain(q.coords.iter()) {
+                h.update(x.to_le_bytes());
+            }
         }
     }
     Checksums { imu_sha256: imu, ground_truth_sha256: hex(h) }

@@ -35,12 +35,13 @@ impl DataSpan {
         let [a, b] = self.samples;
         a < b
             && b <= aligned.len()
-            && span_sha256(&aligned.time_s, &aligned.gyro_raw, &aligned.acc_raw, &aligned.truth, a..b) == self.sha256
+            && span_sha256(&aligned.time_s, &aligned.gyro_raw, &aligned.acc_raw, aligned.truth.as_ref(), a..b) == self.sha256
     }
 }
 
-/// The checksum of [`DataSpan::sha256`].
-pub fn span_sha256(time_s: &[f64], gyro: &[Vec3], acc: &[Vec3], truth: &Trajectory, range: Range<usize>) -> String {
+/// The checksum of [`DataSpan::sha256`] (of the IMU alone where there is no truth, which so
+/// never matches a span trained on).
+pub fn span_sha256(time_s: &[f64], gyro: &[Vec3], acc: &[Vec3], truth: Option<&Trajectory>, range: Range<usize>) -> String {
     let mut h = Sha256::new();
     for k in range {
         h.update(time_s[k].to_le_bytes());
@@ -49,6 +50,7 @@ pub fn span_sha256(time_s: &[f64], gyro: &[Vec3], acc: &[Vec3], truth: &Trajecto
                 h.update(x.to_le_bytes());
             }
         }
+        let Some(truth) = truth else { continue };
         for x in truth.world_from_imu[k].matrix().transpose().iter() {
             h.update(x.to_le_bytes());
         }

@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use crate::align::{align, Aligned};
+use crate::align::{align, imu_only, Aligned};
 use crate::dataset::{GroundTruthKind, Sequence, Vec3};
 use crate::error::{Error, Result};
 
@@ -18,8 +18,8 @@ pub struct SensorSignals {
     pub nn: Option<Vec<Vec3>>,
     /// PB, where the ground truth provides biases.
     pub pb: Option<Vec<Vec3>>,
-    /// PGT.
-    pub pgt: Vec<Vec3>,
+    /// PGT, where there is ground truth to derive it from.
+    pub pgt: Option<Vec<Vec3>>,
 }
 
 impl SensorSignals {
@@ -29,7 +29,7 @@ impl SensorSignals {
             Variant::Raw => Some(&self.raw),
             Variant::Nn => self.nn.as_deref(),
             Variant::Pb => self.pb.as_deref(),
-            Variant::Pgt => Some(&self.pgt),
+            Variant::Pgt => self.pgt.as_deref(),
         }
     }
 }
@@ -75,11 +75,47 @@ pub struct CalibratedSignals {
 /// Why NN is absent until a calibrator runs.
 pub const NO_CALIBRATOR: &str = "no calibrator loaded";
 
+/// Why PGT and PB are absent from an IMU-only recording, where it says no more.
+pub const NO_GROUND_TRUTH: &str = "no ground truth (an IMU-only recording)";
+
 impl Prepared {
     /// Aligns `seq` and derives RAW, PB and PGT; NN stays absent until [`Prepared::set_nn`].
+    /// An IMU-only recording keeps every sample, with PB and PGT missing ([`NO_GROUND_TRUTH`]).
     pub fn new(seq: &Sequence) -> Result<Prepared> {
         let imu = seq.imu.as_ref().ok_or_else(|| Error::file(&seq.source, "no IMU data: signals and drift need mav0/imu0/data.csv"))?;
-        Ok(Prepared::from_aligned(align(imu, &seq.ground_truth)?))
+        match &seq.ground_truth {
+            Ok(gt) => Ok(Prepared::from_aligned(align(imu, gt)?)),
+            // PB and PGT say NO_GROUND_TRUTH; what loading looked for is the sequence's.
+            Err(_) => Ok(Prepared::from_aligned(imu_only(imu))),
+        }
+    }
+
+    /// [`Prepared::new`] of a recording with ground truth: what training and the drift metrics
+    /// need (an IMU-only recording is an error naming it).
+    pub fn with_truth(seq: &Sequence) -> Result<Prepared> {
+        if let Err(why) = &seq.ground_truth {
+            return Err(Error::file(&seq.source, format!("{why}: training needs ground truth (PGT is the target)")));
+        }
+        Prepared::new(seq)
+    }
+
+    /// The ground truth at each sample; an error saying why where there is none.
+    pub fn truth(&self) -> Result<&crate::align::Trajectory> {
+        self.aligned.truth.as_ref().ok_or_else(|| self.no_truth(Sensor::Gyro))
+    }
+
+    /// PGT of `sensor`; an error saying why where there is none.
+    pub fn pgt(&self, sensor: Sensor) -> Result<&[Vec3]> {
+        self.sensor(sensor).pgt.as_deref().ok_or_else(|| self.no_truth(sensor))
+    }
+
+    fn no_truth(&self, sensor: Sensor) -> Error {
+        Error::file("ground truth", self.why_missing(sensor, Variant::Pgt).unwrap_or(NO_GROUND_TRUTH))
+    }
+
+    /// Whether there is ground truth to compare with (PGT, the truth's trajectory).
+    pub fn has_truth(&self) -> bool {
+        self.aligned.truth.is_some()
     }
 
     /// Derives the variants of an already aligned sequence.
@@ -91,18 +127,21 @@ impl Prepared {
             raw: aligned.gyro_raw[..m].to_vec(),
             nn: None,
             pb: pb(&aligned.gyro_raw, &aligned.gyro_bias),
-            pgt: pgt_gyro(&truth.world_from_imu, &aligned.dt_s),
+            pgt: truth.as_ref().map(|t| pgt_gyro(&t.world_from_imu, &aligned.dt_s)),
         };
         let acc = SensorSignals {
             raw: aligned.acc_raw[..m].to_vec(),
             nn: None,
             pb: pb(&aligned.acc_raw, &aligned.acc_bias),
-            pgt: pgt_acc(&truth.world_from_imu, &truth.velocity_in_world, &aligned.dt_s),
+            pgt: truth.as_ref().map(|t| pgt_acc(&t.world_from_imu, &t.velocity_in_world, &aligned.dt_s)),
         };
         let mut missing = BTreeMap::new();
         for sensor in Sensor::ALL {
             missing.insert((sensor, Variant::Nn), NO_CALIBRATOR.to_string());
-            if aligned.ground_truth_kind == GroundTruthKind::PoseOnly {
+            if truth.is_none() {
+                missing.insert((sensor, Variant::Pb), NO_GROUND_TRUTH.to_string());
+                missing.insert((sensor, Variant::Pgt), NO_GROUND_TRUTH.to_string());
+            } else if aligned.ground_truth_kind == Some(GroundTruthKind::PoseOnly) {
                 missing.insert((sensor, Variant::Pb), "pose-only ground truth has no provided biases".to_string());
             } else if aligned.gyro_bias.is_none() || aligned.acc_bias.is_none() {
                 missing.insert((sensor, Variant::Pb), "the ground truth has no provided biases (odometry carries none)".to_string());

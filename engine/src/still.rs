@@ -7,9 +7,11 @@
 //! magnitude; a sample is still when a still window holds it, and a span is a run of still
 //! samples without a gap in the sampling, at least the rule's minimum long.
 
+use nalgebra::Rotation3;
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::Imu;
+use crate::Vec3;
 
 /// What counts as still.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -22,7 +24,10 @@ pub struct StillRule {
     /// Largest standard deviation of any accelerometer axis over a window, m/s²: about 3× an
     /// ADIS16448's at 200 Hz (0.028 m/s²); spinning rotors on the ground shake it by 0.2–1 m/s².
     pub acc_std_max: f64,
-    /// Largest distance of the window's mean specific-force magnitude from 9.81 m/s², m/s².
+    /// Largest distance of the window's mean specific-force magnitude from 9.81 m/s², m/s²:
+    /// wide enough for the accelerometer's bias to wander over a long still log (an
+    /// ADIS16448's 3·10⁻³ m/s³/√Hz is 0.25 m/s² per axis, 1σ, over two hours), narrow enough
+    /// to refuse a steady pull other than gravity.
     pub gravity_tolerance: f64,
     /// Shortest span reported, s.
     pub min_span_s: f64,
@@ -30,7 +35,7 @@ pub struct StillRule {
 
 impl Default for StillRule {
     fn default() -> Self {
-        StillRule { window_s: 1.0, gyro_std_max: 0.02, acc_std_max: 0.1, gravity_tolerance: 0.3, min_span_s: 2.0 }
+        StillRule { window_s: 1.0, gyro_std_max: 0.02, acc_std_max: 0.1, gravity_tolerance: 1.0, min_span_s: 2.0 }
     }
 }
 
@@ -125,6 +130,28 @@ pub fn still_spans(imu: &Imu, rule: &StillRule) -> Vec<StillSpan> {
     spans
 }
 
+/// Where dead reckoning without ground truth starts: world_from_imu levelled by the mean specific
+/// force over a still span (of one window at least) that starts within the first second
+/// (gravity up, yaw unobservable and so that of the shortest rotation), else the identity; with
+/// that said in words.
+pub fn gravity_start(imu: &Imu, rule: &StillRule) -> (Rotation3<f64>, String) {
+    let spans = still_spans(imu, &StillRule { min_span_s: rule.window_s, ..*rule });
+    let Some(span) = spans.first().filter(|s| s.start_s <= 1.0) else {
+        return (
+            Rotation3::identity(),
+            "dead-reckoned from the identity (no still start to level by gravity): unverifiable without ground truth".to_string(),
+        );
+    };
+    let mean = imu.acc_m_s2[span.start..span.end].iter().sum::<Vec3>() / (span.end - span.start) as f64;
+    let start =
+        Rotation3::rotation_between(&mean, &Vec3::z()).unwrap_or_else(|| Rotation3::from_axis_angle(&Vec3::x_axis(), std::f64::consts::PI));
+    let how = format!(
+        "dead-reckoned from gravity levelled over the still start ({:.1}–{:.1} s; yaw unobservable, set by the shortest rotation): unverifiable without ground truth",
+        span.start_s, span.end_s
+    );
+    (start, how)
+}
+
 /// A window's sums of each channel's values and squares (about `origin`, the first sample, for
 /// precision) and of |a|.
 #[derive(Default)]
@@ -160,7 +187,6 @@ fn channel(imu: &Imu, k: usize, c: usize) -> f64 {
 mod tests {
     use super::*;
     use crate::dataset::synthetic::{generate, SyntheticConfig};
-    use crate::Vec3;
 
     /// `seconds` of 200 Hz samples from `at(t)`: (angular rate, specific force).
     fn imu(seconds: f64, at: impl Fn(f64) -> (Vec3, Vec3)) -> Imu {
@@ -216,7 +242,7 @@ mod tests {
         // Tilted but still is still; a constant pull other than gravity is not.
         let tilted = self::imu(5.0, |_| (Vec3::zeros(), Vec3::new(0.0, 9.81 * 0.6, 9.81 * 0.8)));
         assert_eq!(still_spans(&tilted, &rule).len(), 1);
-        let pulled = self::imu(5.0, |_| (Vec3::zeros(), Vec3::new(0.0, 0.0, 11.0)));
+        let pulled = self::imu(5.0, |_| (Vec3::zeros(), Vec3::new(0.0, 0.0, 11.5)));
         assert!(still_spans(&pulled, &rule).is_empty());
     }
 }

@@ -1,7 +1,7 @@
 """Writes the ROS 1 bags and ROS 2 MCAP files the bag readers are tested on, with rosbags (an
 independent writer), from EuRoC CSV recordings.
 
-    python ros_bags.py EUROC_DIR OUT_DIR [all|cli|tiny]
+    python ros_bags.py EUROC_DIR OUT_DIR [all|cli|tiny|imu-only]
 
 all: for V1_01_easy and V1_02_medium, OUT_DIR/<seq>/<format>/ holds one recording in each of
 ros1-none, ros1-bz2, ros1-lz4 (.bag) and mcap-none, mcap-zstd, mcap-lz4 (a rosbag2 folder with
@@ -18,6 +18,7 @@ OUT_DIR/disorder/V1_02_medium.bag has IMU messages written out of stamp order,
 OUT_DIR/bad/mislabelled.bag an Imu topic whose messages are too short.
 cli: OUT_DIR/cli/ambiguous.bag (10 s of V1_02_medium, /imu0 and /imu1, /pose).
 tiny: OUT_DIR/tiny/ small files in every compression, seeds for the property tests.
+imu-only: OUT_DIR/imu_only/V1_01_easy.bag and .mcap, V1_01_easy's IMU with no ground-truth topic.
 
 Every number goes through float(text) and is written as a float64 field, so the readers must
 give back the CSV loader's values bit for bit (the odometry's twist excepted: rotated there and
@@ -333,6 +334,18 @@ def main():
             if not fmt.startswith("ros1"):
                 p.rename(d / f"{fmt}.mcap")
                 shutil.rmtree(d / fmt)
+    if what == "imu-only":
+        # V1_01_easy's IMU with no ground-truth topic: OUT_DIR/imu_only/V1_01_easy.bag and
+        # OUT_DIR/imu_only/V1_01_easy.mcap (zstd chunks).
+        m = load(euroc, "V1_01_easy")
+        msgs = serialize_all(m, ["/imu0", "/status"])
+        d = out / "imu_only"
+        shutil.rmtree(d, ignore_errors=True)
+        d.mkdir(parents=True)
+        write(d / "V1_01_easy.bag", "ros1-none", msgs, ["/imu0", "/status"])
+        p = write(d / "mcap", "mcap-zstd", msgs, ["/imu0", "/status"])
+        p.rename(d / "V1_01_easy.mcap")
+        shutil.rmtree(d / "mcap")
 
 
 if __name__ == "__main__":

@@ -34,10 +34,10 @@ struct SeqTensors {
     pgt_acc: Tensor,
 }
 
-fn rotations_tensor(p: &Prepared) -> Tensor {
+fn rotations_tensor(p: &Prepared) -> Result<Tensor> {
     let flat: Vec<f64> =
-        p.aligned.truth.world_from_imu.iter().flat_map(|r| r.matrix().transpose().iter().copied().collect::<Vec<_>>()).collect();
-    Tensor::from_slice(&flat).reshape([p.aligned.len() as i64, 3, 3])
+        p.truth()?.world_from_imu.iter().flat_map(|r| r.matrix().transpose().iter().copied().collect::<Vec<_>>()).collect();
+    Ok(Tensor::from_slice(&flat).reshape([p.aligned.len() as i64, 3, 3]))
 }
 
 fn vec3_tensor(values: &[driftlab_engine::Vec3]) -> Tensor {
@@ -57,8 +57,8 @@ fn seq_tensors(p: &Prepared, gyro: Option<&SensorCalibrator>, device: Device) ->
     Ok(SeqTensors {
         inputs: inputs.to_device(device),
         dt_s: Tensor::from_slice(&p.aligned.dt_s).to_device(device),
-        rotations: rotations_tensor(p).to_device(device),
-        pgt_acc: vec3_tensor(&p.acc.pgt).to_device(device),
+        rotations: rotations_tensor(p)?.to_device(device),
+        pgt_acc: vec3_tensor(p.pgt(Sensor::Acc)?).to_device(device),
     })
 }
 
@@ -215,7 +215,7 @@ pub fn train(
     architecture.check().map_err(|why| Error::file(out_dir.display(), format!("architecture: {why}")))?;
     let gyro = if sensor == Sensor::Acc { gyro } else { None };
     let sequences: Vec<&Sequence> = train.iter().chain(validation).collect();
-    let prepared = sequences.iter().map(|s| Prepared::new(s)).collect::<Result<Vec<_>>>()?;
+    let prepared = sequences.iter().map(|s| Prepared::with_truth(s)).collect::<Result<Vec<_>>>()?;
     let device = Device::cuda_if_available();
     let data = prepared.iter().map(|p| seq_tensors(p, gyro, device)).collect::<Result<Vec<_>>>()?;
     let (train_spans, val_spans) = split(&prepared, train.len(), config.train_span_s);

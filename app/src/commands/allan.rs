@@ -8,6 +8,7 @@ use driftlab_engine::calib::sets::CalibratorSets;
 use driftlab_engine::files::write_atomic;
 use driftlab_engine::pipeline;
 use driftlab_engine::report::EvalOptions;
+use driftlab_engine::still::{still_spans, StillRule};
 use driftlab_engine::{allan, Sensor, Variant};
 
 use crate::args::{calibrator_sets, checked, load_sources, output, refuse_onto_inputs, NnArgs, Sources};
@@ -16,9 +17,14 @@ use crate::args::{calibrator_sets, checked, load_sources, output, refuse_onto_in
 pub struct AllanArgs {
     #[command(flatten)]
     sources: Sources,
-    /// Of what: each variant's error X − PGT (valid in flight), or the raw signal (static recordings only).
+    /// Of what: each variant's error X − PGT (valid in flight; needs ground truth), or the raw
+    /// signal (at rest only; needs no ground truth).
     #[arg(long, value_enum, default_value_t = SignalArg::Error)]
     signal: SignalArg,
+    /// Which samples the raw signal's analysis reads: the longest still span (found from the IMU
+    /// alone; `still_rule` in --json), or every sample.
+    #[arg(long, value_enum, default_value_t = SpanArg::Still)]
+    span: SpanArg,
     /// Write the curves and fits as JSON here (`-` for standard output).
     #[arg(long)]
     json: Option<PathBuf>,
@@ -30,6 +36,14 @@ pub struct AllanArgs {
     csv: Option<PathBuf>,
     #[command(flatten)]
     nn: NnArgs,
+}
+
+#[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
+enum SpanArg {
+    /// The longest still span.
+    Still,
+    /// Every sample, still or not.
+    All,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -48,6 +62,8 @@ struct AllanSequence {
     samples: usize,
     /// Where the IMU lay still ([`driftlab_engine::still`]), from the IMU alone.
     still: Vec<driftlab_engine::still::StillSpan>,
+    /// The samples analysed, s from the first IMU sample, and which they are.
+    span: (f64, f64, &'static str),
     allan: allan::AllanReport,
 }
 
@@ -73,11 +89,60 @@ pub fn run(args: &AllanArgs) -> Result<()> {
         allan::AllanSignal::Raw => CalibratorSets::none("the raw signal's Allan deviation is RAW's alone"),
     };
     let mut results = Vec::new();
+    let rule = StillRule::default();
+    // Why each recording was skipped: the error, where nothing else was analysed.
+    let mut skipped = Vec::new();
     for seq in sequences {
-        if seq.imu.is_none() {
+        let Some(imu) = &seq.imu else {
             eprintln!("skipped {}: no IMU data", seq.name);
             continue;
+        };
+        let still = still_spans(imu, &rule);
+        let still_s = still.iter().fold(0.0, |total, s| total + s.duration_s());
+        eprintln!(
+            "note: {}: still for {still_s:.1} s in {} span{} (`still_spans` in --json)",
+            seq.name,
+            still.len(),
+            if still.len() == 1 { "" } else { "s" }
+        );
+        if let allan::AllanSignal::Raw = signal {
+            // The raw signal from the IMU alone: the same with ground truth or without.
+            let t = |k: usize| (imu.timestamp_ns[k] - imu.timestamp_ns[0]) as f64 * 1e-9;
+            let (range, what) = match (args.span, still.iter().max_by(|a, b| a.duration_s().total_cmp(&b.duration_s()))) {
+                (SpanArg::All, _) => (0..imu.timestamp_ns.len(), "every sample"),
+                (SpanArg::Still, Some(s)) => (s.start..s.end, "the longest still span"),
+                (SpanArg::Still, None) => {
+                    let why = format!("{}: no still span ({}); --span all reads every sample", seq.name, rule.describe());
+                    eprintln!("skipped {why}");
+                    skipped.push(why);
+                    continue;
+                }
+            };
+            let mut report = allan::of_raw(imu, range.clone());
+            report.sensor_yaml = seq.imu_noise.clone();
+            for note in &report.gaps {
+                eprintln!("note: {}: {note}", seq.name);
+            }
+            let span = (t(range.start), t(range.end - 1), what);
+            let rate_hz = 1.0 / driftlab_engine::dataset::median_dt_s(&imu.timestamp_ns[range.clone()]);
+            results.push(AllanSequence {
+                still,
+                span,
+                name: seq.name.clone(),
+                source: seq.source.clone(),
+                rate_hz,
+                samples: range.len(),
+                allan: report,
+            });
+            continue;
         }
+        if let Err(why) = &seq.ground_truth {
+            let why = format!("{}: {why}: the error X − PGT needs it; --signal raw reads the IMU alone", seq.name);
+            eprintln!("skipped {why}");
+            skipped.push(why);
+            continue;
+        }
+        let first_ns = imu.timestamp_ns[0];
         let calibrated = pipeline::Evaluating::new(seq, &sets, &EvalOptions::default()).calibrate(&sets);
         let (seq, prepared) = (&calibrated.sequence, calibrated.prepared.as_ref());
         let prepared = prepared.map_err(|why| anyhow::anyhow!("{why}")).with_context(|| format!("preparing {}", seq.name))?;
@@ -88,26 +153,21 @@ pub fn run(args: &AllanArgs) -> Result<()> {
             eprintln!("note: {}: {note}", seq.name);
         }
         let samples = prepared.gyro.raw.len();
-        let still = seq
-            .imu
-            .as_ref()
-            .map(|imu| driftlab_engine::still::still_spans(imu, &driftlab_engine::still::StillRule::default()))
-            .unwrap_or_default();
-        let still_s = still.iter().fold(0.0, |total, s| total + s.duration_s());
-        eprintln!(
-            "note: {}: still for {still_s:.1} s in {} span{} (`still_spans` in --json)",
-            seq.name,
-            still.len(),
-            if still.len() == 1 { "" } else { "s" }
-        );
         results.push(AllanSequence {
             still,
+            span: {
+                let from = (prepared.aligned.start_ns - first_ns) as f64 * 1e-9;
+                (from, from + prepared.aligned.duration_s(), "the span with ground truth")
+            },
             name: seq.name.clone(),
             source: seq.source.clone(),
             rate_hz: 1.0 / prepared.aligned.median_dt_s(),
             samples,
             allan: report,
         });
+    }
+    if results.is_empty() && !skipped.is_empty() {
+        bail!("nothing to analyse: {}", skipped.join("; "));
     }
     if results.is_empty() {
         bail!("no sequence with IMU data");
@@ -146,9 +206,10 @@ fn allan_json(signal: allan::AllanSignal, results: &[AllanSequence]) -> serde_js
             "fit": ALLAN_FIT,
             "sensor_yaml": "gyroscope_noise_density rad/s/√Hz, gyroscope_random_walk rad/s²/√Hz, accelerometer_noise_density m/s²/√Hz, accelerometer_random_walk m/s³/√Hz",
         },
-        "still_rule": driftlab_engine::still::StillRule::default().describe(),
+        "still_rule": StillRule::default().describe(),
         "sequences": results.iter().map(|r| serde_json::json!({
             "still_spans": r.still,
+            "analysed": { "start_s": r.span.0, "end_s": r.span.1, "samples": r.samples, "which": r.span.2 },
             "name": r.name,
             "source": r.source,
             "rate_hz": r.rate_hz,
@@ -163,8 +224,8 @@ fn kalibr_yaml(r: &AllanSequence) -> Result<String> {
     use std::fmt::Write as _;
     let (gyro, acc) = (raw_fit(r, Sensor::Gyro)?, raw_fit(r, Sensor::Acc)?);
     let of = match r.allan.signal {
-        allan::AllanSignal::Error => "RAW − PGT (the error in flight: noise and bias, not the motion)",
-        allan::AllanSignal::Raw => "the raw signal (valid for a static recording only)",
+        allan::AllanSignal::Error => "RAW − PGT (the error in flight: noise and bias, not the motion)".to_string(),
+        allan::AllanSignal::Raw => format!("the raw signal over {} ({:.1} to {:.1} s; valid at rest only)", r.span.2, r.span.0, r.span.1),
     };
     let worst = |v: &[f64; 3]| v.iter().copied().fold(0.0, f64::max);
     let list = |v: &[f64; 3]| format!("[{:.6e}, {:.6e}, {:.6e}]", v[0], v[1], v[2]);

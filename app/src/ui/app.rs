@@ -580,11 +580,18 @@ impl DriftlabApp {
                 ui.label(e.imu_samples.to_string());
                 ui.end_row();
                 ui.label("ground truth");
-                let kind = match e.ground_truth.kind {
-                    driftlab_engine::dataset::GroundTruthKind::Full => "full state",
-                    driftlab_engine::dataset::GroundTruthKind::PoseOnly => "pose-only",
-                };
-                ui.label(format!("{kind}, {:.0} Hz", e.ground_truth.rate_hz));
+                match &e.ground_truth {
+                    Some(gt) => {
+                        let kind = match gt.kind {
+                            driftlab_engine::dataset::GroundTruthKind::Full => "full state",
+                            driftlab_engine::dataset::GroundTruthKind::PoseOnly => "pose-only",
+                        };
+                        ui.label(format!("{kind}, {:.0} Hz", gt.rate_hz));
+                    }
+                    None => {
+                        ui.label("none (IMU only)").on_hover_text(e.no_ground_truth.as_deref().unwrap_or_default());
+                    }
+                }
                 ui.end_row();
                 ui.label("warnings");
                 ui.label(e.warnings.len().to_string());

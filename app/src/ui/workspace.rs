@@ -58,15 +58,18 @@ impl SequenceData {
     /// A sequence known only from an evaluation report (`driftlab eval --json`): its numbers
     /// (tables, biases) without the recording or the time series behind the figures.
     pub fn from_evaluation(evaluation: Evaluation) -> SequenceData {
-        let ground_truth = dataset::GroundTruth {
-            kind: evaluation.ground_truth.kind,
-            source: evaluation.ground_truth.source.clone(),
-            timestamp_ns: Vec::new(),
-            position_in_world: Vec::new(),
-            world_from_imu: Vec::new(),
-            velocity_in_world: Vec::new(),
-            gyro_bias: None,
-            acc_bias: None,
+        let ground_truth = match (&evaluation.ground_truth, &evaluation.no_ground_truth) {
+            (Some(gt), _) => Ok(dataset::GroundTruth {
+                kind: gt.kind,
+                source: gt.source.clone(),
+                timestamp_ns: Vec::new(),
+                position_in_world: Vec::new(),
+                world_from_imu: Vec::new(),
+                velocity_in_world: Vec::new(),
+                gyro_bias: None,
+                acc_bias: None,
+            }),
+            (None, why) => Err(why.clone().unwrap_or_else(|| driftlab_engine::signals::NO_GROUND_TRUTH.to_string())),
         };
         let sequence = Sequence {
             name: evaluation.name.clone(),

@@ -186,7 +186,16 @@ fn allan_writes_curves_fits_kalibr_yaml_and_csv() {
     assert!(std::fs::read_to_string(csv.join("fits_acc.csv")).expect("fits").starts_with("sequence,variant,axis,noise_density [m/s²/√Hz]"));
 
     // The raw signal: RAW only, said; a YAML of several recordings is refused.
+    // A flight has no still span: the raw signal's analysis says so, and reads every sample
+    // when told to.
     let out = driftlab(&["allan", "--synthetic", "--sequence", "synthetic_02", "--signal", "raw", "--json", "-"]);
+    assert!(!out.status.success() && out.stdout.is_empty());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("synthetic_02: no still span (still: every 1 s window"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = driftlab(&["allan", "--synthetic", "--sequence", "synthetic_02", "--signal", "raw", "--span", "all", "--json", "-"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     assert_eq!(report["signal"], "raw");
@@ -206,6 +215,7 @@ fn allan_writes_curves_fits_kalibr_yaml_and_csv() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     let spans = report["sequences"][0]["still_spans"].as_array().expect("spans").clone();
+    assert_eq!(report["sequences"][0]["analysed"]["which"], "the longest still span");
     assert_eq!(spans.len(), 1, "{spans:?}");
     assert!(spans[0]["start_s"].as_f64() == Some(0.0) && spans[0]["end_s"].as_f64().is_some_and(|e| (e - 40.0).abs() < 0.01), "{spans:?}");
     assert!(String::from_utf8_lossy(&out.stderr).contains("lying: still for 40.0 s in 1 span"), "{}", String::from_utf8_lossy(&out.stderr));

@@ -55,6 +55,6 @@ pub fn data_span(seq: &Sequence, p: &Prepared, range: &Range<usize>) -> DataSpan
         source: seq.source.clone(),
         samples: [range.start, range.end],
         time_s: [a.time_s[range.start], a.time_s[range.end - 1]],
-        sha256: span_sha256(&a.time_s, &a.gyro_raw, &a.acc_raw, &a.truth, range.clone()),
+        sha256: span_sha256(&a.time_s, &a.gyro_raw, &a.acc_raw, a.truth.as_ref(), range.clone()),
     }
 }

@@ -226,7 +226,7 @@ pub fn span_data<'a>(prepared: &'a [Prepared], spans: &[Span], sensor: Sensor) -
         .map(|s| {
             let signals = prepared[s.seq].sensor(sensor);
             let r = s.range.start..s.range.end - 1;
-            (&signals.raw[r.clone()], &signals.pgt[r])
+            (&signals.raw[r.clone()], &signals.pgt.as_deref().expect("training data has ground truth (Prepared::with_truth)")[r])
         })
         .collect()
 }
@@ -240,7 +240,7 @@ pub fn train(kind: StaticKind, sensor: Sensor, train: &[Sequence], validation: &
         return Err(Error::file(&both.source, format!("{} is named for both training and validation", both.name)));
     }
     let sequences: Vec<&Sequence> = train.iter().chain(validation).collect();
-    let prepared = sequences.iter().map(|s| Prepared::new(s)).collect::<Result<Vec<_>>>()?;
+    let prepared = sequences.iter().map(|s| Prepared::with_truth(s)).collect::<Result<Vec<_>>>()?;
     let (train_spans, val_spans) = split(&prepared, train.len(), train_span_s);
     let (a, b, mut quality) = fit(kind, &span_data(&prepared, &train_spans, sensor)).map_err(|why| Error::file(&first.source, why))?;
     if !val_spans.is_empty() {

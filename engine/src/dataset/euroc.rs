@@ -14,7 +14,7 @@ use super::{differentiate, sensor_yaml, GroundTruth, GroundTruthKind, Imu, Seque
 use crate::error::{Error, Result, Warning};
 
 pub(super) const IMU: &str = "mav0/imu0/data.csv";
-const IMU_SENSOR: &str = "mav0/imu0/sensor.yaml";
+pub(super) const IMU_SENSOR: &str = "mav0/imu0/sensor.yaml";
 const STATE_DIR: &str = "mav0/state_groundtruth_estimate0";
 /// Marker poses (world_from_marker; TUM-VI's `mocap0`, EuRoC's `vicon0`, or `leica0`, which
 /// EuRoC gives as prism positions only), each folder with its `sensor.yaml` holding `T_BS`.
@@ -51,6 +51,16 @@ pub(super) fn read_sequence(source: &mut dyn Source, options: &LoadOptions) -> R
     };
     let imu_rate_hz = imu.as_ref().map(|imu| 1.0 / super::median_dt_s(&imu.timestamp_ns));
     let ground_truth = read_ground_truth(source, options, imu_rate_hz, &mut warnings)?;
+    if let (None, Err(why)) = (&imu, &ground_truth) {
+        return Err(Error::file(source.display("mav0"), format!("nothing to read: no IMU data ({IMU}) and {why}")));
+    }
+    if let Err(why) = &ground_truth {
+        warnings.push(Warning::new(
+            source.display("mav0"),
+            None,
+            format!("{why}: IMU only, so nothing that needs ground truth is computed"),
+        ));
+    }
     let imu_model = imu_yaml.as_deref().and_then(|bytes| sensor_yaml::text(bytes, "comment"));
     let imu_serial =
         imu_yaml.as_deref().and_then(|bytes| sensor_yaml::text(bytes, "serial").or_else(|| sensor_yaml::text(bytes, "serial_number")));
@@ -166,7 +176,10 @@ fn read_ground_truth(
     options: &LoadOptions,
     imu_rate_hz: Option<f64>,
     warnings: &mut Vec<Warning>,
-) -> Result<GroundTruth> {
+) -> Result<std::result::Result<GroundTruth, String>> {
+    if source.imu_table() {
+        return Ok(Err("no ground truth: an IMU table alone".to_string()));
+    }
     let state = format!("{STATE_DIR}/data.csv");
     let tum: Vec<String> = source.list(STATE_DIR).into_iter().filter(|n| n.ends_with(".txt")).map(|n| format!("{STATE_DIR}/{n}")).collect();
     let mut candidates: Vec<String> = Vec::new();
@@ -205,16 +218,13 @@ fn read_ground_truth(
         let Some(reader) = source.open(&rel)? else { continue };
         let gt = parse_ground_truth(&path, reader, rel.ends_with(".txt"), options, body_from_sensor.as_ref(), warnings)?;
         warn_slow_ground_truth(&path, &gt, imu_rate_hz, warnings);
-        return Ok(gt);
+        return Ok(Ok(gt));
     }
     let also = positions_only.map_or(String::new(), |p| format!(" ({p} has positions only)"));
-    Err(Error::file(
-        source.display("mav0"),
-        format!(
-            "no ground truth: expected {STATE_DIR}/data.csv, a TUM pose file ({STATE_DIR}/*.txt), or poses in {}{also}",
-            POSE_CSVS.join(" or ")
-        ),
-    ))
+    Ok(Err(format!(
+        "no ground truth: expected {STATE_DIR}/data.csv, a TUM pose file ({STATE_DIR}/*.txt), or poses in {}{also}",
+        POSE_CSVS.join(" or ")
+    )))
 }
 
 /// Says when ground truth comes slower than the IMU (interpolated between states).
@@ -494,8 +504,8 @@ fn skip_rows(
     }
 }
 
-/// Writes `seq` in the EuRoC ASL layout under `dir` (`mav0/imu0/data.csv` and
-/// `mav0/state_groundtruth_estimate0/data.csv`: 17 columns with biases, else 8-column poses),
+/// Writes `seq` in the EuRoC ASL layout under `dir` (`mav0/imu0/data.csv` and, where it has
+/// ground truth, `mav0/state_groundtruth_estimate0/data.csv`: 17 columns with biases, else 8-column poses),
 /// numbers in shortest round-trip form so that loading gives back the same values.
 pub fn write(seq: &Sequence, dir: &Path) -> Result<()> {
     use std::fmt::Write as _;
@@ -536,7 +546,7 @@ pub fn write(seq: &Sequence, dir: &Path) -> Result<()> {
             write_file(IMU_SENSOR, yaml)?;
         }
     }
-    let gt = &seq.ground_truth;
+    let Ok(gt) = &seq.ground_truth else { return Ok(()) };
     let mut s = String::new();
     let full = gt.kind == GroundTruthKind::Full;
     s.push_str(if full {

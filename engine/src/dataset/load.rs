@@ -6,7 +6,10 @@ use std::sync::Arc;
 
 use super::euroc::read_sequence;
 use super::options::{InflateLimit, LoadOptions};
-use super::source::{folder_name, open_zip, refuse_duplicate_entries, stem_name, zip_sequence_name, DirSource, Source, ZipSource};
+use super::source::{
+    folder_name, imu_table_name, open_zip, refuse_duplicate_entries, stem_name, zip_sequence_name, DirSource, ImuFileSource, Source,
+    ZipSource,
+};
 use super::Sequence;
 use crate::error::{Error, Result};
 use crate::progress::Observer;
@@ -65,8 +68,13 @@ pub struct Loaded {
 /// One sequence to read: a folder, a prefix inside a zip, or a ROS recording (`.bag`, `.mcap`).
 enum Target {
     Dir(PathBuf),
-    Zip { path: PathBuf, prefix: String },
+    Zip {
+        path: PathBuf,
+        prefix: String,
+    },
     Recording(PathBuf),
+    /// An IMU table alone: a plain CSV file, or an `imu0/` folder's `data.csv`.
+    ImuTable(PathBuf),
 }
 
 /// Progress inside target `i` of `total`, as a share of the whole.
@@ -124,6 +132,7 @@ impl Target {
             Target::Dir(dir) => folder_name(dir),
             Target::Zip { path, prefix } => zip_sequence_name(path, prefix),
             Target::Recording(path) => stem_name(path),
+            Target::ImuTable(csv) => imu_table_name(csv),
         }
     }
     fn display(&self) -> String {
@@ -131,7 +140,7 @@ impl Target {
             Target::Dir(p) => p.display().to_string(),
             Target::Zip { path, prefix } if prefix.is_empty() => path.display().to_string(),
             Target::Zip { path, prefix } => format!("{}!{prefix}", path.display()),
-            Target::Recording(path) => path.display().to_string(),
+            Target::Recording(path) | Target::ImuTable(path) => path.display().to_string(),
         }
     }
     fn open(self, limit: InflateLimit) -> Result<Box<dyn Source>> {
@@ -139,6 +148,11 @@ impl Target {
             Target::Dir(dir) => Box::new(DirSource { dir }),
             Target::Zip { path, prefix } => Box::new(ZipSource::open(&path, prefix, limit)?),
             Target::Recording(path) => return Err(Error::file(path.display(), "a ROS recording, not a EuRoC layout")),
+            Target::ImuTable(csv) => {
+                let yaml =
+                    csv.parent().map(|d| d.join("sensor.yaml")).filter(|y| y.is_file() && csv.file_name().is_some_and(|n| n == "data.csv"));
+                Box::new(ImuFileSource { csv, yaml })
+            }
         })
     }
 }
@@ -155,16 +169,23 @@ fn discover(path: &Path) -> Result<Vec<Target>> {
         if is_recording(path) {
             return Ok(vec![Target::Recording(path.to_path_buf())]);
         }
+        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
+            return Ok(vec![Target::ImuTable(path.to_path_buf())]);
+        }
         if !is_zip(path) {
             return Err(Error::file(
                 path.display(),
-                "not a folder, a .zip, a .bag or an .mcap: give a EuRoC sequence folder (holding mav0/), its .zip, a ROS bag or MCAP file, or a folder of them",
+                "not a folder, a .zip, a .bag, an .mcap or an IMU .csv: give a EuRoC sequence folder (holding mav0/), its .zip, a ROS bag or MCAP file, an IMU table, or a folder of them",
             ));
         }
         return zip_targets(path);
     }
     if path.join("mav0").is_dir() {
         return Ok(vec![Target::Dir(path.to_path_buf())]);
+    }
+    // An `imu0/` folder alone (EuRoC's, copied out of its recording).
+    if path.file_name().is_some_and(|n| n.to_string_lossy().starts_with("imu")) && path.join("data.csv").is_file() {
+        return Ok(vec![Target::ImuTable(path.join("data.csv"))]);
     }
     let mut entries: Vec<PathBuf> =
         std::fs::read_dir(path).map_err(|e| Error::io(path.display(), e))?.filter_map(|e| e.ok().map(|e| e.path())).collect();

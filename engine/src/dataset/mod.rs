@@ -80,7 +80,8 @@ impl GroundTruth {
     }
 }
 
-/// One recording: IMU (absent for sequences that ship ground truth only) and ground truth.
+/// One recording: IMU (absent for sequences that ship ground truth only) and ground truth
+/// (absent for IMU-only recordings: a still IMU logged for noise, a flight without motion capture).
 #[derive(Debug, Clone)]
 pub struct Sequence {
     /// Sequence name (EuRoC folder or zip stem, e.g. `V1_01_easy`).
@@ -89,8 +90,8 @@ pub struct Sequence {
     pub source: String,
     /// IMU measurements; `None` when the recording has no `imu0/data.csv`.
     pub imu: Option<Imu>,
-    /// Ground-truth states.
-    pub ground_truth: GroundTruth,
+    /// Ground-truth states, or why the recording has none (what loading looked for).
+    pub ground_truth: std::result::Result<GroundTruth, String>,
     /// What loading skipped or repaired.
     pub warnings: Vec<Warning>,
     /// The error model a synthetic sequence was generated with (its exact answer).
@@ -104,6 +105,13 @@ pub struct Sequence {
     /// The noise densities and random walks `mav0/imu0/sensor.yaml` records (continuous-time),
     /// where it has any.
     pub imu_noise: Option<crate::base::SensorYamlNoise>,
+}
+
+impl Sequence {
+    /// The ground truth, where the recording has one.
+    pub fn truth(&self) -> Option<&GroundTruth> {
+        self.ground_truth.as_ref().ok()
+    }
 }
 
 /// Median interval of increasing timestamps, seconds (1 for fewer than two).

@@ -14,7 +14,7 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use super::euroc::{self, GroundTruthLayout};
 use super::ros_msgs::{self, Encoding, MsgType};
 use super::table::{self, Rows};
-use super::{Sequence, Vec3};
+use super::{GroundTruth, Sequence, Vec3};
 use crate::error::{Error, Result, Warning};
 
 /// Which topics to read; `None` picks the only one of a fitting type.
@@ -186,19 +186,26 @@ impl<'a> Collector<'a> {
         let types = "geometry_msgs/PoseStamped, geometry_msgs/TransformStamped or nav_msgs/Odometry";
         let pose_id = self.choose(self.choice.pose, pose_fits, "ground truth", types, "--pose-topic")?;
         let positions_only: Vec<&Topic> = self.topics.iter().filter(|t| t.ty == Some(MsgType::PointStamped)).collect();
-        let Some(pose_id) = pose_id else {
-            let also = positions_only.iter().map(|t| format!("; {}: {POSITIONS_ONLY}", t.name)).collect::<String>();
-            return Err(Error::file(&self.path, format!("no ground truth: no topic of type {types}{also}; {}", self.listing())));
-        };
-        for t in positions_only {
+        for t in &positions_only {
             warnings.push(Warning::new(self.entry(t), None, POSITIONS_ONLY));
         }
+        let no_truth = pose_id.is_none().then(|| {
+            let also = positions_only.iter().map(|t| format!("; {} has positions only", t.name)).collect::<String>();
+            format!("no ground truth: no topic of type {types}{also}")
+        });
         let imu = match imu_id {
             Some(id) => {
                 let topic = &self.topics[id];
                 let rows = self.rows(topic, &mut warnings)?;
                 let range = euroc::default_imu_range();
                 Some(euroc::imu_from_rows(&self.entry(topic), rows, &range, &mut warnings)?)
+            }
+            None if no_truth.is_some() => {
+                let why = no_truth.unwrap_or_default();
+                return Err(Error::file(
+                    &self.path,
+                    format!("nothing to read: no IMU data (no sensor_msgs/Imu topic) and {why}; {}", self.listing()),
+                ));
             }
             None => {
                 warnings.push(Warning::new(
@@ -212,27 +219,15 @@ impl<'a> Collector<'a> {
                 None
             }
         };
-        let topic = &self.topics[pose_id];
-        let entry = self.entry(topic);
-        let mut rows = self.rows(topic, &mut warnings)?;
-        let (layout, t_bs) = match topic.ty {
-            Some(MsgType::Odometry) => (odometry_layout(&entry, &mut rows, &mut warnings), None),
-            Some(MsgType::TransformStamped) => {
-                // EuRoC's Vicon topic: the marker's poses; `T_BS` from the marker's sensor.yaml
-                // beside the file, as in the EuRoC folder layout.
-                let yaml = dir.map(|d| d.join("sensor.yaml"));
-                let yaml_path = yaml.as_ref().map_or_else(|| "sensor.yaml".to_string(), |p| p.display().to_string());
-                let found = match yaml.as_ref().and_then(|p| std::fs::read(p).ok()) {
-                    Some(bytes) => super::sensor_yaml::body_from_sensor(&yaml_path, &bytes)?,
-                    None => None,
-                };
-                (GroundTruthLayout::Pose8, Some(euroc::marker_to_imu(&yaml_path, found, &mut warnings)))
-            }
-            _ => (GroundTruthLayout::Pose8, None),
-        };
-        let ground_truth = euroc::ground_truth_from_rows(&entry, rows, layout, options, t_bs.as_ref(), &mut warnings)?;
         let imu_rate_hz = imu.as_ref().map(|imu| 1.0 / super::median_dt_s(&imu.timestamp_ns));
-        euroc::warn_slow_ground_truth(&entry, &ground_truth, imu_rate_hz, &mut warnings);
+        let ground_truth = match pose_id {
+            Some(pose_id) => Ok(self.ground_truth(pose_id, dir, options, imu_rate_hz, &mut warnings)?),
+            None => {
+                let why = no_truth.unwrap_or_default();
+                warnings.push(Warning::new(&self.path, None, format!("{why}: IMU only, so nothing that needs ground truth is computed")));
+                Err(why)
+            }
+        };
         Ok(Sequence {
             name,
             source: self.path.clone(),
@@ -244,6 +239,38 @@ impl<'a> Collector<'a> {
             imu_serial: None,
             imu_noise: None,
         })
+    }
+
+    /// The ground truth the poses of topic `pose_id` make.
+    fn ground_truth(
+        &self,
+        pose_id: usize,
+        dir: Option<&Path>,
+        options: &super::LoadOptions,
+        imu_rate_hz: Option<f64>,
+        warnings: &mut Vec<Warning>,
+    ) -> Result<GroundTruth> {
+        let topic = &self.topics[pose_id];
+        let entry = self.entry(topic);
+        let mut rows = self.rows(topic, warnings)?;
+        let (layout, t_bs) = match topic.ty {
+            Some(MsgType::Odometry) => (odometry_layout(&entry, &mut rows, warnings), None),
+            Some(MsgType::TransformStamped) => {
+                // EuRoC's Vicon topic: the marker's poses; `T_BS` from the marker's sensor.yaml
+                // beside the file, as in the EuRoC folder layout.
+                let yaml = dir.map(|d| d.join("sensor.yaml"));
+                let yaml_path = yaml.as_ref().map_or_else(|| "sensor.yaml".to_string(), |p| p.display().to_string());
+                let found = match yaml.as_ref().and_then(|p| std::fs::read(p).ok()) {
+                    Some(bytes) => super::sensor_yaml::body_from_sensor(&yaml_path, &bytes)?,
+                    None => None,
+                };
+                (GroundTruthLayout::Pose8, Some(euroc::marker_to_imu(&yaml_path, found, warnings)))
+            }
+            _ => (GroundTruthLayout::Pose8, None),
+        };
+        let ground_truth = euroc::ground_truth_from_rows(&entry, rows, layout, options, t_bs.as_ref(), warnings)?;
+        euroc::warn_slow_ground_truth(&entry, &ground_truth, imu_rate_hz, warnings);
+        Ok(ground_truth)
     }
 
     /// `file!topic`, as a zip entry is named.

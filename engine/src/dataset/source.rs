@@ -21,6 +21,10 @@ pub(super) trait Source {
     fn open(&mut self, rel: &str) -> Result<Option<Box<dyn BufRead + '_>>>;
     /// File names directly inside folder `rel`.
     fn list(&mut self, rel: &str) -> Vec<String>;
+    /// Whether this is an IMU table alone, with no place for ground truth.
+    fn imu_table(&self) -> bool {
+        false
+    }
 }
 
 /// Reads `rel` whole where it is at most `limit` bytes (a `sensor.yaml`); `None` if absent.
@@ -38,6 +42,23 @@ pub(super) fn read_small(source: &mut dyn Source, rel: &str, limit: u64) -> Resu
 /// Bytes read from a file or zip entry at a time.
 const READ_BUFFER: usize = 64 << 10;
 
+/// A regular file's contents as a stream, `None` if absent; a device, FIFO or folder is refused.
+fn open_file(path: &Path) -> Result<Option<Box<dyn BufRead>>> {
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(Error::io(path.display(), e)),
+        Ok(meta) if !meta.is_file() => {
+            return Err(Error::file(
+                path.display(),
+                format!("{}, not a regular file: a recording's files are read, never a device, FIFO or folder", kind_of(&meta)),
+            ))
+        }
+        Ok(_) => {}
+    }
+    let file = File::open(path).map_err(|e| Error::io(path.display(), e))?;
+    Ok(Some(Box::new(BufReader::with_capacity(READ_BUFFER, file))))
+}
+
 pub(super) struct DirSource {
     pub(super) dir: PathBuf,
 }
@@ -53,20 +74,7 @@ impl Source for DirSource {
         self.dir.join(rel).exists()
     }
     fn open(&mut self, rel: &str) -> Result<Option<Box<dyn BufRead + '_>>> {
-        let path = self.dir.join(rel);
-        match std::fs::metadata(&path) {
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(Error::io(path.display(), e)),
-            Ok(meta) if !meta.is_file() => {
-                return Err(Error::file(
-                    path.display(),
-                    format!("{}, not a regular file: a recording's files are read, never a device, FIFO or folder", kind_of(&meta)),
-                ))
-            }
-            Ok(_) => {}
-        }
-        let file = File::open(&path).map_err(|e| Error::io(path.display(), e))?;
-        Ok(Some(Box::new(BufReader::with_capacity(READ_BUFFER, file))))
+        open_file(&self.dir.join(rel))
     }
     fn list(&mut self, rel: &str) -> Vec<String> {
         let mut names: Vec<String> = std::fs::read_dir(self.dir.join(rel))
@@ -169,6 +177,64 @@ impl<R: Read + Seek> Source for ZipSource<R> {
         names.sort();
         names
     }
+}
+
+/// An IMU table alone: an `imu0/` folder (its `data.csv` and any `sensor.yaml`) or a plain
+/// CSV file, read as a recording's `mav0/imu0/`, with nothing else (no ground truth).
+pub(super) struct ImuFileSource {
+    /// The IMU table.
+    pub(super) csv: PathBuf,
+    /// `sensor.yaml` beside it, where it is an `imu0/` folder.
+    pub(super) yaml: Option<PathBuf>,
+}
+
+impl ImuFileSource {
+    /// The file a recording's `rel` is here, if any.
+    fn file(&self, rel: &str) -> Option<&Path> {
+        match rel {
+            super::euroc::IMU => Some(&self.csv),
+            super::euroc::IMU_SENSOR => self.yaml.as_deref(),
+            _ => None,
+        }
+    }
+}
+
+impl Source for ImuFileSource {
+    fn name(&self) -> String {
+        imu_table_name(&self.csv)
+    }
+    fn display(&self, rel: &str) -> String {
+        self.file(rel).map_or_else(|| self.csv.display().to_string(), |p| p.display().to_string())
+    }
+    fn exists(&mut self, rel: &str) -> bool {
+        self.file(rel).is_some_and(Path::exists)
+    }
+    fn open(&mut self, rel: &str) -> Result<Option<Box<dyn BufRead + '_>>> {
+        self.file(rel).map_or(Ok(None), open_file)
+    }
+    fn list(&mut self, _: &str) -> Vec<String> {
+        Vec::new()
+    }
+    fn imu_table(&self) -> bool {
+        true
+    }
+}
+
+/// The name of an IMU table's recording: that of the folder holding `mav0/` for
+/// `…/NAME/mav0/imu0/data.csv`, the `imu0/` folder's parent for `…/NAME/imu0/data.csv`, else
+/// the file's stem.
+pub(super) fn imu_table_name(csv: &Path) -> String {
+    let parent = csv.parent();
+    let is_imu_dir = parent.and_then(Path::file_name).is_some_and(|n| n.to_string_lossy().starts_with("imu"));
+    if stem_name(csv) != "data" || !is_imu_dir {
+        return stem_name(csv);
+    }
+    let above = parent.and_then(Path::parent);
+    let above = match above.and_then(Path::file_name) {
+        Some(n) if n == "mav0" => above.and_then(Path::parent),
+        _ => above,
+    };
+    above.map_or_else(|| stem_name(csv), folder_name)
 }
 
 /// A sequence folder's name.

@@ -264,7 +264,7 @@ pub fn generate(config: &SyntheticConfig) -> Sequence {
         name: config.name.clone(),
         source: format!("synthetic (seed {})", config.seed),
         imu: Some(Imu { timestamp_ns: timestamp_ns.clone(), gyro_rad_s: gyro, acc_m_s2: acc }),
-        ground_truth: GroundTruth {
+        ground_truth: Ok(GroundTruth {
             kind: GroundTruthKind::Full,
             source: format!("synthetic (seed {})", config.seed),
             timestamp_ns,
@@ -273,7 +273,7 @@ pub fn generate(config: &SyntheticConfig) -> Sequence {
             velocity_in_world: velocity,
             gyro_bias: Some(gyro_bias),
             acc_bias: Some(acc_bias),
-        },
+        }),
         warnings: Vec::new(),
         synthetic: Some(config.clone()),
         imu_model: Some(SIMULATED_IMU.to_string()),

@@ -164,6 +164,9 @@ impl Recorder {
         if self.sequences.iter().any(|s| s.name == name) {
             return Err(self.error(format!("sequence {name} is already in the recording")));
         }
+        if !prepared.has_truth() {
+            return Err(self.error(format!("{name}: no ground truth: a recording of an IMU-only sequence is not made yet (its trajectories and errors need ground truth)")));
+        }
         let n = prepared.aligned.len();
         if curves.time_s.len() != n || curves.position_truth.len() != n || curves.orientation_truth.len() != n {
             return Err(self.error(format!(

@@ -134,10 +134,15 @@ struct Single {
 
 fn single(p: &Prepared, (gyro, acc): &SensorPair) -> Single {
     let a = &p.aligned;
-    let truth = &a.truth;
     let removed = |x: &[Vec3], raw: &[Vec3]| {
         let (mx, mr) = (metrics::mean_vector(x), metrics::mean_vector(raw));
         std::array::from_fn(|k| mr[k] - mx[k])
+    };
+    let removed_gyro = gyro.as_ref().map(|g| removed(g, &p.gyro.raw));
+    let removed_acc = acc.as_ref().map(|x| removed(x, &p.acc.raw));
+    // Without ground truth only what the calibrator removed can be said.
+    let (Some(truth), Some(gyro_pgt), Some(acc_pgt)) = (&a.truth, &p.gyro.pgt, &p.acc.pgt) else {
+        return Single { gyro: None, acc: None, removed_gyro, removed_acc, aoe: None, ave: None, ate: None };
     };
     let inc = gyro.as_ref().map(|g| kinematics::increments(g, &a.dt_s));
     let aoe =
@@ -156,10 +161,10 @@ fn single(p: &Prepared, (gyro, acc): &SensorPair) -> Single {
         _ => None,
     };
     Single {
-        gyro: gyro.as_ref().map(|g| metrics::signal_stats(g, &p.gyro.pgt)),
-        acc: acc.as_ref().map(|x| metrics::signal_stats(x, &p.acc.pgt)),
-        removed_gyro: gyro.as_ref().map(|g| removed(g, &p.gyro.raw)),
-        removed_acc: acc.as_ref().map(|x| removed(x, &p.acc.raw)),
+        gyro: gyro.as_ref().map(|g| metrics::signal_stats(g, gyro_pgt)),
+        acc: acc.as_ref().map(|x| metrics::signal_stats(x, acc_pgt)),
+        removed_gyro,
+        removed_acc,
         aoe,
         ave,
         ate,

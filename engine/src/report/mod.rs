@@ -152,8 +152,11 @@ pub struct Curves {
     /// Position of each `(acc, gyro)` combination integrated from the start, m.
     pub position: BTreeMap<(Variant, Variant), Vec<Vec3>>,
     /// Orientation (world_from_imu) integrated from each angular-rate variant: that of every
-    /// combination with this `gyro`.
+    /// combination with this `gyro`. Without ground truth, dead-reckoned from a gravity alignment.
     pub orientation: BTreeMap<Variant, Vec<Rotation3<f64>>>,
+    /// Without ground truth: where the dead-reckoned orientation starts, in words (it cannot be
+    /// checked against anything); `None` where the orientation starts from the ground truth's.
+    pub dead_reckoning: Option<String>,
 }
 
 /// Everything computed for one sequence.
@@ -165,7 +168,12 @@ pub struct Evaluation {
     pub duration_s: f64,
     /// IMU samples evaluated (after cropping to the ground truth).
     pub imu_samples: usize,
-    pub ground_truth: GroundTruthInfo,
+    /// What the ground truth is; `None` for an IMU-only recording.
+    pub ground_truth: Option<GroundTruthInfo>,
+    /// Why there is no ground truth, for an IMU-only recording: every figure that needs it is
+    /// `null` with this reason.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub no_ground_truth: Option<String>,
     /// Why nothing but biases could be computed, if so.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub unavailable: Option<String>,
@@ -278,15 +286,16 @@ pub fn examined(e: &Evaluation, source: BiasSource, sensor: Sensor) -> Option<[f
 }
 
 fn bias_report(seq: &Sequence) -> BiasReport {
+    let gt = seq.truth();
     BiasReport {
-        gyro_mean: seq.ground_truth.gyro_bias.as_deref().map(metrics::mean_vector),
-        acc_mean: seq.ground_truth.acc_bias.as_deref().map(metrics::mean_vector),
+        gyro_mean: gt.and_then(|gt| gt.gyro_bias.as_deref()).map(metrics::mean_vector),
+        acc_mean: gt.and_then(|gt| gt.acc_bias.as_deref()).map(metrics::mean_vector),
         ..BiasReport::default()
     }
 }
 
-fn ground_truth_info(seq: &Sequence) -> GroundTruthInfo {
-    GroundTruthInfo { kind: seq.ground_truth.kind, source: seq.ground_truth.source.clone(), rate_hz: seq.ground_truth.rate_hz() }
+fn ground_truth_info(seq: &Sequence) -> Option<GroundTruthInfo> {
+    seq.truth().map(|gt| GroundTruthInfo { kind: gt.kind, source: gt.source.clone(), rate_hz: gt.rate_hz() })
 }
 
 /// A sequence whose signals cannot be computed (no IMU data, no overlap with the ground truth):
@@ -294,20 +303,67 @@ fn ground_truth_info(seq: &Sequence) -> GroundTruthInfo {
 pub fn evaluate_biases_only(seq: &Sequence, why: &str) -> Evaluation {
     let mut e = empty_evaluation(seq);
     e.unavailable = Some(why.to_string());
-    let ts = &seq.ground_truth.timestamp_ns;
-    e.duration_s = (ts[ts.len() - 1] - ts[0]) as f64 * 1e-9;
+    if let Some(ts) = seq.truth().map(|gt| &gt.timestamp_ns) {
+        e.duration_s = (ts[ts.len() - 1] - ts[0]) as f64 * 1e-9;
+    }
+    without_truth(&mut e, why, false);
+    e
+}
+
+/// Every figure that compares with the ground truth `null`, with `why`: the error statistics,
+/// AVE, AOE and ATE (with `all`, also the densities, RVE, ROE and RTE, and PB's biases).
+fn without_truth(e: &mut Evaluation, why: &str, all: bool) {
     for v in Variant::MEASURED {
         e.signals.gyro.set(v, None, Some(why));
         e.signals.acc.set(v, None, Some(why));
         e.velocity.ave.set(v, None, Some(why));
         e.orientation.aoe_deg.set(v, None, Some(why));
+        if all {
+            e.densities.gyro.set(v, None, Some(why));
+            e.densities.acc.set(v, None, Some(why));
+            e.velocity.rve.set(v, None, Some(why));
+            e.orientation.roe_deg.set(v, None, Some(why));
+        }
     }
     for acc in Variant::ALL {
         for gyro in Variant::ALL {
             let key = combo_key(acc, gyro);
             e.position.ate_60s.values.insert(key.clone(), None);
-            e.position.ate_60s.missing.insert(key, why.to_string());
+            e.position.ate_60s.missing.insert(key.clone(), why.to_string());
+            if all {
+                e.position.rte.values.insert(key.clone(), None);
+                e.position.rte.missing.insert(key, why.to_string());
+            }
         }
+    }
+}
+
+/// An IMU-only recording: RAW and the calibrators' outputs and what they removed, every figure
+/// that needs ground truth `null` with the reason; the curves hold the orientation dead-reckoned
+/// from each angular rate (see [`Curves::dead_reckoning`]).
+fn evaluate_without_truth(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluation {
+    let a = &p.aligned;
+    let mut e = empty_evaluation(seq);
+    e.duration_s = a.duration_s();
+    e.imu_samples = a.len();
+    // Each figure says it in short; what loading looked for is said once.
+    let why = crate::signals::NO_GROUND_TRUTH;
+    e.no_ground_truth = Some(seq.ground_truth.as_ref().err().map_or(why, String::as_str).to_string());
+    e.nn_networks = p.nn_networks.clone();
+    e.calibrated = p.calibrated.iter().map(|c| (c.name.clone(), calibrated_report(&seq.name, p, c))).collect();
+    without_truth(&mut e, why, true);
+    if options.curves {
+        let (start, how) = match &seq.imu {
+            Some(imu) => crate::still::gravity_start(imu, &crate::still::StillRule::default()),
+            None => (Rotation3::identity(), String::new()),
+        };
+        let mut c = Curves { time_s: a.time_s.clone(), dead_reckoning: Some(how), ..Curves::default() };
+        for v in Variant::ALL {
+            if let Some(gyro) = p.gyro.get(v) {
+                c.orientation.insert(v, kinematics::integrate_orientation(start, &kinematics::increments(gyro, &a.dt_s)));
+            }
+        }
+        e.curves = Some(c);
     }
     e
 }
@@ -319,6 +375,7 @@ fn empty_evaluation(seq: &Sequence) -> Evaluation {
         duration_s: 0.0,
         imu_samples: 0,
         ground_truth: ground_truth_info(seq),
+        no_ground_truth: None,
         unavailable: None,
         signals: SignalsReport::default(),
         densities: DensitiesReport::default(),
@@ -338,7 +395,9 @@ fn empty_evaluation(seq: &Sequence) -> Evaluation {
 pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluation {
     let a = &p.aligned;
     let n = a.len();
-    let truth = &a.truth;
+    let (Some(truth), Some(gyro_pgt), Some(acc_pgt)) = (&a.truth, &p.gyro.pgt, &p.acc.pgt) else {
+        return evaluate_without_truth(seq, p, options);
+    };
     let mut e = empty_evaluation(seq);
     e.duration_s = a.duration_s();
     e.imu_samples = n;
@@ -352,15 +411,15 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
     // Step 1: signals.
     for sensor in Sensor::ALL {
         let signals = p.sensor(sensor);
-        let (stats, dens) = match sensor {
-            Sensor::Gyro => (&mut e.signals.gyro, &mut e.densities.gyro),
-            Sensor::Acc => (&mut e.signals.acc, &mut e.densities.acc),
+        let (stats, dens, pgt) = match sensor {
+            Sensor::Gyro => (&mut e.signals.gyro, &mut e.densities.gyro, gyro_pgt),
+            Sensor::Acc => (&mut e.signals.acc, &mut e.densities.acc, acc_pgt),
         };
         for v in Variant::MEASURED {
-            stats.set(v, signals.get(v).map(|x| metrics::signal_stats(x, &signals.pgt)), p.why_missing(sensor, v));
+            stats.set(v, signals.get(v).map(|x| metrics::signal_stats(x, pgt)), p.why_missing(sensor, v));
         }
         if options.densities {
-            *dens = densities(p, sensor);
+            *dens = densities(p, sensor, pgt);
         }
     }
 
@@ -487,14 +546,13 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
 }
 
 /// Densities of `X − PGT` per axis for the measured variants of one sensor, on a common grid.
-fn densities(p: &Prepared, sensor: Sensor) -> PerVariant<[Density; 3]> {
+fn densities(p: &Prepared, sensor: Sensor, pgt: &[Vec3]) -> PerVariant<[Density; 3]> {
     let signals = p.sensor(sensor);
     let present: Vec<(Variant, &[Vec3])> = Variant::MEASURED.iter().filter_map(|&v| signals.get(v).map(|x| (v, x))).collect();
     let mut out = PerVariant::default();
     let mut per_axis: Vec<Vec<Density>> = Vec::new();
     for axis in 0..3 {
-        let mut sets: Vec<Vec<f64>> =
-            present.iter().map(|(_, x)| x.iter().zip(&signals.pgt).map(|(a, b)| a[axis] - b[axis]).collect()).collect();
+        let mut sets: Vec<Vec<f64>> = present.iter().map(|(_, x)| x.iter().zip(pgt).map(|(a, b)| a[axis] - b[axis]).collect()).collect();
         let (grid, bandwidths) = metrics::density_grid(&mut sets);
         per_axis.push(sets.iter().zip(bandwidths).map(|(s, h)| metrics::density(s, &grid, h)).collect());
     }

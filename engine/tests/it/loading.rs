@@ -49,8 +49,8 @@ fn written_folder_loads_back_identically() {
     let (a, b) = (original.imu.expect("imu"), seq.imu.expect("imu"));
     assert_eq!(a.timestamp_ns, b.timestamp_ns);
     assert_eq!(a.gyro_rad_s, b.gyro_rad_s, "shortest round-trip numbers are exact");
-    assert_eq!(seq.ground_truth.kind, GroundTruthKind::Full);
-    assert_eq!(seq.ground_truth.gyro_bias, original.ground_truth.gyro_bias);
+    assert_eq!(seq.ground_truth.as_ref().expect("ground truth").kind, GroundTruthKind::Full);
+    assert_eq!(seq.ground_truth.as_ref().expect("ground truth").gyro_bias, original.ground_truth.as_ref().expect("ground truth").gyro_bias);
     assert_eq!(seq.imu_noise, original.imu_noise, "sensor.yaml keeps the noise model");
 }
 
@@ -228,7 +228,7 @@ fn pose_only_ground_truth_derives_velocity_and_has_no_pb() {
     dataset::write_euroc(&flight, &dir).expect("writes");
     let state = dir.join("mav0/state_groundtruth_estimate0");
     std::fs::remove_file(state.join("data.csv")).expect("rm");
-    let gt = &flight.ground_truth;
+    let gt = flight.ground_truth.as_ref().expect("ground truth");
     let tum: String = (0..gt.timestamp_ns.len())
         .map(|i| {
             let (p, q) = (gt.position_in_world[i], gt.world_from_imu[i]);
@@ -248,10 +248,12 @@ fn pose_only_ground_truth_derives_velocity_and_has_no_pb() {
         .collect();
     std::fs::write(state.join("poses.txt"), format!("# timestamp(s) tx ty tz qx qy qz qw\n{tum}")).expect("write");
     let seq = load(&dir).expect("loads");
-    assert_eq!(seq.ground_truth.kind, GroundTruthKind::PoseOnly);
-    assert!(seq.ground_truth.gyro_bias.is_none());
+    assert_eq!(seq.ground_truth.as_ref().expect("ground truth").kind, GroundTruthKind::PoseOnly);
+    assert!(seq.ground_truth.as_ref().expect("ground truth").gyro_bias.is_none());
     let worst = seq
         .ground_truth
+        .as_ref()
+        .expect("ground truth")
         .velocity_in_world
         .iter()
         .zip(&gt.velocity_in_world)
@@ -276,8 +278,8 @@ fn pose_only_ground_truth_derives_velocity_and_has_no_pb() {
     std::fs::create_dir_all(dir.join("mav0/mocap0")).expect("mkdir");
     std::fs::write(dir.join("mav0/mocap0/data.csv"), format!("#timestamp [ns],p_x,p_y,p_z,q_w,q_x,q_y,q_z\n{csv}")).expect("write");
     let seq = load(&dir).expect("loads");
-    assert_eq!(seq.ground_truth.kind, GroundTruthKind::PoseOnly);
-    assert!(seq.ground_truth.source.ends_with("mocap0/data.csv"));
+    assert_eq!(seq.ground_truth.as_ref().expect("ground truth").kind, GroundTruthKind::PoseOnly);
+    assert!(seq.ground_truth.as_ref().expect("ground truth").source.ends_with("mocap0/data.csv"));
 }
 
 #[test]
@@ -300,7 +302,14 @@ fn bad_quaternion_is_refused_with_its_line() {
 /// A short flight on EuRoC's clock (nanoseconds since 1970, V1_02's start).
 fn epoch_flight(seed: u64) -> driftlab_engine::Sequence {
     let mut flight = short_flight(seed);
-    for t in flight.imu.as_mut().expect("imu").timestamp_ns.iter_mut().chain(flight.ground_truth.timestamp_ns.iter_mut()) {
+    for t in flight
+        .imu
+        .as_mut()
+        .expect("imu")
+        .timestamp_ns
+        .iter_mut()
+        .chain(flight.ground_truth.as_mut().expect("ground truth").timestamp_ns.iter_mut())
+    {
         *t += 1_403_715_524_402_140_000;
     }
     flight
@@ -363,7 +372,10 @@ fn seconds_and_microsecond_stamps_are_converted_and_said() {
     std::fs::write(&gt, rewritten).expect("write");
     let seq = load(&dir).expect("loads");
     assert!(seq.warnings.iter().any(|w| w.path.ends_with("state_groundtruth_estimate0/data.csv") && w.message.contains("seconds")));
-    assert_eq!(seq.ground_truth.timestamp_ns, flight.ground_truth.timestamp_ns);
+    assert_eq!(
+        seq.ground_truth.as_ref().expect("ground truth").timestamp_ns,
+        flight.ground_truth.as_ref().expect("ground truth").timestamp_ns
+    );
 
     // Microseconds since 1970 at 10 Hz read as well as nanoseconds at 10 kHz: refused, with why.
     let rows: String = (0..50).map(|i| format!("{},0.01,0.02,0.08,9.81,0.1,0.05\n", 1_403_715_524_402_140i64 + i * 100_000)).collect();
@@ -440,7 +452,7 @@ fn crlf_files_load_identically() {
     assert_eq!(ia.timestamp_ns, ib.timestamp_ns);
     assert_eq!(ia.gyro_rad_s, ib.gyro_rad_s);
     assert_eq!(ia.acc_m_s2, ib.acc_m_s2);
-    let (ga, gb) = (&a.ground_truth, &b.ground_truth);
+    let (ga, gb) = (a.ground_truth.as_ref().expect("ground truth"), b.ground_truth.as_ref().expect("ground truth"));
     assert_eq!(
         (&ga.timestamp_ns, &ga.position_in_world, &ga.velocity_in_world),
         (&gb.timestamp_ns, &gb.position_in_world, &gb.velocity_in_world)
@@ -467,7 +479,10 @@ fn imu_without_a_sample_inside_the_ground_truth_is_no_overlap() {
     let dir = tmp.path().join("seq");
     dataset::write_euroc(&epoch_flight(17), &dir).expect("writes");
     let seq = load(&dir).expect("loads");
-    let (gt_first, gt_last) = (seq.ground_truth.timestamp_ns[0], *seq.ground_truth.timestamp_ns.last().expect("states"));
+    let (gt_first, gt_last) = (
+        seq.ground_truth.as_ref().expect("ground truth").timestamp_ns[0],
+        *seq.ground_truth.as_ref().expect("ground truth").timestamp_ns.last().expect("states"),
+    );
     let cases: [(&str, String); 4] = [
         ("entirely before", imu_rows(100, gt_first - 10_000_000_000)),
         ("entirely after", imu_rows(100, gt_last + 1_000_000)),
@@ -492,7 +507,7 @@ fn imu_without_a_sample_inside_the_ground_truth_is_no_overlap() {
 fn low_rate_ground_truth_says_pgt_is_piecewise_constant() {
     let tmp = tempfile::tempdir().expect("tmp");
     let mut flight = short_flight(18);
-    let gt = &mut flight.ground_truth;
+    let gt = flight.ground_truth.as_mut().expect("ground truth");
     let keep: Vec<usize> = (0..gt.timestamp_ns.len()).step_by(10).collect();
     let pick = |v: &[driftlab_engine::Vec3]| keep.iter().map(|&i| v[i]).collect::<Vec<_>>();
     gt.timestamp_ns = keep.iter().map(|&i| gt.timestamp_ns[i]).collect();
@@ -509,7 +524,7 @@ fn low_rate_ground_truth_says_pgt_is_piecewise_constant() {
     assert!(!w.message.contains("smooth"), "{w}");
     // And it is: PGT angular rate is constant over each 0.05 s interval.
     let p = Prepared::new(&seq).expect("aligns");
-    let pgt = &p.gyro.pgt;
+    let pgt = p.pgt(driftlab_engine::Sensor::Gyro).expect("PGT");
     assert!((pgt[1] - pgt[2]).norm() < 1e-9 && (pgt[5] - pgt[8]).norm() < 1e-9, "{} {} {}", pgt[1], pgt[2], pgt[8]);
 }
 

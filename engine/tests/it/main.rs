@@ -3,6 +3,7 @@
 
 mod allan;
 mod fuzz;
+mod imu_only;
 mod loading;
 mod marker_poses;
 mod only;

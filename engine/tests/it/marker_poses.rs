@@ -36,7 +36,7 @@ type PoseNoise = Option<(f64, f64, u64)>;
 fn write_markers(flight: &Sequence, dir: &Path, t_bs: &Isometry3<f64>, yaml: bool, noise: PoseNoise) {
     dataset::write_euroc(flight, dir).expect("writes");
     std::fs::remove_file(dir.join("mav0/state_groundtruth_estimate0/data.csv")).expect("rm");
-    let gt = &flight.ground_truth;
+    let gt = flight.ground_truth.as_ref().expect("ground truth");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(noise.map_or(0, |n| n.2));
     let mut draw = |sigma: f64| {
         let d = Normal::new(0.0, sigma.max(f64::MIN_POSITIVE)).expect("normal");
@@ -65,7 +65,7 @@ fn write_imu_poses(flight: &Sequence, dir: &Path) {
     dataset::write_euroc(flight, dir).expect("writes");
     let state = dir.join("mav0/state_groundtruth_estimate0");
     std::fs::remove_file(state.join("data.csv")).expect("rm");
-    let gt = &flight.ground_truth;
+    let gt = flight.ground_truth.as_ref().expect("ground truth");
     let tum: String = (0..gt.timestamp_ns.len())
         .map(|i| {
             let (p, q, t) = (gt.position_in_world[i], gt.world_from_imu[i], gt.timestamp_ns[i]);
@@ -92,7 +92,7 @@ fn rms_diff(a: &[Vec3], b: &[Vec3]) -> f64 {
 }
 
 fn mean_error(p: &Prepared) -> Vec3 {
-    p.gyro.raw.iter().zip(&p.gyro.pgt).map(|(r, t)| r - t).sum::<Vec3>() / p.gyro.raw.len() as f64
+    p.gyro.raw.iter().zip(p.pgt(driftlab_engine::Sensor::Gyro).expect("PGT")).map(|(r, t)| r - t).sum::<Vec3>() / p.gyro.raw.len() as f64
 }
 
 #[test]
@@ -105,8 +105,12 @@ fn marker_poses_with_t_bs_give_the_imu_frame_pgt() {
     let markers_dir = tmp.path().join("markers");
     write_markers(&flight, &markers_dir, &t_bs, true, None);
     let markers = load(&markers_dir, &LoadOptions::default());
-    assert_eq!(markers.ground_truth.kind, GroundTruthKind::PoseOnly);
-    assert!(markers.ground_truth.source.ends_with("vicon0/data.csv"), "{}", markers.ground_truth.source);
+    assert_eq!(markers.ground_truth.as_ref().expect("ground truth").kind, GroundTruthKind::PoseOnly);
+    assert!(
+        markers.ground_truth.as_ref().expect("ground truth").source.ends_with("vicon0/data.csv"),
+        "{}",
+        markers.ground_truth.as_ref().expect("ground truth").source
+    );
     let said = markers.warnings.iter().find(|w| w.message.contains("T_BS")).expect("T_BS said");
     assert!(said.message.contains("110.01°") && said.message.contains("lever arm 0.145 m"), "{said}");
     let from_markers = Prepared::new(&markers).expect("aligns");
@@ -115,16 +119,24 @@ fn marker_poses_with_t_bs_give_the_imu_frame_pgt() {
     let imu_dir = tmp.path().join("imu_poses");
     write_imu_poses(&flight, &imu_dir);
     let from_imu_poses = Prepared::new(&load(&imu_dir, &LoadOptions::default())).expect("aligns");
-    let gyro_vs_imu = rms_diff(&from_markers.gyro.pgt, &from_imu_poses.gyro.pgt);
-    let acc_vs_imu = rms_diff(&from_markers.acc.pgt, &from_imu_poses.acc.pgt);
+    let gyro_vs_imu = rms_diff(
+        from_markers.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
+        from_imu_poses.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
+    );
+    let acc_vs_imu = rms_diff(
+        from_markers.pgt(driftlab_engine::Sensor::Acc).expect("PGT"),
+        from_imu_poses.pgt(driftlab_engine::Sensor::Acc).expect("PGT"),
+    );
     assert!(gyro_vs_imu < 1e-9 && acc_vs_imu < 1e-9, "marker vs IMU poses: {gyro_vs_imu} rad/s, {acc_vs_imu} m/s²");
 
     // And the full state's PGT: noise-free poses are not smoothed, so the angular rate is exact;
     // acceleration differs by what the velocity's smoothing differentiator costs.
     let said = markers.warnings.iter().find(|w| w.message.contains("pose-only")).expect("said");
     assert!(said.message.contains("orientation not smoothed"), "{said}");
-    let gyro_vs_full = rms_diff(&from_markers.gyro.pgt, &full.gyro.pgt);
-    let acc_vs_full = rms_diff(&from_markers.acc.pgt, &full.acc.pgt);
+    let gyro_vs_full =
+        rms_diff(from_markers.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"), full.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"));
+    let acc_vs_full =
+        rms_diff(from_markers.pgt(driftlab_engine::Sensor::Acc).expect("PGT"), full.pgt(driftlab_engine::Sensor::Acc).expect("PGT"));
     eprintln!("noise-free marker poses vs full state: PGT angular rate {gyro_vs_full:.2e} rad/s, acceleration {acc_vs_full:.2e} m/s² RMS per axis");
     assert!(gyro_vs_full < 1e-9 && acc_vs_full < 0.01, "marker vs full: {gyro_vs_full} rad/s, {acc_vs_full} m/s²");
     let bias_offset = (mean_error(&from_markers) - mean_error(&full)).abs().max();
@@ -136,7 +148,10 @@ fn marker_poses_with_t_bs_give_the_imu_frame_pgt() {
     let bare = load(&bare_dir, &LoadOptions::default());
     let said = bare.warnings.iter().find(|w| w.message.contains("identity assumed")).expect("identity said");
     assert!(said.path.ends_with("vicon0/sensor.yaml"), "{said}");
-    let wrong = rms_diff(&Prepared::new(&bare).expect("aligns").gyro.pgt, &full.gyro.pgt);
+    let wrong = rms_diff(
+        &Prepared::new(&bare).expect("aligns").pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
+        full.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
+    );
     assert!(wrong > 0.1, "the marker's axes differ from the IMU's: {wrong} rad/s");
 }
 
@@ -153,17 +168,24 @@ fn pose_noise_leaves_little_pgt_noise() {
     // clean poses unsmoothed; what smoothing costs clean motion is measured apart below).
     let noise = |options: &LoadOptions| -> (f64, f64, Sequence) {
         let mut clean = load(&clean_dir, options);
-        let gt = &mut clean.ground_truth;
+        let gt = clean.ground_truth.as_mut().expect("ground truth");
         gt.world_from_imu = dataset::smooth_orientation(&gt.timestamp_ns, &gt.world_from_imu, options.orientation_half_window_s);
         let clean = Prepared::new(&clean).expect("aligns");
         let noisy_seq = load(&noisy_dir, options);
         let noisy = Prepared::new(&noisy_seq).expect("aligns");
-        (rms_diff(&noisy.gyro.pgt, &clean.gyro.pgt), rms_diff(&noisy.acc.pgt, &clean.acc.pgt), noisy_seq)
+        (
+            rms_diff(noisy.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"), clean.pgt(driftlab_engine::Sensor::Gyro).expect("PGT")),
+            rms_diff(noisy.pgt(driftlab_engine::Sensor::Acc).expect("PGT"), clean.pgt(driftlab_engine::Sensor::Acc).expect("PGT")),
+            noisy_seq,
+        )
     };
     let (gyro, acc, noisy) = noise(&LoadOptions::default());
     let (gyro_raw, _, _) = noise(&LoadOptions { orientation_half_window_s: 0.0, ..LoadOptions::default() });
     let full = Prepared::new(&flight).expect("aligns");
-    let total = rms_diff(&Prepared::new(&noisy).expect("aligns").gyro.pgt, &full.gyro.pgt);
+    let total = rms_diff(
+        &Prepared::new(&noisy).expect("aligns").pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
+        full.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
+    );
     eprintln!(
         "1 mm / 0.1° pose noise: PGT angular-rate noise {gyro:.4} rad/s smoothed, {gyro_raw:.3} rad/s unsmoothed; error against the exact PGT {total:.4} rad/s; PGT acceleration noise {acc:.3} m/s² (RMS per axis)"
     );

@@ -68,7 +68,7 @@ fn assert_same_data(a: &Sequence, b: &Sequence, velocity_tol: f64, what: &str) {
     assert_eq!(ia.timestamp_ns, ib.timestamp_ns, "{what}: IMU stamps");
     assert_eq!(ia.gyro_rad_s, ib.gyro_rad_s, "{what}: gyro");
     assert_eq!(ia.acc_m_s2, ib.acc_m_s2, "{what}: acc");
-    let (ga, gb) = (&a.ground_truth, &b.ground_truth);
+    let (ga, gb) = (a.ground_truth.as_ref().expect("ground truth"), b.ground_truth.as_ref().expect("ground truth"));
     assert_eq!(ga.kind, gb.kind, "{what}: kind");
     assert_eq!(ga.timestamp_ns, gb.timestamp_ns, "{what}: ground-truth stamps");
     assert_eq!(ga.position_in_world, gb.position_in_world, "{what}: positions");
@@ -145,7 +145,7 @@ fn poses_and_marker_poses_match_csv_exactly() {
     for seq in SEQUENCES {
         for (topic, csv) in [("/pose", "csv_pose"), ("/vicon", "csv_marker")] {
             let from_csv = load(&dir.join(seq).join(csv), &LoadOptions::default());
-            assert_eq!(from_csv.ground_truth.kind, GroundTruthKind::PoseOnly);
+            assert_eq!(from_csv.ground_truth.as_ref().expect("ground truth").kind, GroundTruthKind::PoseOnly);
             let (csv_figures, csv_prepared) = figures(&from_csv);
             for format in FORMATS {
                 let path = recording(dir, seq, format);
@@ -176,9 +176,9 @@ fn odometry_matches_the_full_csv_state_without_biases() {
     let Some(dir) = generated() else { return };
     for seq in SEQUENCES {
         let mut from_csv = load(&dir.join(seq).join("csv_full"), &LoadOptions::default());
-        assert_eq!(from_csv.ground_truth.kind, GroundTruthKind::Full);
-        from_csv.ground_truth.gyro_bias = None;
-        from_csv.ground_truth.acc_bias = None;
+        assert_eq!(from_csv.ground_truth.as_ref().expect("ground truth").kind, GroundTruthKind::Full);
+        from_csv.ground_truth.as_mut().expect("ground truth").gyro_bias = None;
+        from_csv.ground_truth.as_mut().expect("ground truth").acc_bias = None;
         let (csv_figures, csv_prepared) = figures(&from_csv);
         for format in ["ros1-none", "ros1-lz4", "mcap-none", "mcap-zstd"] {
             let what = format!("{seq} {format} /odom");

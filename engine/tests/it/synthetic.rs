@@ -18,14 +18,17 @@ fn same_seed_same_flight_other_seed_other_flight() {
     let (ia, ib, ic) = (a.imu.expect("imu"), b.imu.expect("imu"), c.imu.expect("imu"));
     assert_eq!(ia.gyro_rad_s, ib.gyro_rad_s);
     assert_eq!(ia.acc_m_s2, ib.acc_m_s2);
-    assert_eq!(a.ground_truth.position_in_world, b.ground_truth.position_in_world);
+    assert_eq!(
+        a.ground_truth.as_ref().expect("ground truth").position_in_world,
+        b.ground_truth.as_ref().expect("ground truth").position_in_world
+    );
     assert_ne!(ia.gyro_rad_s, ic.gyro_rad_s);
 }
 
 #[test]
 fn flights_are_mav_like() {
     let seq = generate(&SyntheticConfig::adis16448(3));
-    let gt = &seq.ground_truth;
+    let gt = seq.ground_truth.as_ref().expect("ground truth");
     let speed = gt.velocity_in_world.iter().map(|v| v.norm()).fold(0.0, f64::max);
     let (lo, hi) = gt.position_in_world.iter().fold((Vec3::repeat(f64::MAX), Vec3::repeat(f64::MIN)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
     assert!(speed > 0.5 && speed < 4.0, "peak speed {speed} m/s");
@@ -38,11 +41,19 @@ fn integrating_pgt_reproduces_the_ground_truth() {
     let seq = generate(&SyntheticConfig::adis16448(1));
     let p = Prepared::new(&seq).expect("aligns");
     let a = &p.aligned;
-    let truth = &a.truth;
-    let orientation = kinematics::integrate_orientation(truth.world_from_imu[0], &kinematics::increments(&p.gyro.pgt, &a.dt_s));
+    let truth = p.truth().expect("ground truth");
+    let orientation = kinematics::integrate_orientation(
+        truth.world_from_imu[0],
+        &kinematics::increments(p.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"), &a.dt_s),
+    );
     let worst_deg = driftlab_engine::metrics::orientation_error_deg(&truth.world_from_imu, &orientation).into_iter().fold(0.0, f64::max);
     assert!(worst_deg < 1e-8, "orientation from PGT drifts {worst_deg}°");
-    let velocity = kinematics::integrate_velocity(truth.velocity_in_world[0], &truth.world_from_imu, &p.acc.pgt, &a.dt_s);
+    let velocity = kinematics::integrate_velocity(
+        truth.velocity_in_world[0],
+        &truth.world_from_imu,
+        p.pgt(driftlab_engine::Sensor::Acc).expect("PGT"),
+        &a.dt_s,
+    );
     let worst_v = velocity.iter().zip(&truth.velocity_in_world).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
     assert!(worst_v < 1e-9, "velocity from PGT drifts {worst_v} m/s");
     // Position: the motion model's trapezoid against the analytic path, O(Δt²).
@@ -64,7 +75,7 @@ fn pb_recovers_known_biases_exactly() {
     for sensor in Sensor::ALL {
         let s = p.sensor(sensor);
         let pb = s.pb.as_ref().expect("PB available");
-        let worst = pb.iter().zip(&s.pgt).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        let worst = pb.iter().zip(p.pgt(sensor).expect("PGT")).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
         assert!(worst < 1e-9, "{sensor:?}: PB differs from PGT by {worst}");
     }
     let e = evaluate(&seq, &p, &EvalOptions::default());
@@ -124,7 +135,7 @@ fn nn_is_absent_and_said_so_until_a_calibrator_fills_it() {
     assert_eq!(e.signals.gyro.missing.get(&Variant::Nn).map(String::as_str), Some(driftlab_engine::signals::NO_CALIBRATOR));
     assert_eq!(e.position.ate_60s.values.get("nn/pgt"), Some(&None));
     // A "calibrator" that knows the truth gives PGT-quality figures in the NN slot.
-    let pgt = p.gyro.pgt.clone();
+    let pgt = p.pgt(driftlab_engine::Sensor::Gyro).expect("PGT").to_vec();
     p.set_nn(Sensor::Gyro, pgt).expect("right length");
     assert!(p.set_nn(Sensor::Acc, vec![Vec3::zeros(); 3]).is_err(), "wrong length is refused");
     let e = evaluate(&seq, &p, &EvalOptions::default());
@@ -146,7 +157,7 @@ fn the_true_error_model_inverts_exactly() {
         (Sensor::Gyro, &config.gyro, &a.gyro_raw, a.gyro_bias.as_ref().expect("bias")),
         (Sensor::Acc, &config.acc, &a.acc_raw, a.acc_bias.as_ref().expect("bias")),
     ] {
-        let pgt = &p.sensor(sensor).pgt;
+        let pgt = p.pgt(sensor).expect("PGT");
         let worst = pgt.iter().enumerate().map(|(k, u)| (errors.correct(&raw[k], &bias[k]) - u).norm()).fold(0.0, f64::max);
         assert!(worst < 1e-9, "{sensor:?}: inverted model off by {worst}");
         // And the raw error is what the model says: (S + N − I) u + b.

@@ -97,8 +97,11 @@ fn a_strict_reader_gets_back_every_pose_and_the_integrated_orientation() {
     assert_eq!(gt.len(), n);
     for (k, pose) in gt.iter().enumerate() {
         assert_eq!(pose.timestamp_ns, stamps[k], "timestamp {k}");
-        assert_eq!(pose.position, a.truth.position_in_world[k], "ground-truth position {k}");
-        assert!(kinematics::angle(&(rotation(pose.q).transpose() * a.truth.world_from_imu[k])) < 1e-9, "ground-truth orientation {k}");
+        assert_eq!(pose.position, p.truth().expect("ground truth").position_in_world[k], "ground-truth position {k}");
+        assert!(
+            kinematics::angle(&(rotation(pose.q).transpose() * p.truth().expect("ground truth").world_from_imu[k])) < 1e-9,
+            "ground-truth orientation {k}"
+        );
     }
 
     let ate_len = metrics::ate_samples(&a.time_s);
@@ -109,7 +112,7 @@ fn a_strict_reader_gets_back_every_pose_and_the_integrated_orientation() {
         assert_eq!(poses.len(), n, "{name}");
         // The same model integrated here, independently of the curves the file was written from.
         let inc = kinematics::increments(p.gyro.get(gyro).expect("gyro"), &a.dt_s);
-        let traj = kinematics::integrate(&a.truth, p.acc.get(acc).expect("acc"), &inc, &a.dt_s, n);
+        let traj = kinematics::integrate(p.truth().expect("ground truth"), p.acc.get(acc).expect("acc"), &inc, &a.dt_s, n);
         let mut previous_q: Option<[f64; 4]> = None;
         for (k, pose) in poses.iter().enumerate() {
             assert_eq!(pose.t, gt[k].t, "{name}: same timestamps as gt.tum");

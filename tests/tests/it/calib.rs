@@ -117,7 +117,7 @@ fn gyro_training_recovers_a_known_bias_and_misalignment() {
     let mut prepared = Prepared::new(&test_seq).expect("prepare");
     let calibrators = Calibrators::load(dir.path()).expect("load");
     calibrators.apply(&mut prepared).expect("apply");
-    let truth = &prepared.gyro.pgt;
+    let truth = prepared.pgt(Sensor::Gyro).expect("PGT");
     let nn = prepared.gyro.nn.as_deref().expect("NN filled");
     let (m_raw, c_raw) = fit(truth, &prepared.gyro.raw);
     let (m_nn, c_nn) = fit(truth, nn);
@@ -476,7 +476,7 @@ fn affine_fit_recovers_a_known_affine_error_to_the_noise_level() {
         let want_b = -(want_a * Vec3::from(errors.bias));
         // The noise level: standard errors of least squares of the raw signal on [u, 1], σ √((Σ δu δuᵀ)⁻¹)_jj
         // per entry of the sensor's matrix (and A = G⁻¹ moves with it), its bias through the mean of u.
-        let u = &prepared.sensor(sensor).pgt;
+        let u = prepared.pgt(sensor).expect("PGT");
         let n = u.len() as f64;
         let mean = u.iter().sum::<Vec3>() / n;
         let cov = u.iter().map(|x| (x - mean) * (x - mean).transpose()).sum::<Matrix3<f64>>();

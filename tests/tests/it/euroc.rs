@@ -40,16 +40,16 @@ fn every_recording_loads() {
     let mh01 = get("MH_01_easy");
     assert_eq!(mh01.imu.as_ref().expect("imu").timestamp_ns.len(), 36820);
     assert!(mh01.warnings.iter().any(|w| w.message.contains("skipped 7 lines")), "{:?}", mh01.warnings);
-    assert_eq!(mh01.ground_truth.kind, GroundTruthKind::PoseOnly);
+    assert_eq!(mh01.truth().expect("ground truth").kind, GroundTruthKind::PoseOnly);
 
     let v101 = get("V1_01_easy");
     assert_eq!(v101.imu.as_ref().expect("imu").timestamp_ns.len(), 29120);
-    assert!((v101.ground_truth.rate_hz() - 20.0).abs() < 1.0);
+    assert!((v101.truth().expect("ground truth").rate_hz() - 20.0).abs() < 1.0);
     assert!(v101.warnings.iter().any(|w| w.message.contains("20 Hz")), "{:?}", v101.warnings);
     assert_eq!(get("V1_02_medium").imu.as_ref().expect("imu").timestamp_ns.len(), 7999);
     for name in ["MH_04_difficult", "V2_02_medium"] {
         assert!(get(name).imu.is_none());
-        assert_eq!(get(name).ground_truth.kind, GroundTruthKind::Full);
+        assert_eq!(get(name).truth().expect("ground truth").kind, GroundTruthKind::Full);
     }
 }
 
@@ -59,11 +59,19 @@ fn integrating_pgt_reproduces_real_ground_truth() {
         let Some(path) = euroc_sequence(name) else { return };
         let seq = dataset::load_sequence(&path, &LoadOptions::default()).expect("loads");
         let p = Prepared::new(&seq).expect("aligns");
-        let (a, truth) = (&p.aligned, &p.aligned.truth);
-        let est = kinematics::integrate_orientation(truth.world_from_imu[0], &kinematics::increments(&p.gyro.pgt, &a.dt_s));
+        let (a, truth) = (&p.aligned, p.truth().expect("ground truth"));
+        let est = kinematics::integrate_orientation(
+            truth.world_from_imu[0],
+            &kinematics::increments(p.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"), &a.dt_s),
+        );
         let worst = driftlab_engine::metrics::orientation_error_deg(&truth.world_from_imu, &est).into_iter().fold(0.0, f64::max);
         assert!(worst < 1e-6, "{name}: orientation from PGT off by {worst}°");
-        let v = kinematics::integrate_velocity(truth.velocity_in_world[0], &truth.world_from_imu, &p.acc.pgt, &a.dt_s);
+        let v = kinematics::integrate_velocity(
+            truth.velocity_in_world[0],
+            &truth.world_from_imu,
+            p.pgt(driftlab_engine::Sensor::Acc).expect("PGT"),
+            &a.dt_s,
+        );
         let worst = v.iter().zip(&truth.velocity_in_world).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
         assert!(worst < 1e-9, "{name}: velocity from PGT off by {worst} m/s");
         // Position also needs p and v of the ground truth to agree: centimetres at most.
@@ -92,7 +100,7 @@ fn real_figures_are_physically_sensible() {
             assert!(pb_aoe * 20.0 < raw_aoe, "{name}: AOE RAW {raw_aoe}° vs PB {pb_aoe}°");
             assert!(e.velocity.ave.pb.expect("pb") < e.velocity.ave.raw.expect("raw"));
         } else {
-            assert_eq!(seq.ground_truth.kind, GroundTruthKind::PoseOnly);
+            assert_eq!(seq.truth().expect("ground truth").kind, GroundTruthKind::PoseOnly);
         }
         // Errors grow with the window.
         let roe = e.orientation.roe_deg.raw.as_ref().expect("raw");

@@ -10,6 +10,7 @@ mod record;
 mod ui_biases;
 mod ui_compare;
 mod ui_fleet;
+mod ui_imu_only;
 mod ui_interaction;
 mod ui_snapshots;
 mod ui_train_seeds;

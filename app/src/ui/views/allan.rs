@@ -229,7 +229,11 @@ impl AllanView {
             return;
         }
         let dark = ctx.dark();
-        if !ctx.export {
+        // Without ground truth there is no error X − PGT: the signal X is all there is.
+        let no_truth = data.evaluation.no_ground_truth.as_deref();
+        if let (false, Some(why)) = (ctx.export, no_truth) {
+            ui.label("of the signal X: there is no error X − PGT without ground truth").on_hover_text(why);
+        } else if !ctx.export {
             ui.horizontal(|ui| {
                 let l = ui.label("of");
                 let signal = &mut ctx.settings.allan_signal;
@@ -237,7 +241,7 @@ impl AllanView {
                 ui.selectable_value(signal, AllanSignal::Raw, "the signal X (static recordings)").labelled_by(l.id);
             });
         }
-        let signal = ctx.settings.allan_signal;
+        let signal = if no_truth.is_some() { AllanSignal::Raw } else { ctx.settings.allan_signal };
         self.cache.retain_loaded(ctx.workspace);
         let report = match ctx.workspace.entries.iter().find(|e| e.id == data.id) {
             Some(entry) => self.cache.report(entry, signal, Some(ui.ctx()), ctx.export),

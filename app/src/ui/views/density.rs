@@ -10,7 +10,7 @@ use egui::{RichText, Ui};
 use egui_plot::{PlotPoint, VLine};
 
 use super::{
-    figure_title_ui, number, panels_beside_table_ui, unavailable_ui, variant_key_ui, variant_label, why_missing, FigureDef, FigureView,
+    figure_title_ui, number, panels_beside_table_ui, unavailable_ui, needs_truth_ui, variant_key_ui, variant_label, why_missing, FigureDef, FigureView,
     ViewCtx, AXES,
 };
 use crate::ui::plot;
@@ -54,6 +54,9 @@ impl DensityView {
         // A report (JSON) carries the densities: it draws this figure too.
         if data.prepared.is_none() && !data.from_report() {
             unavailable_ui(ui, data, "The error density");
+            return;
+        }
+        if needs_truth_ui(ui, data, "The error density") {
             return;
         }
         let dark = ctx.dark();

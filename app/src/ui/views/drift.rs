@@ -41,6 +41,11 @@ impl DriftView {
     /// Draws the figure.
     pub fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
         let data = ctx.data;
+        if let Some((curves, how)) = data.curves().and_then(|c| Some((c, c.dead_reckoning.as_deref()?))) {
+            figure_title_ui(ui, "Orientation, dead-reckoned (no ground truth)", data.name());
+            dead_reckoned_ui(ui, ctx, &mut self.cache, curves, how);
+            return;
+        }
         figure_title_ui(ui, "Velocity and orientation drift", data.name());
         let Some(curves) = data.curves() else {
             unavailable_ui(ui, data, "Drift");
@@ -199,6 +204,44 @@ fn window_plot_ui(ui: &mut Ui, id: &str, y_label: &str, values: &PerVariant<PerW
         plot::fit_log_bounds(plot_ui, &all_logs, f64::from(WINDOWS_S[WINDOWS_S.len() - 1]));
     });
 }
+
+/// Without ground truth: the orientation dead-reckoned from each angular-rate variant, as roll,
+/// pitch and yaw over time, labelled as what it is (nothing to check it against).
+fn dead_reckoned_ui(ui: &mut Ui, ctx: &mut ViewCtx<'_>, cache: &mut LineCache, curves: &driftlab_engine::report::Curves, how: &str) {
+    let (data, dark) = (ctx.data, ctx.dark());
+    let shown: Vec<Variant> = Variant::ALL.into_iter().filter(|&v| ctx.settings.variants.shows(v) && curves.orientation.contains_key(&v)).collect();
+    ui.horizontal(|ui| variant_key_ui(ui, &shown, dark, &|v| why_missing(data, Sensor::Gyro, v)));
+    ui.label(RichText::new(format!("Orientation from each angular-rate variant alone, {how}.")).italics());
+    ui.label(
+        RichText::new(format!(
+            "Velocity and orientation errors need ground truth: {}",
+            data.evaluation.no_ground_truth.as_deref().unwrap_or("none")
+        ))
+        .small()
+        .weak(),
+    );
+    let (time, x_range) = (&curves.time_s, ctx.cursor.shown_range(data.duration_s()));
+    let names = ["roll", "pitch", "yaw"];
+    grid_cells_ui(ui, 3, 1, 4.0, |ui, which, _, size| {
+        let resp = plot::time_plot(&format!("dead-reckoned-{which}"), &format!("{} [°]", names[which])).width(size.x).height(size.y).show(ui, |plot_ui| {
+            let cols = plot::columns(plot_ui);
+            let mut fit = plot::YFit::default();
+            for &v in &shown {
+                let r = &curves.orientation[&v];
+                let angle = |i: usize| {
+                    let (roll, pitch, yaw) = r[i].euler_angles();
+                    [roll, pitch, yaw][which].to_degrees()
+                };
+                let pts = cache.get(data.id, &format!("dr{which}{}", v.key()), x_range, cols, |range, c| plot::decimate_min_max(&time[..r.len()], angle, range, c));
+                fit.add(&pts, x_range);
+                plot_ui.line(plot::variant_line(v, pts, dark));
+            }
+            plot::time_plot_overlay(plot_ui, ctx.cursor, x_range, fit);
+        });
+        plot::time_plot_interaction(&resp, ctx.cursor);
+    });
+}
+
 
 /// The numbers behind the figure: velocity of every variant and of GT, orientation errors.
 pub fn csv(data: &SequenceData) -> String {

@@ -259,6 +259,21 @@ pub fn unavailable_ui(ui: &mut Ui, data: &SequenceData, what: &str) {
     });
 }
 
+/// Says that `what` needs ground truth, which `data` (an IMU-only recording) lacks, and what
+/// draws without it; `true` when so, and the caller draws nothing else.
+pub fn needs_truth_ui(ui: &mut Ui, data: &SequenceData, what: &str) -> bool {
+    let Some(why) = data.evaluation.no_ground_truth.as_deref() else { return false };
+    ui.add_space(40.0);
+    ui.vertical_centered(|ui| {
+        ui.label(RichText::new(format!("{what} needs ground truth")).heading());
+        ui.label(format!(
+            "{} is an IMU-only recording ({why}). Without ground truth: “Signals” (RAW and each calibrator's output), “Allan deviation” (of the signal X), “Velocity & orientation” (orientation dead-reckoned, unverifiable) and “Calibrators” (what each removed).",
+            data.name()
+        ));
+    });
+    true
+}
+
 /// Lays out `rows × cols` equal cells filling the available space, calling `cell(ui, row, col, size)`.
 pub fn grid_cells_ui(ui: &mut Ui, rows: usize, cols: usize, reserve_h: f32, mut cell: impl FnMut(&mut Ui, usize, usize, Vec2)) {
     let spacing = ui.spacing().item_spacing;

@@ -9,7 +9,7 @@ use driftlab_engine::Variant;
 use egui::{Align2, Color32, FontId, Pos2, Rect, RichText, Sense, Stroke, StrokeKind, Ui, Vec2};
 use egui_plot::{MarkerShape, PlotPoint, Points};
 
-use super::{figure_title_ui, number, unavailable_ui, FigureDef, FigureView, ViewCtx};
+use super::{figure_title_ui, number, unavailable_ui, needs_truth_ui, FigureDef, FigureView, ViewCtx};
 use crate::ui::plot;
 use crate::ui::state::Settings;
 use crate::ui::workspace::SequenceData;
@@ -147,6 +147,9 @@ impl PositionView {
         // A report (JSON) carries ATE and RTE of every combination: it draws this figure too.
         if data.prepared.is_none() && !data.from_report() {
             unavailable_ui(ui, data, "Position drift");
+            return;
+        }
+        if needs_truth_ui(ui, data, "Position drift") {
             return;
         }
         let dark = ctx.dark();

@@ -8,7 +8,7 @@ use egui::{Align2, Color32, FontId, Pos2, Rect, RichText, Sense, Stroke, Ui, Vec
 use glam::{DMat4, DVec3, DVec4};
 use serde::{Deserialize, Serialize};
 
-use super::{figure_title_ui, unavailable_ui, FigureDef, FigureView, ViewCtx};
+use super::{figure_title_ui, needs_truth_ui, unavailable_ui, FigureDef, FigureView, ViewCtx};
 use crate::ui::plot;
 use crate::ui::workspace::SequenceData;
 
@@ -166,6 +166,9 @@ impl TrajectoryView {
             unavailable_ui(ui, data, "The 3D trajectory");
             return;
         };
+        if needs_truth_ui(ui, data, "The 3D trajectory") {
+            return;
+        }
         let dark = ctx.dark();
         let gt = &curves.position_truth;
         let (lo, hi) = gt

@@ -1,0 +1,89 @@
+//! The window on an IMU-only recording (`mav0/imu0/` alone, no ground truth): Signals, Allan
+//! and Calibrators draw; every view that needs ground truth says so instead of drawing nothing
+//! or zeros. Drawn by the real UI code through wgpu; each view's PNG is kept under the test's
+//! target folder for a person to look at.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use driftlab::ui::state::{Settings, ViewKind};
+use driftlab::ui::DriftlabApp;
+use egui_kittest::Harness;
+
+/// V1_01_easy's `imu0/` copied alone where the EuRoC data is here, else a synthetic flight
+/// written as EuRoC with its ground truth left out.
+fn imu_only_recording(dir: &Path) -> PathBuf {
+    let at = dir.join("flight");
+    let imu0 = at.join("mav0/imu0");
+    std::fs::create_dir_all(&imu0).expect("folder");
+    match driftlab_tests::euroc_sequence("V1_01_easy") {
+        Some(v1) => {
+            for file in ["data.csv", "sensor.yaml"] {
+                std::fs::copy(v1.join("mav0/imu0").join(file), imu0.join(file)).expect("copies");
+            }
+        }
+        None => {
+            let mut seq = driftlab_engine::dataset::synthetic::generate(&driftlab_engine::dataset::synthetic::SyntheticConfig {
+                duration_s: 60.0,
+                ..driftlab_engine::dataset::synthetic::SyntheticConfig::adis16448(7)
+            });
+            seq.ground_truth = Err("left out".into());
+            driftlab_engine::dataset::write_euroc(&seq, &at).expect("writes");
+        }
+    }
+    at
+}
+
+fn harness(app: DriftlabApp, dark: bool) -> Harness<'static, DriftlabApp> {
+    Harness::builder()
+        .with_size(egui::Vec2::new(1440.0, 900.0))
+        .with_theme(if dark { egui::Theme::Dark } else { egui::Theme::Light })
+        .with_max_steps(32)
+        .with_context_setup(driftlab::ui::fonts::install)
+        .wgpu()
+        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+}
+
+#[test]
+fn an_imu_only_recording_opens_and_the_views_that_need_ground_truth_say_why() {
+    driftlab_tests::private_runtime_dir();
+    let tmp = tempfile::tempdir().expect("tmp");
+    let recording = imu_only_recording(tmp.path());
+    let mut app = DriftlabApp::new(Settings::default());
+    app.open_paths(vec![recording]);
+    app.wait_idle(Duration::from_secs(600));
+    assert_eq!(app.workspace.entries.len(), 1, "{:?}", app.messages);
+    let data = &app.workspace.entries[0];
+    assert!(data.prepared.as_ref().is_some_and(|p| !p.has_truth()), "prepared, without truth");
+    assert!(data.evaluation.no_ground_truth.as_deref().is_some_and(|w| w.starts_with("no ground truth")));
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("imu_only");
+    std::fs::create_dir_all(&out).expect("png folder");
+    let mut h = harness(app, false);
+    // (view, a text it must draw, whether it must say it needs ground truth)
+    let views = [
+        (ViewKind::Signals, "angular rate", false),
+        (ViewKind::Density, "needs ground truth", true),
+        (ViewKind::Allan, "signal X", false),
+        (ViewKind::Drift, "unverifiable", false),
+        (ViewKind::Position, "needs ground truth", true),
+        (ViewKind::Trajectory, "needs ground truth", true),
+        (ViewKind::Compare, "", false),
+        (ViewKind::Calibrators, "", false),
+    ];
+    for (view, must, needs) in views {
+        h.state_mut().settings.view = view;
+        h.run_steps(2);
+        h.state_mut().wait_idle(Duration::from_secs(600));
+        h.run_steps(4);
+        let texts = driftlab_tests::texts(&h.output());
+        let all = texts.join(" | ");
+        std::fs::write(out.join(format!("{}.txt", view.key())), &all).expect("texts");
+        if let Ok(image) = h.render() {
+            image.save(out.join(format!("{}.png", view.key()))).expect("png");
+        }
+        assert!(all.contains(must), "{view:?} draws “{must}”: {all}");
+        let heading = texts.iter().any(|t| t.ends_with(" needs ground truth"));
+        assert_eq!(heading, needs, "{view:?} says it needs ground truth: {all}");
+    }
+    println!("PNGs of every view: {}", out.display());
+}
