@@ -8,6 +8,7 @@ mod marker_poses;
 mod only;
 mod outliers;
 mod paper;
+mod recordings;
 mod reference;
 mod ros_bags;
 mod synthetic;

@@ -5,54 +5,16 @@
 //! rotation and back, so equal to rounding. Plus topic choice, stamps, disorder and bad files.
 //! Skipped, with the reason printed, where the EuRoC data or the writer is absent.
 
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::path::Path;
 
 use driftlab_engine::dataset::{self, GroundTruthKind, LoadOptions};
 use driftlab_engine::report::{evaluate, EvalOptions};
 use driftlab_engine::{Error, Prepared, Sensor, Sequence, Variant};
 
+use crate::recordings::{generated, recording};
+
 const FORMATS: [&str; 6] = ["ros1-none", "ros1-bz2", "ros1-lz4", "mcap-none", "mcap-zstd", "mcap-lz4"];
 const SEQUENCES: [&str; 2] = ["V1_01_easy", "V1_02_medium"];
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// The generated files (written once per test run), or why not.
-fn generated() -> Option<&'static Path> {
-    static DIR: OnceLock<Option<PathBuf>> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let euroc = std::env::var_os("DRIFTLAB_EUROC").map_or_else(|| root().join("../shared/euroc"), PathBuf::from);
-        if !euroc.join("V1_01_easy").is_dir() || !euroc.join("V1_02_medium").is_dir() {
-            println!("skipped: EuRoC V1_01_easy and V1_02_medium not found at {} (set DRIFTLAB_EUROC)", euroc.display());
-            return None;
-        }
-        let python = root().join(".tools/rosbags/bin/python");
-        if !python.is_file() {
-            println!("skipped: rosbags not installed at {} (`make setup`)", python.display());
-            return None;
-        }
-        let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("ros_bags");
-        let status = std::process::Command::new(&python)
-            .arg(root().join("engine/tests/ros_bags.py"))
-            .arg(&euroc)
-            .arg(&out)
-            .arg("all")
-            .status()
-            .expect("runs the writer");
-        assert!(status.success(), "ros_bags.py failed");
-        Some(out)
-    })
-    .as_deref()
-}
-
-fn recording(dir: &Path, seq: &str, format: &str) -> PathBuf {
-    match format.strip_prefix("mcap") {
-        Some(_) => dir.join(seq).join(format).join(seq).join(format!("{seq}.mcap")),
-        None => dir.join(seq).join(format).join(format!("{seq}.bag")),
-    }
-}
 
 fn topics(imu: Option<&str>, pose: Option<&str>) -> LoadOptions {
     LoadOptions { imu_topic: imu.map(str::to_string), pose_topic: pose.map(str::to_string), ..LoadOptions::default() }
