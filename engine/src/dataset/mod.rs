@@ -1,12 +1,16 @@
 //! Sequences as recorded: IMU samples and ground truth, from EuRoC folders and zips, pose-only
 //! files, ROS 1 bags and MCAP files, or the built-in synthetic generator.
 
+#[cfg(not(target_arch = "wasm32"))]
+mod bag_writer;
 mod euroc;
 mod load;
 #[cfg(not(target_arch = "wasm32"))]
 mod mcap;
 mod options;
 mod poses;
+#[cfg(not(target_arch = "wasm32"))]
+mod rewrite;
 #[cfg(not(target_arch = "wasm32"))]
 mod ros;
 #[cfg(not(target_arch = "wasm32"))]
@@ -22,6 +26,8 @@ pub use euroc::{write as write_euroc, ACC_RANGE_M_S2, GROUND_TRUTH_RADIUS_M, GRO
 pub use load::{load, load_sequence, load_zip_bytes, Loaded};
 pub use options::{InflateLimit, LoadOptions};
 pub use poses::{differentiate, noise_floor, smooth_orientation, PgtNoiseFloor, SMOOTH_ORIENTATION_ABOVE_RAD_S};
+#[cfg(not(target_arch = "wasm32"))]
+pub use rewrite::{rewrite_recording, ImuRewrite, ImuTopicMode, ImuValues, RewriteSummary};
 
 use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};

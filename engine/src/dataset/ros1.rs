@@ -68,19 +68,21 @@ pub(crate) fn scan(path: &Path, collector: &mut Collector<'_>, observer: &dyn Ob
 }
 
 /// The crate's errors, in words.
-fn reason(e: &rosbag::Error) -> String {
+pub(crate) fn reason(e: &rosbag::Error) -> String {
     let text = e.to_string();
     let text = text.strip_prefix("rosbag::Error: ").unwrap_or(&text).to_string();
     format!("{text} (corrupt bag?)")
 }
 
 /// What the bag header says.
-struct Header {
-    chunk_count: u32,
+pub(crate) struct Header {
+    pub chunk_count: u32,
+    /// Where the index section (connection and chunk info records) begins.
+    pub index_pos: u64,
 }
 
 /// Checks the version line and the header record before the crate slices by them.
-fn check_header(shown: &str, path: &Path, len: u64) -> Result<Header> {
+pub(crate) fn check_header(shown: &str, path: &Path, len: u64) -> Result<Header> {
     let mut head = Vec::with_capacity(4096);
     std::fs::File::open(path).and_then(|f| f.take(4096).read_to_end(&mut head)).map_err(|e| Error::io(shown, e))?;
     if !head.starts_with(MAGIC) {
@@ -128,5 +130,98 @@ fn check_header(shown: &str, path: &Path, len: u64) -> Result<Header> {
     if index_pos < start {
         return Err(bad(&format!("puts the index at byte {index_pos}, before the chunks (byte {start})")));
     }
-    Ok(Header { chunk_count })
+    Ok(Header { chunk_count, index_pos })
+}
+
+/// A connection record of the index section, as stored.
+#[derive(Debug, Clone)]
+pub(crate) struct RawConnection {
+    pub id: u32,
+    /// The record header's `topic` (the topic stored under).
+    pub storage_topic: Vec<u8>,
+    /// The record's data: its fields (`topic`, `type`, `md5sum`, `message_definition`, and
+    /// `callerid` and `latching` where the recorder wrote them), byte for byte.
+    pub fields: Vec<u8>,
+}
+
+impl RawConnection {
+    /// The value of the data field `name`, if there is one.
+    pub fn field(&self, name: &str) -> Option<&[u8]> {
+        fields(&self.fields).find_map(|(n, v)| (n == name.as_bytes()).then_some(v))
+    }
+
+    /// The topic its messages were published on (the data's `topic`, else the storage topic).
+    pub fn topic(&self) -> String {
+        String::from_utf8_lossy(self.field("topic").unwrap_or(&self.storage_topic)).into_owned()
+    }
+
+    /// The message type (`sensor_msgs/Imu`).
+    pub fn type_name(&self) -> String {
+        String::from_utf8_lossy(self.field("type").unwrap_or_default()).into_owned()
+    }
+}
+
+/// `name=value` fields, each after its u32 length, as bag records hold them (stops at a field
+/// that runs past the end).
+pub(crate) fn fields(mut bytes: &[u8]) -> impl Iterator<Item = (&[u8], &[u8])> {
+    std::iter::from_fn(move || {
+        let n = u32::from_le_bytes(bytes.get(..4)?.try_into().ok()?) as usize;
+        let field = bytes.get(4..4usize.checked_add(n)?)?;
+        bytes = &bytes[4 + n..];
+        let eq = field.iter().position(|&b| b == b'=')?;
+        Some((&field[..eq], &field[eq + 1..]))
+    })
+}
+
+/// What the index section (from `index_pos` to the end) lists.
+pub(crate) struct Index {
+    /// Connection records, in the order stored.
+    pub connections: Vec<RawConnection>,
+    /// Where each chunk begins, ascending.
+    pub chunk_pos: Vec<u64>,
+}
+
+/// Reads the index section of the bag at `path` (`len` bytes, the header already checked) with
+/// its records as stored, which the crate gives only parsed (a `callerid` or `latching` field
+/// absent reads as empty). Stops at a record that is cut short or malformed, as the loader does
+/// (the chunks repeat their connections: a damaged index is no reason to refuse them).
+pub(crate) fn read_index(shown: &str, path: &Path, header: &Header, len: u64) -> Result<Index> {
+    use std::io::{BufReader, Seek, SeekFrom};
+    let mut file = std::fs::File::open(path).map_err(|e| Error::io(shown, e))?;
+    file.seek(SeekFrom::Start(header.index_pos)).map_err(|e| Error::io(shown, e))?;
+    let mut reader = BufReader::new(file);
+    let mut index = Index { connections: Vec::new(), chunk_pos: Vec::new() };
+    let mut at = header.index_pos;
+    // One part of a record (its header or its data): a u32 length, then the bytes.
+    let mut part = |at: u64| -> Option<Vec<u8>> {
+        let mut n = [0u8; 4];
+        reader.read_exact(&mut n).ok()?;
+        let n = u64::from(u32::from_le_bytes(n));
+        if n > len.saturating_sub(at + 4) {
+            return None;
+        }
+        let mut bytes = Vec::with_capacity(n as usize);
+        (&mut reader).take(n).read_to_end(&mut bytes).ok()?;
+        (bytes.len() as u64 == n).then_some(bytes)
+    };
+    while at < len {
+        let Some(head) = part(at) else { break };
+        let Some(data) = part(at + 4 + head.len() as u64) else { break };
+        at += 8 + (head.len() + data.len()) as u64;
+        let field = |name: &[u8]| fields(&head).find_map(|(n, v)| (n == name).then_some(v));
+        match field(b"op") {
+            Some([0x07]) => {
+                let Some(id) = field(b"conn").and_then(|v| <[u8; 4]>::try_from(v).ok()).map(u32::from_le_bytes) else { break };
+                let storage_topic = field(b"topic").unwrap_or_default().to_vec();
+                index.connections.push(RawConnection { id, storage_topic, fields: data });
+            }
+            Some([0x06]) => {
+                let Some(pos) = field(b"chunk_pos").and_then(|v| <[u8; 8]>::try_from(v).ok()).map(u64::from_le_bytes) else { break };
+                index.chunk_pos.push(pos);
+            }
+            _ => {}
+        }
+    }
+    index.chunk_pos.sort_unstable();
+    Ok(index)
 }

@@ -68,15 +68,9 @@ pub(crate) fn decode(ty: MsgType, encoding: Encoding, data: &[u8]) -> Result<Dec
     };
     match ty {
         MsgType::Imu => {
-            r.skip_f64(4 + 9)?; // orientation, its covariance
-            for _ in 0..3 {
-                push(r.f64()?); // angular_velocity
-            }
-            r.skip_f64(9)?;
-            for _ in 0..3 {
-                push(r.f64()?); // linear_acceleration
-            }
-            r.skip_f64(9)?;
+            let layout = ImuLayout::after_header(&mut r, stamp_ns)?;
+            let (angular_velocity, linear_acceleration) = layout.read(data);
+            angular_velocity.into_iter().chain(linear_acceleration).for_each(&mut push);
         }
         MsgType::PoseStamped | MsgType::TransformStamped | MsgType::Odometry => {
             if ty != MsgType::PoseStamped {
@@ -100,6 +94,93 @@ pub(crate) fn decode(ty: MsgType, encoding: Encoding, data: &[u8]) -> Result<Dec
         }
     }
     Ok(out)
+}
+
+/// Where one `sensor_msgs/Imu` message keeps its float64 fields: byte offsets into the
+/// message's bytes as stored (CDR's 4-byte encapsulation header included), and their byte order.
+/// The one description of the Imu layout: [`decode`] reads through it, the rewriter patches
+/// through it, so the fields it does not name (header, orientation and its covariance, any
+/// padding) stay byte for byte.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct ImuLayout {
+    /// `header.stamp`, ns.
+    pub stamp_ns: i64,
+    big_endian: bool,
+    /// `angular_velocity` xyz, then its covariance (9, row-major).
+    angular_velocity: usize,
+    angular_velocity_covariance: usize,
+    /// `linear_acceleration` xyz, then its covariance (9, row-major).
+    linear_acceleration: usize,
+    linear_acceleration_covariance: usize,
+}
+
+impl ImuLayout {
+    /// The layout of `data`, a `sensor_msgs/Imu` in `encoding`; the reason when the bytes do
+    /// not hold one.
+    pub(crate) fn of(encoding: Encoding, data: &[u8]) -> Result<ImuLayout, String> {
+        let mut r = Reader::new(encoding, data)?;
+        let stamp_ns = r.header()?;
+        ImuLayout::after_header(&mut r, stamp_ns)
+    }
+
+    fn after_header(r: &mut Reader<'_>, stamp_ns: i64) -> Result<ImuLayout, String> {
+        r.f64_run(4)?; // orientation xyzw
+        r.f64_run(9)?; // orientation_covariance
+        Ok(ImuLayout {
+            stamp_ns,
+            big_endian: r.big_endian,
+            angular_velocity: r.f64_run(3)?,
+            angular_velocity_covariance: r.f64_run(9)?,
+            linear_acceleration: r.f64_run(3)?,
+            linear_acceleration_covariance: r.f64_run(9)?,
+        })
+    }
+
+    fn get(&self, data: &[u8], at: usize) -> f64 {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&data[at..at + 8]);
+        if self.big_endian {
+            f64::from_be_bytes(b)
+        } else {
+            f64::from_le_bytes(b)
+        }
+    }
+
+    fn put(&self, data: &mut [u8], at: usize, v: f64) {
+        let b = if self.big_endian { v.to_be_bytes() } else { v.to_le_bytes() };
+        data[at..at + 8].copy_from_slice(&b);
+    }
+
+    /// (angular_velocity, linear_acceleration) of the message this layout was read from.
+    pub(crate) fn read(&self, data: &[u8]) -> ([f64; 3], [f64; 3]) {
+        let three = |at: usize| [0, 1, 2].map(|k| self.get(data, at + 8 * k));
+        (three(self.angular_velocity), three(self.linear_acceleration))
+    }
+
+    /// Writes `angular_velocity` and `linear_acceleration` into `data` (the message this
+    /// layout was read from) in its own byte order, and, where `variances` are given
+    /// ((rad/s)², (m/s²)² per axis), their covariance matrices: the variances on the diagonal,
+    /// zero elsewhere. Every other byte stays as it was.
+    pub(crate) fn write(
+        &self,
+        data: &mut [u8],
+        angular_velocity: [f64; 3],
+        linear_acceleration: [f64; 3],
+        variances: Option<([f64; 3], [f64; 3])>,
+    ) {
+        for k in 0..3 {
+            self.put(data, self.angular_velocity + 8 * k, angular_velocity[k]);
+            self.put(data, self.linear_acceleration + 8 * k, linear_acceleration[k]);
+        }
+        if let Some((gyro, acc)) = variances {
+            for (at, diagonal) in [(self.angular_velocity_covariance, gyro), (self.linear_acceleration_covariance, acc)] {
+                for i in 0..9 {
+                    let v = if i % 4 == 0 { diagonal[i / 4] } else { 0.0 };
+                    self.put(data, at + 8 * i, v);
+                }
+            }
+        }
+    }
 }
 
 /// A cursor over one message's bytes.
@@ -155,6 +236,15 @@ impl<'a> Reader<'a> {
 
     fn f64(&mut self) -> Result<f64, String> {
         self.take::<8>().map(f64::from_le_bytes)
+    }
+
+    /// Skips `n` float64s in a row (aligned once: each is its size), returning where the first
+    /// lies in the message's bytes as stored.
+    fn f64_run(&mut self, n: usize) -> Result<usize, String> {
+        let first = if self.encoding == Encoding::Cdr { self.pos.div_ceil(8) * 8 } else { self.pos };
+        self.skip_f64(n)?;
+        let header = if self.encoding == Encoding::Cdr { 4 } else { 0 };
+        Ok(first + header)
     }
 
     fn skip_f64(&mut self, n: usize) -> Result<(), String> {
@@ -262,6 +352,54 @@ mod tests {
                 assert_eq!(&d.values[..d.width], &[0.1, 0.2, 0.3, 9.0, 0.5, -0.25], "{frame} cdr {cdr}");
             }
         }
+    }
+
+    #[test]
+    fn imu_fields_are_patched_in_place_and_nothing_else() {
+        for frame in ["", "a", "ab", "abc", "imu4", "imu_5", "imu0_6", "imu0__7", "imu0___8"] {
+            for cdr in [false, true] {
+                let enc = if cdr { Encoding::Cdr } else { Encoding::Ros1 };
+                let original = imu(cdr, frame);
+                let layout = ImuLayout::of(enc, &original).expect("layout");
+                assert_eq!(layout.read(&original), ([0.1, 0.2, 0.3], [9.0, 0.5, -0.25]));
+                let mut patched = original.clone();
+                layout.write(&mut patched, [1.5, -2.5, 3.5], [-4.0, 5.0, 6.25], Some(([1e-4, 2e-4, 3e-4], [0.1, 0.2, 0.3])));
+                let d = decode(MsgType::Imu, enc, &patched).expect("decodes");
+                assert_eq!((d.stamp_ns, &d.values[..6]), (1_403_715_273_262_142_976, &[1.5, -2.5, 3.5, -4.0, 5.0, 6.25][..]));
+                assert_eq!(patched.len(), original.len());
+                // The covariances: the variances on the diagonals, zero elsewhere; 8 doubles
+                // apart from the vectors they follow.
+                let at = |f: usize, k: usize| f64::from_le_bytes(patched[f + 8 * k..f + 8 * k + 8].try_into().expect("8"));
+                let gyro_cov = layout.angular_velocity + 24;
+                let acc_cov = layout.linear_acceleration + 24;
+                assert_eq!((gyro_cov, acc_cov), (layout.angular_velocity_covariance, layout.linear_acceleration_covariance));
+                assert_eq!((0..9).map(|k| at(gyro_cov, k)).collect::<Vec<_>>(), [1e-4, 0.0, 0.0, 0.0, 2e-4, 0.0, 0.0, 0.0, 3e-4]);
+                assert_eq!((0..9).map(|k| at(acc_cov, k)).collect::<Vec<_>>(), [0.1, 0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0, 0.3]);
+                // Header, orientation and its covariance, padding: untouched.
+                assert_eq!(patched[..layout.angular_velocity], original[..layout.angular_velocity], "{frame} cdr {cdr}");
+                // Without variances the covariances stay as they were.
+                let mut kept = original.clone();
+                layout.write(&mut kept, [1.5, -2.5, 3.5], [-4.0, 5.0, 6.25], None);
+                assert_eq!(kept[gyro_cov..gyro_cov + 72], original[gyro_cov..gyro_cov + 72]);
+                assert_eq!(kept[acc_cov..], original[acc_cov..]);
+            }
+        }
+        // Big-endian CDR is written big-endian.
+        let mut be = vec![0u8, 0, 0, 0];
+        be.extend(3u32.to_be_bytes());
+        be.extend(4u32.to_be_bytes());
+        be.extend(1u32.to_be_bytes());
+        be.push(0);
+        while !(be.len() - 4).is_multiple_of(8) {
+            be.push(0);
+        }
+        (0..37).for_each(|k| be.extend(f64::from(k).to_be_bytes()));
+        let layout = ImuLayout::of(Encoding::Cdr, &be).expect("layout");
+        assert_eq!(layout.read(&be), ([13.0, 14.0, 15.0], [25.0, 26.0, 27.0]));
+        layout.write(&mut be, [0.5, 0.25, 0.125], [1.0, 2.0, 3.0], None);
+        let d = decode(MsgType::Imu, Encoding::Cdr, &be).expect("decodes");
+        assert_eq!(&d.values[..6], &[0.5, 0.25, 0.125, 1.0, 2.0, 3.0]);
+        assert_eq!(be[layout.angular_velocity..layout.angular_velocity + 8], 0.5f64.to_be_bytes());
     }
 
     #[test]
