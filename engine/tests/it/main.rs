@@ -10,6 +10,7 @@ mod outliers;
 mod paper;
 mod recordings;
 mod reference;
+mod rewrite;
 mod ros_bags;
 mod synthetic;
 mod tum;
