@@ -149,7 +149,7 @@ fn marker_poses_with_t_bs_give_the_imu_frame_pgt() {
     let said = bare.warnings.iter().find(|w| w.message.contains("identity assumed")).expect("identity said");
     assert!(said.path.ends_with("vicon0/sensor.yaml"), "{said}");
     let wrong = rms_diff(
-        &Prepared::new(&bare).expect("aligns").pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
+        Prepared::new(&bare).expect("aligns").pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
         full.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
     );
     assert!(wrong > 0.1, "the marker's axes differ from the IMU's: {wrong} rad/s");
@@ -183,7 +183,7 @@ fn pose_noise_leaves_little_pgt_noise() {
     let (gyro_raw, _, _) = noise(&LoadOptions { orientation_half_window_s: 0.0, ..LoadOptions::default() });
     let full = Prepared::new(&flight).expect("aligns");
     let total = rms_diff(
-        &Prepared::new(&noisy).expect("aligns").pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
+        Prepared::new(&noisy).expect("aligns").pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
         full.pgt(driftlab_engine::Sensor::Gyro).expect("PGT"),
     );
     eprintln!(

@@ -76,7 +76,7 @@ fn assert_loaded(original: &Original, output: &Path, imu_topic: &str, what: &str
         };
         assert_eq!((b.gyro_rad_s[k], b.acc_m_s2[k]), (gyro, acc), "{what}: sample {k}");
     }
-    let (ga, gb) = (&original.seq.ground_truth, &out.ground_truth);
+    let (ga, gb) = (original.seq.truth().expect("ground truth"), out.truth().expect("ground truth"));
     assert_eq!((&ga.timestamp_ns, &ga.position_in_world), (&gb.timestamp_ns, &gb.position_in_world), "{what}: ground truth");
 }
 

@@ -75,7 +75,7 @@ fn an_imu_only_recording_opens_and_the_views_that_need_ground_truth_say_why() {
         h.run_steps(2);
         h.state_mut().wait_idle(Duration::from_secs(600));
         h.run_steps(4);
-        let texts = driftlab_tests::texts(&h.output());
+        let texts = driftlab_tests::texts(h.output());
         let all = texts.join(" | ");
         std::fs::write(out.join(format!("{}.txt", view.key())), &all).expect("texts");
         if let Ok(image) = h.render() {
