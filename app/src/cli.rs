@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
-use crate::commands::{allan, bench, eval, export, figures, merge, open, train};
+use crate::commands::{allan, bench, calibrate, eval, export, figures, merge, open, train};
 
 #[derive(Parser)]
 #[command(
@@ -30,6 +30,9 @@ enum Command {
     /// Allan deviation of every signal's error (or of the raw signal), fitted noise parameters in
     /// continuous-time units, a Kalibr-style imu.yaml.
     Allan(allan::AllanArgs),
+    /// Write a recording again with a calibrator's output as its IMU, in the format it came in
+    /// (EuRoC folder, bag, MCAP), with the noise model for a VIO (Kalibr, OpenVINS, VINS-Mono).
+    Calibrate(calibrate::CalibrateArgs),
     /// Time loading and evaluation on a recording and on synthetic flights of growing length.
     Bench(bench::BenchArgs),
     /// Open the window on EuRoC sequence folders or zips (the same as `driftlab PATH...`).
@@ -57,6 +60,7 @@ pub fn main(heap: &peak_alloc::PeakAlloc) -> ExitCode {
     let result = match command {
         Command::Eval(args) => eval::run(&args),
         Command::Allan(args) => allan::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
         Command::Bench(args) => bench::run(heap, &args),
         Command::Open(args) => open::run(args),
         Command::Export(args) => export::run(args),

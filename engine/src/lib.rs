@@ -12,6 +12,7 @@ pub mod dataset;
 pub mod error;
 pub mod files;
 pub mod fleet;
+pub mod imu_out;
 pub mod kinematics;
 pub mod metrics;
 pub mod outliers;

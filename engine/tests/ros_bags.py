@@ -1,7 +1,7 @@
 """Writes the ROS 1 bags and ROS 2 MCAP files the bag readers are tested on, with rosbags (an
 independent writer), from EuRoC CSV recordings.
 
-    python ros_bags.py EUROC_DIR OUT_DIR [all|cli|tiny|imu-only]
+    python ros_bags.py EUROC_DIR OUT_DIR [all|cli|tiny|imu-only|round-trip]
 
 all: for V1_01_easy and V1_02_medium, OUT_DIR/<seq>/<format>/ holds one recording in each of
 ros1-none, ros1-bz2, ros1-lz4 (.bag) and mcap-none, mcap-zstd, mcap-lz4 (a rosbag2 folder with
@@ -19,6 +19,7 @@ OUT_DIR/bad/mislabelled.bag an Imu topic whose messages are too short.
 cli: OUT_DIR/cli/ambiguous.bag (10 s of V1_02_medium, /imu0 and /imu1, /pose).
 tiny: OUT_DIR/tiny/ small files in every compression, seeds for the property tests.
 imu-only: OUT_DIR/imu_only/V1_01_easy.bag and .mcap, V1_01_easy's IMU with no ground-truth topic.
+round-trip: OUT_DIR/round_trip/V1_01_easy.bag and .mcap, with /imu0, /pose and /status.
 
 Every number goes through float(text) and is written as a float64 field, so the readers must
 give back the CSV loader's values bit for bit (the odometry's twist excepted: rotated there and
@@ -334,6 +335,19 @@ def main():
             if not fmt.startswith("ros1"):
                 p.rename(d / f"{fmt}.mcap")
                 shutil.rmtree(d / fmt)
+    if what == "round-trip":
+        # V1_01_easy with /imu0, /pose and /status: OUT_DIR/round_trip/V1_01_easy.bag and
+        # OUT_DIR/round_trip/V1_01_easy.mcap (zstd chunks), for `driftlab calibrate`.
+        m = load(euroc, "V1_01_easy")
+        topics = ["/imu0", "/pose", "/status"]
+        msgs = serialize_all(m, topics)
+        d = out / "round_trip"
+        shutil.rmtree(d, ignore_errors=True)
+        d.mkdir(parents=True)
+        write(d / "V1_01_easy.bag", "ros1-none", msgs, topics)
+        p = write(d / "mcap", "mcap-zstd", msgs, topics)
+        p.rename(d / "V1_01_easy.mcap")
+        shutil.rmtree(d / "mcap")
     if what == "imu-only":
         # V1_01_easy's IMU with no ground-truth topic: OUT_DIR/imu_only/V1_01_easy.bag and
         # OUT_DIR/imu_only/V1_01_easy.mcap (zstd chunks).

@@ -3,6 +3,7 @@
 
 pub mod allan;
 pub mod bench;
+pub mod calibrate;
 pub mod eval;
 pub mod export;
 pub mod figures;

@@ -682,7 +682,7 @@ impl DriftlabApp {
         match view {
             ViewKind::Calibrators => {
                 let backend = self.backend.clone();
-                self.calibrators.ui(ui, &backend, &self.workspace, self.settings.dark);
+                self.calibrators.ui(ui, &backend, &self.workspace, self.selected, self.settings.dark);
             }
             ViewKind::Fleet => {
                 if let Some(paths) = super::panels::fleet::ui(ui, &mut self.fleet, self.settings.dark) {

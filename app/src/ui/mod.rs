@@ -17,6 +17,7 @@ pub mod export_menu;
 pub mod figure_set;
 pub mod fleet;
 pub mod fonts;
+pub mod imu_export;
 pub mod inbox;
 pub mod jobs;
 pub mod message;

@@ -75,6 +75,7 @@ impl SequenceData {
             name: evaluation.name.clone(),
             source: evaluation.source.clone(),
             imu: None,
+            imu_topic: None,
             ground_truth,
             warnings: Vec::new(),
             synthetic: None,

@@ -8,13 +8,11 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 use super::options::LoadOptions;
 use super::poses::{noise_floor, smooth_orientation, SMOOTH_ORIENTATION_ABOVE_RAD_S};
-use super::source::{read_small, Source};
+use super::source::{read_small, Source, IMU, IMU_SENSOR};
 use super::table::{self, Rows, TimeUnit};
 use super::{differentiate, sensor_yaml, GroundTruth, GroundTruthKind, Imu, Sequence, Vec3};
 use crate::error::{Error, Result, Warning};
 
-pub(super) const IMU: &str = "mav0/imu0/data.csv";
-pub(super) const IMU_SENSOR: &str = "mav0/imu0/sensor.yaml";
 const STATE_DIR: &str = "mav0/state_groundtruth_estimate0";
 /// Marker poses (world_from_marker; TUM-VI's `mocap0`, EuRoC's `vicon0`, or `leica0`, which
 /// EuRoC gives as prism positions only), each folder with its `sensor.yaml` holding `T_BS`.
@@ -69,6 +67,7 @@ pub(super) fn read_sequence(source: &mut dyn Source, options: &LoadOptions) -> R
         name: source.name(),
         source: source.display(""),
         imu,
+        imu_topic: None,
         ground_truth,
         warnings,
         synthetic: None,

@@ -284,8 +284,8 @@ fn recording_bytes(path: &Path, _: Vec<u8>, _: &LoadOptions) -> Result<Sequence>
 
 #[cfg(test)]
 mod tests {
-    use super::super::euroc::IMU;
     use super::super::source::next_size;
+    use super::super::source::IMU;
     use super::*;
 
     #[test]

@@ -96,6 +96,8 @@ pub struct Sequence {
     pub source: String,
     /// IMU measurements; `None` when the recording has no `imu0/data.csv`.
     pub imu: Option<Imu>,
+    /// The topic the IMU was read from, for a ROS recording (a bag or MCAP file).
+    pub imu_topic: Option<String>,
     /// Ground-truth states, or why the recording has none (what loading looked for).
     pub ground_truth: std::result::Result<GroundTruth, String>,
     /// What loading skipped or repaired.

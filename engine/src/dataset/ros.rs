@@ -232,6 +232,7 @@ impl<'a> Collector<'a> {
             name,
             source: self.path.clone(),
             imu,
+            imu_topic: imu_id.map(|id| self.topics[id].name.clone()),
             ground_truth,
             warnings,
             synthetic: None,

@@ -8,6 +8,11 @@ use super::options::InflateLimit;
 use crate::error::{Error, Result};
 use crate::files::{format_bytes, kind_of};
 
+/// The IMU table of a recording, relative to the folder that holds `mav0/`.
+pub(super) const IMU: &str = "mav0/imu0/data.csv";
+/// What the IMU is (`comment`, `serial`, noise densities, ranges).
+pub(super) const IMU_SENSOR: &str = "mav0/imu0/sensor.yaml";
+
 /// Files of one sequence, addressed relative to the folder that holds `mav0/`.
 pub(super) trait Source {
     /// The sequence's name.
@@ -192,8 +197,8 @@ impl ImuFileSource {
     /// The file a recording's `rel` is here, if any.
     fn file(&self, rel: &str) -> Option<&Path> {
         match rel {
-            super::euroc::IMU => Some(&self.csv),
-            super::euroc::IMU_SENSOR => self.yaml.as_deref(),
+            IMU => Some(&self.csv),
+            IMU_SENSOR => self.yaml.as_deref(),
             _ => None,
         }
     }

@@ -264,6 +264,7 @@ pub fn generate(config: &SyntheticConfig) -> Sequence {
         name: config.name.clone(),
         source: format!("synthetic (seed {})", config.seed),
         imu: Some(Imu { timestamp_ns: timestamp_ns.clone(), gyro_rad_s: gyro, acc_m_s2: acc }),
+        imu_topic: None,
         ground_truth: Ok(GroundTruth {
             kind: GroundTruthKind::Full,
             source: format!("synthetic (seed {})", config.seed),

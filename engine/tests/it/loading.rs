@@ -143,8 +143,13 @@ fn missing_files_and_columns() {
 
     let dir = folder(tmp.path(), "seq", 7);
     std::fs::remove_file(dir.join("mav0/state_groundtruth_estimate0/data.csv")).expect("rm");
-    let err = load(&dir).expect_err("no ground truth");
-    assert!(err.to_string().contains("no ground truth"), "{err}");
+    // The IMU alone loads, marked as having no ground truth, with what was looked for.
+    let seq = load(&dir).expect("the IMU alone loads");
+    let why = seq.ground_truth.as_ref().expect_err("no ground truth");
+    assert!(why.starts_with("no ground truth: expected mav0/state_groundtruth_estimate0/data.csv"), "{why}");
+    std::fs::remove_file(dir.join("mav0/imu0/data.csv")).expect("rm");
+    let err = load(&dir).expect_err("nothing to read");
+    assert!(err.to_string().contains("nothing to read: no IMU data (mav0/imu0/data.csv) and no ground truth"), "{err}");
 
     let dir = folder(tmp.path(), "seq2", 8);
     std::fs::remove_file(dir.join("mav0/imu0/data.csv")).expect("rm");
@@ -539,6 +544,8 @@ fn leica_positions_are_not_ground_truth() {
     std::fs::create_dir_all(dir.join("mav0/leica0")).expect("mkdir");
     std::fs::write(dir.join("mav0/leica0/data.csv"), format!("#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m]\n{leica}"))
         .expect("write");
-    let err = load(&dir).expect_err("positions only");
-    assert!(err.to_string().contains("no ground truth") && err.to_string().contains("leica0/data.csv has positions only"), "{err}");
+    // Positions are not ground truth: the IMU loads alone, and the reason names the file.
+    let seq = load(&dir).expect("the IMU alone");
+    let why = seq.ground_truth.as_ref().expect_err("positions only");
+    assert!(why.starts_with("no ground truth") && why.contains("leica0/data.csv has positions only"), "{why}");
 }

@@ -27,6 +27,7 @@ const ENGINE: Layers = &[
     "still",
     "outliers",
     "calib",
+    "imu_out",
     "report",
     "fleet",
     "pipeline",
@@ -52,6 +53,7 @@ const APP_UI: Layers = &[
     "workspace",
     "calibrators",
     "fleet",
+    "imu_export",
     "plot",
     "vector",
     "views",
@@ -66,7 +68,7 @@ const APP_UI: Layers = &[
 ];
 
 /// The subcommands: one layer, none importing another.
-const APP_COMMANDS: Layers = &["allan|bench|eval|export|figures|merge|open|record|train"];
+const APP_COMMANDS: Layers = &["allan|bench|calibrate|eval|export|figures|merge|open|record|train"];
 
 /// Items the engine's root re-exports, by the module that defines them.
 const ENGINE_ROOT: &[(&str, &str)] = &[

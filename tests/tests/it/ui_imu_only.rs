@@ -86,4 +86,24 @@ fn an_imu_only_recording_opens_and_the_views_that_need_ground_truth_say_why() {
         assert_eq!(heading, needs, "{view:?} says it needs ground truth: {all}");
     }
     println!("PNGs of every view: {}", out.display());
+
+    // "Export calibrated IMU…" (the Calibrators panel's, past its dialog): the recording written
+    // again with NN's calibrator; cancelled, nothing written.
+    let app = h.state_mut();
+    let (backend, data) = (app.backend.clone(), app.workspace.entries[0].clone());
+    let written = tmp.path().join("flight_calibrated");
+    app.calibrators.imu_export.start(&backend, &data, written.clone(), None).expect("starts");
+    let said = app.calibrators.imu_export.wait(Duration::from_secs(600)).expect("ends");
+    assert!(said.text.starts_with(&format!("wrote {}", written.display())) && said.text.contains("noise model"), "{}", said.text);
+    let table = std::fs::read_to_string(written.join("mav0/imu0/data.csv")).expect("the calibrated IMU");
+    assert_eq!(
+        table.lines().count(),
+        std::fs::read_to_string(tmp.path().join("flight/mav0/imu0/data.csv")).expect("input").lines().count()
+    );
+    assert!(std::fs::read_to_string(written.join("imu.yaml")).expect("Kalibr's file").contains("gyroscope_noise_density:"));
+    let cancelled = tmp.path().join("cancelled");
+    app.calibrators.imu_export.start(&backend, &data, cancelled.clone(), None).expect("starts");
+    app.calibrators.imu_export.cancel();
+    let said = app.calibrators.imu_export.wait(Duration::from_secs(600)).expect("ends");
+    assert!(said.text.contains("cancelled") && !cancelled.exists(), "{}", said.text);
 }

@@ -15,6 +15,7 @@ use egui::{RichText, Ui};
 use egui_plot::{Legend, Plot, PlotPoint};
 
 use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest, Trained, BUNDLED, NO_TRAINING_WEB};
+use crate::ui::imu_export::ImuExport;
 use crate::ui::inbox::{self, ModelFiles};
 use crate::ui::jobs::Job;
 use crate::ui::message::{Level, Message};
@@ -53,6 +54,8 @@ pub struct CalibratorsView {
     pub seeds: String,
     /// Set when NN changed and every sequence should be evaluated again.
     pub reevaluate: bool,
+    /// "Export calibrated IMU…", and the export under way.
+    pub imu_export: ImuExport,
 }
 
 impl Default for CalibratorsView {
@@ -66,6 +69,7 @@ impl Default for CalibratorsView {
             request: TrainRequest { sensor: Sensor::Gyro, sequences: Vec::new(), epochs: 100, learning_rate: 0.01 },
             seeds: TrainConfig::default().seed.to_string(),
             reevaluate: false,
+            imu_export: ImuExport::default(),
         }
     }
 }
@@ -303,12 +307,12 @@ impl CalibratorsView {
     }
 
     /// Draws the panel, scrolling when the networks' details and the loss curve do not fit.
-    pub fn ui(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, dark: bool) {
+    pub fn ui(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, selected: usize, dark: bool) {
         // Both ways: the models' details can be wider than the window.
-        egui::ScrollArea::both().auto_shrink([false, false]).show(ui, |ui| self.panel(ui, backend, ws, dark));
+        egui::ScrollArea::both().auto_shrink([false, false]).show(ui, |ui| self.panel(ui, backend, ws, selected, dark));
     }
 
-    fn panel(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, dark: bool) {
+    fn panel(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, ws: &Workspace, selected: usize, dark: bool) {
         self.poll();
         ui.label(RichText::new("Calibrators").heading().strong());
         let status = backend.status();
@@ -348,6 +352,18 @@ impl CalibratorsView {
         });
         if let Some(s) = &self.load_status {
             ui.label(RichText::new(s).weak());
+        }
+        ui.separator();
+        ui.label(RichText::new("Calibrated IMU out").strong());
+        ui.label(
+            RichText::new(
+                "The selected recording written again with the set that fills NN as its IMU, in its format (a EuRoC folder, a bag, an MCAP \
+                 file), with the noise model a VIO reads beside it: for OpenVINS, VINS-Mono, Kalibr (`driftlab calibrate` on the command line).",
+            )
+            .weak(),
+        );
+        if let Some(message) = self.imu_export.ui(ui, backend, ws.entries.get(selected)) {
+            self.messages.push(message);
         }
         ui.separator();
         ui.label(RichText::new("Train a calibrator").strong());
