@@ -55,6 +55,11 @@ pub struct BenchArgs {
     /// Runs of each command with --process (minimum and median are reported).
     #[arg(long, default_value_t = 10)]
     runs: usize,
+    /// Time `allan --signal raw`'s work instead on a still recording of this many hours as a ROS 1
+    /// bag (200 Hz, 6 axes): reading it, the still spans, the Allan deviation and fits, and the
+    /// peak heap (allan_variance_ros's figure: 215 s for an 8-hour bag).
+    #[arg(long, value_name = "HOURS")]
+    still_hours: Option<f64>,
 }
 
 /// Runs `driftlab bench`; `heap` is the binary's counting allocator.
@@ -65,11 +70,62 @@ pub fn run(heap: &PeakAlloc, args: &BenchArgs) -> Result<()> {
     if args.process {
         return processes(args.against.as_deref(), args.dataset.as_deref(), args.sequence.as_deref(), args.runs);
     }
+    if let Some(hours) = args.still_hours {
+        return still_bag(heap, hours, args.repeat);
+    }
     engine(heap, args.dataset.as_deref(), args.minutes, args.repeat)?;
     match &args.calib {
         Some(dir) => calibrators(dir, args.dataset.as_deref(), args.repeat),
         None => Ok(()),
     }
+}
+
+/// `allan --signal raw` on a still recording of `hours` as a bag: reading, still spans, ADEV and
+/// fits, each timed (the minimum of `repeat`), with the peak heap of the whole.
+fn still_bag(heap: &PeakAlloc, hours: f64, repeat: usize) -> Result<()> {
+    use driftlab_engine::still::{still_spans, StillRule};
+    let config = synthetic::SyntheticConfig { duration_s: hours * 3600.0, motion: 0.0, ..synthetic::SyntheticConfig::adis16448(1) };
+    let tmp = tempfile::tempdir()?;
+    let path = tmp.path().join("still.bag");
+    {
+        // The synthetic unit lying still; its IMU alone goes into the bag.
+        let imu = synthetic::generate(&config).imu.context("a synthetic IMU")?;
+        dataset::write_imu_bag(&path, "/imu0", &imu)?;
+    }
+    let bytes = std::fs::metadata(&path)?.len();
+    let (t_read, peak_read, seq) = measure(heap, repeat, || Ok(dataset::load_sequence(&path, &LoadOptions::default())?))?;
+    let imu = seq.imu.as_ref().context("the bag's IMU")?;
+    let n = imu.timestamp_ns.len();
+    let (t_still, _, spans) = measure(heap, repeat, || Ok(still_spans(imu, &StillRule::default())))?;
+    let range = spans.iter().max_by(|a, b| a.duration_s().total_cmp(&b.duration_s())).map_or(0..n, |s| s.start..s.end);
+    let (t_adev, peak_adev, report) = measure(heap, repeat, || Ok(driftlab_engine::allan::of_raw(imu, range.clone())))?;
+    let total = t_read + t_still + t_adev;
+    println!(
+        "still recording, {hours} h at 200 Hz as a ROS 1 bag ({n} samples, 6 axes, {:.2} GB; minimum of {repeat}):",
+        bytes as f64 / 1e9
+    );
+    println!(
+        "  read the bag       {:>8.2} s  {:>6.0} MB/s  peak heap {peak_read:.0} MiB",
+        t_read.as_secs_f64(),
+        bytes as f64 / 1e6 / t_read.as_secs_f64()
+    );
+    println!(
+        "  still spans        {:>8.2} s  ({} span(s); the longest {:.0} s analysed)",
+        t_still.as_secs_f64(),
+        spans.len(),
+        range.len() as f64 / 200.0
+    );
+    let taus = report.gyro.raw.as_ref().map_or(0, |c| c.tau_s.len());
+    println!(
+        "  ADEV + fits        {:>8.2} s  ({taus} τ per axis; peak heap {peak_adev:.0} MiB beyond the loaded IMU)",
+        t_adev.as_secs_f64()
+    );
+    println!(
+        "  all                {:>8.2} s  (allan_variance_ros's figure for an 8-hour bag: 215 s; here {:.0}× less for {hours} h)",
+        total.as_secs_f64(),
+        215.0 * hours / 8.0 / total.as_secs_f64()
+    );
+    Ok(())
 }
 
 /// Minimum time of `repeat` runs of `f`, and the peak heap above the start over all of them, MiB.

@@ -202,6 +202,47 @@ impl<W: Write + Seek> BagWriter<W> {
     }
 }
 
+/// `sensor_msgs/Imu`'s md5sum, as genmsg computes it.
+const IMU_MD5: &str = "6a62c6daae103f4ff57a132d6f95cec2";
+
+/// Writes a ROS 1 bag holding `imu` as `sensor_msgs/Imu` messages on `topic` (frame `imu0`; no
+/// orientation, its covariance −1 as REP 145 says; each received at its stamp), atomically:
+/// long recordings for benchmarks and tests, where a Python writer would take minutes.
+pub fn write_imu_bag(path: &std::path::Path, topic: &str, imu: &super::Imu) -> crate::Result<()> {
+    let pending = crate::files::PendingFile::create(path)?;
+    let fail = |e: std::io::Error| crate::files::write_error(path, e);
+    let mut w = BagWriter::new(std::io::BufWriter::with_capacity(1 << 20, pending.writer()?)).map_err(fail)?;
+    let definition = b"std_msgs/Header header\ngeometry_msgs/Quaternion orientation\nfloat64[9] orientation_covariance\ngeometry_msgs/Vector3 angular_velocity\nfloat64[9] angular_velocity_covariance\ngeometry_msgs/Vector3 linear_acceleration\nfloat64[9] linear_acceleration_covariance\n";
+    let fields = encode_fields(&[
+        (b"topic", topic.as_bytes()),
+        (b"type", b"sensor_msgs/Imu"),
+        (b"md5sum", IMU_MD5.as_bytes()),
+        (b"message_definition", definition),
+    ]);
+    w.connection(0, topic.as_bytes(), &fields);
+    let mut msg = Vec::with_capacity(320);
+    for (k, ((&t, g), a)) in imu.timestamp_ns.iter().zip(&imu.gyro_rad_s).zip(&imu.acc_m_s2).enumerate() {
+        let stamp =
+            u64::try_from(t).map_err(|_| crate::Error::file(path.display(), format!("stamp {t} ns before 1970: not a ROS time")))?;
+        msg.clear();
+        msg.extend((k as u32).to_le_bytes());
+        msg.extend(ros_time(stamp).map_err(fail)?);
+        msg.extend(4u32.to_le_bytes());
+        msg.extend(b"imu0");
+        let mut f64s = |values: &[f64]| values.iter().for_each(|v| msg.extend(v.to_le_bytes()));
+        f64s(&[0.0, 0.0, 0.0, 1.0]);
+        f64s(&[-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        f64s(g.as_slice());
+        f64s(&[0.0; 9]);
+        f64s(a.as_slice());
+        f64s(&[0.0; 9]);
+        w.message(0, stamp, &msg).map_err(fail)?;
+    }
+    w.finish().map_err(fail)?.flush().map_err(fail)?;
+    pending.commit()?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -22,6 +22,8 @@ mod source;
 pub mod synthetic;
 pub mod table;
 
+#[cfg(not(target_arch = "wasm32"))]
+pub use bag_writer::write_imu_bag;
 pub use euroc::{write as write_euroc, ACC_RANGE_M_S2, GROUND_TRUTH_RADIUS_M, GROUND_TRUTH_SPEED_M_S, GYRO_RANGE_RAD_S};
 pub use load::{load, load_sequence, load_zip_bytes, Loaded};
 pub use options::{InflateLimit, LoadOptions};

@@ -195,8 +195,8 @@ impl<'a> Collector<'a> {
         });
         let imu = match imu_id {
             Some(id) => {
+                let rows = self.rows(id, &mut warnings)?;
                 let topic = &self.topics[id];
-                let rows = self.rows(topic, &mut warnings)?;
                 let range = euroc::default_imu_range();
                 Some(euroc::imu_from_rows(&self.entry(topic), rows, &range, &mut warnings)?)
             }
@@ -244,17 +244,16 @@ impl<'a> Collector<'a> {
 
     /// The ground truth the poses of topic `pose_id` make.
     fn ground_truth(
-        &self,
+        &mut self,
         pose_id: usize,
         dir: Option<&Path>,
         options: &super::LoadOptions,
         imu_rate_hz: Option<f64>,
         warnings: &mut Vec<Warning>,
     ) -> Result<GroundTruth> {
-        let topic = &self.topics[pose_id];
-        let entry = self.entry(topic);
-        let mut rows = self.rows(topic, warnings)?;
-        let (layout, t_bs) = match topic.ty {
+        let entry = self.entry(&self.topics[pose_id]);
+        let mut rows = self.rows(pose_id, warnings)?;
+        let (layout, t_bs) = match self.topics[pose_id].ty {
             Some(MsgType::Odometry) => (odometry_layout(&entry, &mut rows, warnings), None),
             Some(MsgType::TransformStamped) => {
                 // EuRoC's Vicon topic: the marker's poses; `T_BS` from the marker's sensor.yaml
@@ -279,10 +278,13 @@ impl<'a> Collector<'a> {
         format!("{}!{}", self.path, topic.name)
     }
 
-    /// A topic's messages as table rows (1-based message index for the line), in header-stamp
-    /// order: out-of-order messages sorted, repeated stamps and non-finite values skipped, each said.
-    fn rows(&self, topic: &Topic, warnings: &mut Vec<Warning>) -> Result<Rows> {
-        let entry = self.entry(topic);
+    /// Topic `id`'s messages as table rows (1-based message index for the line), in header-stamp
+    /// order: out-of-order messages sorted, repeated stamps and non-finite values skipped, each
+    /// said. The topic's own vectors become the rows, compacted in place (no second copy of an
+    /// 8-hour IMU), and are gone from the collector after.
+    fn rows(&mut self, id: usize, warnings: &mut Vec<Warning>) -> Result<Rows> {
+        let entry = self.entry(&self.topics[id]);
+        let topic = &mut self.topics[id];
         if let Some((index, reason)) = &topic.failed {
             return Err(Error::parse(&entry, *index as usize, format!("{} message: {reason}", topic.type_name)));
         }
@@ -293,22 +295,24 @@ impl<'a> Collector<'a> {
         if n == 0 {
             return Err(Error::file(&entry, "no messages"));
         }
-        let stamps = if topic.stamp_ns.iter().all(|&t| t == 0) {
+        let (header, receive) = (std::mem::take(&mut topic.stamp_ns), std::mem::take(&mut topic.receive_ns));
+        let mut stamps = if header.iter().all(|&t| t == 0) {
             warnings.push(Warning::new(
                 &entry,
                 None,
                 "stamps: header.stamp is zero in every message, so the bag's receive time is used (it adds transport and queueing delay)",
             ));
-            &topic.receive_ns
+            receive
         } else {
             warnings.push(Warning::new(&entry, None, format!("stamps: header.stamp of {} (not the bag's receive time)", topic.name)));
-            &topic.stamp_ns
+            header
         };
-        let mut order: Vec<usize> = (0..n).collect();
-        let back = stamps.windows(2).position(|w| w[1] < w[0]);
-        if let Some(i) = back {
+        let width = topic.width;
+        let mut values = std::mem::take(&mut topic.values);
+        // Message k's number, 1-based: the row's "line".
+        let mut lines: Vec<u32> = (1..=n as u32).collect();
+        if let Some(i) = stamps.windows(2).position(|w| w[1] < w[0]) {
             let count = stamps.windows(2).filter(|w| w[1] < w[0]).count();
-            order.sort_by_key(|&k| stamps[k]);
             warnings.push(Warning::new(
                 &entry,
                 Some(i + 2),
@@ -318,24 +322,31 @@ impl<'a> Collector<'a> {
                     (stamps[i] - stamps[i + 1]) as f64 * 1e-9
                 ),
             ));
+            // Out of order is rare: sorted through a permutation, copying once.
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by_key(|&k| stamps[k]);
+            values = order.iter().flat_map(|&k| values[k * width..(k + 1) * width].iter().copied()).collect();
+            stamps = order.iter().map(|&k| stamps[k]).collect();
+            lines = order.iter().map(|&k| k as u32 + 1).collect();
         }
-        let width = topic.width;
-        let mut rows =
-            Rows { width, timestamp_ns: Vec::with_capacity(n), values: Vec::with_capacity(n * width), lines: Vec::with_capacity(n) };
         let (mut repeated, mut non_finite) = (Vec::new(), Vec::new());
-        for k in order {
-            let values = &topic.values[k * width..(k + 1) * width];
-            let line = k as u32 + 1;
-            if rows.timestamp_ns.last() == Some(&stamps[k]) {
-                repeated.push(line);
-            } else if values.iter().any(|v| !v.is_finite()) {
-                non_finite.push(line);
+        let mut kept = 0;
+        for k in 0..n {
+            if kept > 0 && stamps[kept - 1] == stamps[k] {
+                repeated.push(lines[k]);
+            } else if values[k * width..(k + 1) * width].iter().any(|v| !v.is_finite()) {
+                non_finite.push(lines[k]);
             } else {
-                rows.timestamp_ns.push(stamps[k]);
-                rows.values.extend_from_slice(values);
-                rows.lines.push(line);
+                stamps[kept] = stamps[k];
+                values.copy_within(k * width..(k + 1) * width, kept * width);
+                lines[kept] = lines[k];
+                kept += 1;
             }
         }
+        stamps.truncate(kept);
+        values.truncate(kept * width);
+        lines.truncate(kept);
+        let rows = Rows { width, timestamp_ns: stamps, values, lines };
         for (skipped, why) in [(repeated, "repeating the previous stamp"), (non_finite, "with NaN or infinite values")] {
             if let Some(&first) = skipped.first() {
                 warnings.push(Warning::new(

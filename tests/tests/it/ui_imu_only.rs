@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use driftlab::ui::state::{Settings, ViewKind};
 use driftlab::ui::DriftlabApp;
+use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
 
 /// V1_01_easy's `imu0/` copied alone where the EuRoC data is here, else a synthetic flight
@@ -84,6 +85,17 @@ fn an_imu_only_recording_opens_and_the_views_that_need_ground_truth_say_why() {
         assert!(all.contains(must), "{view:?} draws “{must}”: {all}");
         let heading = texts.iter().any(|t| t.ends_with(" needs ground truth"));
         assert_eq!(heading, needs, "{view:?} says it needs ground truth: {all}");
+    }
+    // The calibrators' corrections over time, X − RAW per axis: what NN changes, ground truth or not.
+    h.state_mut().settings.view = ViewKind::Signals;
+    h.run_steps(2);
+    h.get_by_label("corrections X − RAW").click();
+    h.run_steps(4);
+    let texts = driftlab_tests::texts(h.output());
+    assert!(texts.iter().any(|t| t == "IMU signals: corrections X − RAW"), "{texts:?}");
+    assert!(texts.iter().any(|t| t.starts_with("X − RAW, ω_x [rad/s]")), "{texts:?}");
+    if let Ok(image) = h.render() {
+        image.save(out.join("signals_corrections.png")).expect("png");
     }
     println!("PNGs of every view: {}", out.display());
 

@@ -13,6 +13,8 @@ use crate::ui::workspace::SequenceData;
 #[derive(Default)]
 pub struct SignalsView {
     cache: LineCache,
+    /// Draw each calibrated variant's correction `X − RAW` instead of the signals.
+    pub corrections: bool,
 }
 
 /// The figure's entry in the registry ([`super::FIGURES`]).
@@ -39,13 +41,20 @@ impl SignalsView {
     /// Draws the figure.
     pub fn ui(&mut self, ui: &mut Ui, ctx: &mut ViewCtx<'_>) {
         let data = ctx.data;
-        figure_title_ui(ui, "IMU signals", data.name());
+        figure_title_ui(ui, if self.corrections { "IMU signals: corrections X − RAW" } else { "IMU signals" }, data.name());
         let Some(prepared) = &data.prepared else {
             unavailable_ui(ui, data, "The signals figure");
             return;
         };
         let dark = ctx.dark();
-        let shown: Vec<Variant> = Variant::ALL.into_iter().filter(|&v| ctx.settings.variants.shows(v)).collect();
+        if !ctx.export {
+            ui.checkbox(&mut self.corrections, "corrections X − RAW")
+                .on_hover_text("what each variant changes of the raw signal, per axis over time: a calibrator's correction, PB's bias, PGT's whole error");
+        }
+        let corrections = self.corrections;
+        // RAW less itself is nothing: a correction is of the other variants.
+        let shown: Vec<Variant> =
+            Variant::ALL.into_iter().filter(|&v| ctx.settings.variants.shows(v) && !(corrections && v == Variant::Raw)).collect();
         variant_key_ui(ui, &shown, dark, &|v| {
             let why: Vec<String> = Sensor::ALL.iter().filter_map(|&s| why_missing(data, s, v)).collect();
             why.first().cloned()
@@ -56,7 +65,10 @@ impl SignalsView {
         grid_cells_ui(ui, 2, 3, 8.0, |ui, r, c, size| {
             let sensor = rows[r];
             let sym = if sensor == Sensor::Acc { "a" } else { "ω" };
-            let y_label = format!("{sym}_{} [{}]", AXES[c], sensor.unit());
+            let y_label = match corrections {
+                true => format!("X − RAW, {sym}_{} [{}]", AXES[c], sensor.unit()),
+                false => format!("{sym}_{} [{}]", AXES[c], sensor.unit()),
+            };
             let id = format!("signals-{}-{}", sensor.key(), AXES[c]);
             ui.label(egui::RichText::new(format!("{} {}", sensor.quantity(), AXES[c])).strong());
             let cursor = &*ctx.cursor;
@@ -64,11 +76,13 @@ impl SignalsView {
                 let cols = plot::columns(plot_ui);
                 let mut fit = plot::YFit::default();
                 // RAW, NN, PB, PGT: each narrower than the last, the truth on top.
+                let raw = prepared.signal(sensor, Variant::Raw).unwrap_or(&[]);
                 for &v in &shown {
                     let Some(signal) = prepared.signal(sensor, v) else { continue };
-                    let key = format!("{}{}{}", sensor.key(), c, v.key());
-                    let points = self.cache.get(data.id, &key, x_range, cols, |range, cols| {
-                        plot::decimate_min_max(&time[..signal.len()], |i| signal[i][c], range, cols)
+                    let key = format!("{}{}{}{}", sensor.key(), c, v.key(), if corrections { "-raw" } else { "" });
+                    let points = self.cache.get(data.id, &key, x_range, cols, |range, cols| match corrections {
+                        true => plot::decimate_min_max(&time[..signal.len().min(raw.len())], |i| signal[i][c] - raw[i][c], range, cols),
+                        false => plot::decimate_min_max(&time[..signal.len()], |i| signal[i][c], range, cols),
                     });
                     fit.add(&points, x_range);
                     plot_ui.line(plot::variant_line(v, points, dark));
