@@ -402,7 +402,8 @@ impl CalibratorsView {
         ui.horizontal_wrapped(|ui| {
             ui.label("train on");
             for e in &ws.entries {
-                if e.prepared.is_none() {
+                // Training's target is PGT: a recording without ground truth is not offered.
+                if !e.prepared.as_ref().is_some_and(|p| p.has_truth()) {
                     continue;
                 }
                 let name = e.name().to_string();
