@@ -60,6 +60,8 @@ pub type SensorPair = (Option<Vec<Vec3>>, Option<Vec<Vec3>>);
 pub struct CalibratedSignals {
     /// The name the user gave it (`--calib NAME=DIR`), or its folder's.
     pub name: String,
+    /// Whether its output fills NN.
+    pub nn: bool,
     /// `net`, `bias`, `affine` or `torchscript` per sensor it calibrates.
     pub kinds: BTreeMap<Sensor, String>,
     /// Training seeds of an ensemble (empty for one calibrator).

@@ -61,6 +61,20 @@ pub fn variant_line<'a>(variant: Variant, points: Vec<PlotPoint>, dark: bool) ->
     line(variant.label(), points, variant_color(variant, dark), variant_width(variant)).style(variant_style(variant))
 }
 
+/// The colour of the `k`-th calibrator compared (the report's order; Okabe–Ito, no yellow,
+/// which white paper loses): the same in the comparison and the signals.
+pub fn calibrator_color(k: usize) -> Color32 {
+    let [r, g, b] = [
+        style::BLUE.to_array(),
+        style::EXTRA[0],
+        style::BLUISH_GREEN.to_array(),
+        style::EXTRA[3],
+        style::EXTRA[1],
+        style::VERMILLION.to_array(),
+    ][k % 6];
+    Color32::from_rgb(r, g, b)
+}
+
 /// The ground truth's band.
 pub fn truth_line<'a>(points: Vec<PlotPoint>, dark: bool) -> Line<'a> {
     line("GT", points, truth_color(dark), TRUTH_WIDTH)

@@ -763,6 +763,7 @@ impl Calibrators {
         let present: Vec<&SensorCalibrator> = [&self.gyro, &self.acc].into_iter().flatten().collect();
         prepared.calibrated.push(crate::signals::CalibratedSignals {
             name: name.to_string(),
+            nn,
             kinds: present.iter().map(|c| (c.sensor(), c.kind().key().to_string())).collect(),
             seeds: self.seeds(),
             networks: present.iter().map(|c| (c.sensor(), c.network())).collect(),

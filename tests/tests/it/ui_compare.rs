@@ -106,6 +106,13 @@ fn two_loaded_sets_are_compared_and_the_panel_chooses_which_fills_nn() {
         assert!(drawn.iter().any(|t| t == text), "{text:?} is not drawn: {drawn:?}");
     }
     drop(figure);
+    // The signals: NN (affine_fit's), and the other sets compared, each named in its colour.
+    let figure =
+        driftlab::ui::export::figure_harness(ViewKind::Signals, &app.workspace, 0, &app.settings, 0.0, [1400, 900]).expect("offscreen");
+    let drawn = texts(figure.output());
+    let at = drawn.iter().position(|t| t == "also compared:").unwrap_or_else(|| panic!("the other sets are keyed: {drawn:?}"));
+    assert_eq!(&drawn[at + 1..at + 3], ["bundled", "bias_fit"], "{drawn:?}");
+    drop(figure);
 
     // The panel's choice: bias_fit fills NN, in every view, after one evaluation.
     h.get_by_label("bias_fit").click();

@@ -6,7 +6,7 @@
 
 use driftlab_engine::paper::{AnchorRow, Anchors};
 use driftlab_engine::report::{self, CalibratedReport, Metric, IN_SAMPLE_MARK};
-use driftlab_engine::{style, Evaluation, Sensor};
+use driftlab_engine::{Evaluation, Sensor};
 use egui::{Align2, Color32, Painter, Pos2, Rect, RichText, Stroke, Ui, Vec2};
 use egui_plot::{Line, MarkerShape, PlotPoint, PlotPoints, Points};
 
@@ -111,18 +111,6 @@ fn rows(ws: &Workspace) -> Vec<Row<'_>> {
     rows
 }
 
-/// The colour of the `k`-th calibrator (Okabe–Ito, no yellow, which white paper loses).
-fn color(k: usize) -> Color32 {
-    let [r, g, b] = [
-        style::BLUE.to_array(),
-        style::EXTRA[0],
-        style::BLUISH_GREEN.to_array(),
-        style::EXTRA[3],
-        style::EXTRA[1],
-        style::VERMILLION.to_array(),
-    ][k % 6];
-    Color32::from_rgb(r, g, b)
-}
 
 /// The grey of the published reference marks.
 fn reference_color(ui: &Ui) -> Color32 {
@@ -366,7 +354,7 @@ fn panels_ui(ui: &mut Ui, rows: &[Row<'_>], calibrators: &[&str], drawn: &[(usiz
                 }
                 Row::Calibrator(k, _) => {
                     let dot = Pos2::new(gutter_rect.right() - 0.5 * name_h - 4.0, y);
-                    painter.circle_filled(dot, 0.3 * name_h, color(*k));
+                    painter.circle_filled(dot, 0.3 * name_h, plot::calibrator_color(*k));
                     painter.text(Pos2::new(dot.x - name_h, y), Align2::RIGHT_CENTER, name, font.clone(), ink);
                 }
             }
@@ -423,13 +411,13 @@ fn panel_ui(
                     let x = match m {
                         Metric::One(x) => *x,
                         Metric::Seeds(s) => {
-                            bars.push(([PlotPoint::new(s.min * scale, yy), PlotPoint::new(s.max * scale, yy)], color(*k)));
+                            bars.push(([PlotPoint::new(s.min * scale, yy), PlotPoint::new(s.max * scale, yy)], plot::calibrator_color(*k)));
                             right = right.max(s.max * scale);
                             s.median
                         }
                     };
                     right = right.max(x * scale);
-                    points.push((PlotPoint::new(x * scale, yy), shape, color(*k), radius));
+                    points.push((PlotPoint::new(x * scale, yy), shape, plot::calibrator_color(*k), radius));
                 }
                 if in_sample && right.is_finite() {
                     daggers.push(PlotPoint::new(right, y));

@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 
 use driftlab_engine::{Sensor, Variant};
-use egui::Ui;
+use egui::{RichText, Ui};
 
 use super::{figure_title_ui, grid_cells_ui, unavailable_ui, variant_key_ui, why_missing, FigureDef, FigureView, ViewCtx, AXES};
 use crate::ui::plot::{self, LineCache};
@@ -47,18 +47,39 @@ impl SignalsView {
             return;
         };
         let dark = ctx.dark();
-        if !ctx.export {
-            ui.checkbox(&mut self.corrections, "corrections X − RAW")
-                .on_hover_text("what each variant changes of the raw signal, per axis over time: a calibrator's correction, PB's bias, PGT's whole error");
-        }
         let corrections = self.corrections;
         // RAW less itself is nothing: a correction is of the other variants.
         let shown: Vec<Variant> =
             Variant::ALL.into_iter().filter(|&v| ctx.settings.variants.shows(v) && !(corrections && v == Variant::Raw)).collect();
-        variant_key_ui(ui, &shown, dark, &|v| {
-            let why: Vec<String> = Sensor::ALL.iter().filter_map(|&s| why_missing(data, s, v)).collect();
-            why.first().cloned()
+        ui.horizontal(|ui| {
+            variant_key_ui(ui, &shown, dark, &|v| {
+                let why: Vec<String> = Sensor::ALL.iter().filter_map(|&s| why_missing(data, s, v)).collect();
+                why.first().cloned()
+            });
+            if !ctx.export {
+                ui.checkbox(&mut self.corrections, "corrections X − RAW").on_hover_text(
+                    "what each variant changes of the raw signal, per axis over time: a calibrator's correction, PB's bias, PGT's whole error",
+                );
+            }
         });
+        // The other calibrators compared (NN's set is NN), each in its comparison colour.
+        let others: Vec<(&driftlab_engine::signals::CalibratedSignals, egui::Color32)> = match ctx.settings.variants.shows(Variant::Nn) {
+            true => prepared
+                .calibrated
+                .iter()
+                .filter(|c| !c.nn)
+                .map(|c| (c, plot::calibrator_color(ctx.workspace.report.calibrators.iter().position(|i| i.name == c.name).unwrap_or(0))))
+                .collect(),
+            false => Vec::new(),
+        };
+        if !others.is_empty() {
+            ui.horizontal_wrapped(|ui| {
+                ui.label(RichText::new("also compared:").weak());
+                for (c, color) in &others {
+                    plot::key_swatch_ui(ui, &c.name, *color, 1.0, false);
+                }
+            });
+        }
         let time = &prepared.aligned.time_s;
         let x_range = ctx.cursor.shown_range(data.duration_s());
         let rows = [Sensor::Acc, Sensor::Gyro];
@@ -86,6 +107,20 @@ impl SignalsView {
                     });
                     fit.add(&points, x_range);
                     plot_ui.line(plot::variant_line(v, points, dark));
+                }
+                for (k, (cal, color)) in others.iter().enumerate() {
+                    let signal = match sensor {
+                        Sensor::Gyro => cal.signals.0.as_deref(),
+                        Sensor::Acc => cal.signals.1.as_deref(),
+                    };
+                    let Some(signal) = signal else { continue };
+                    let key = format!("{}{c}cal{k}{}{}", sensor.key(), cal.name, if corrections { "-raw" } else { "" });
+                    let points = self.cache.get(data.id, &key, x_range, cols, |range, cols| match corrections {
+                        true => plot::decimate_min_max(&time[..signal.len().min(raw.len())], |i| signal[i][c] - raw[i][c], range, cols),
+                        false => plot::decimate_min_max(&time[..signal.len()], |i| signal[i][c], range, cols),
+                    });
+                    fit.add(&points, x_range);
+                    plot_ui.line(plot::line(&cal.name, points, *color, 1.0));
                 }
                 plot::time_plot_overlay(plot_ui, cursor, x_range, fit);
             });
