@@ -59,15 +59,25 @@ wait $APP || true
         log = dir.path().join("app.log").display(),
         shot = shot.display(),
     );
-    let status = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1440x900x24", "bash", "-c", &script])
-        .env("XDG_RUNTIME_DIR", &runtime)
-        .env("XDG_CONFIG_HOME", &config)
-        .env("XDG_DATA_HOME", &config)
-        .env("WGPU_BACKEND", "vulkan")
-        .status()
-        .expect("xvfb-run");
-    let log = std::fs::read_to_string(dir.path().join("app.log")).unwrap_or_default();
+    let run = || {
+        Command::new("xvfb-run")
+            .args(["-a", "-s", "-screen 0 1440x900x24", "bash", "-c", &script])
+            .env("XDG_RUNTIME_DIR", &runtime)
+            .env("XDG_CONFIG_HOME", &config)
+            .env("XDG_DATA_HOME", &config)
+            .env("WGPU_BACKEND", "vulkan")
+            .status()
+            .expect("xvfb-run")
+    };
+    let mut status = run();
+    let mut log = std::fs::read_to_string(dir.path().join("app.log")).unwrap_or_default();
+    // An X server that xvfb-run started but the window could not reach (a busy machine, a
+    // display number taken meanwhile) is the harness's failure, not the app's: once more.
+    if !status.success() && log.contains("Failed to open connection to X server") {
+        eprintln!("the X server was not reachable; starting it again");
+        status = run();
+        log = std::fs::read_to_string(dir.path().join("app.log")).unwrap_or_default();
+    }
     assert!(status.success(), "the window did not open, load and stay up; its log:\n{log}");
     let png = std::fs::read(&shot).expect("screenshot written");
     assert!(png.len() > 20_000, "screenshot of {} bytes: blank screen?\n{log}", png.len());

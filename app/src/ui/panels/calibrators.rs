@@ -198,7 +198,7 @@ impl CalibratorsView {
 
     /// Whether a load or training job is running or waiting.
     pub fn busy(&self) -> bool {
-        self.loading.is_some() || !self.queued.is_empty() || matches!(self.training, Training::Running(..))
+        self.loading.is_some() || !self.queued.is_empty() || matches!(self.training, Training::Running(..)) || self.imu_export.busy()
     }
 
     /// Loads the model folder at `path` (`gyro/`, `acc/`) on a worker, after those before it.

@@ -1,0 +1,149 @@
+//! The top bar (open, recent, synthetic flights, Export, Rerun, theme, zoom, help, the job's
+//! progress) and the overlays: the help window and the drop target.
+
+use egui::{Color32, RichText, Ui};
+
+use super::super::export_menu::Scene;
+use super::super::jobs::Job;
+use super::super::state::ViewKind;
+use super::super::{dialogs, inbox, rerun_hook};
+use super::{DriftlabApp, HELP};
+
+impl DriftlabApp {
+    /// The "?" overlay: every interaction of the window, in one place.
+    pub(super) fn help_ui(&mut self, ctx: &egui::Context) {
+        let mut open = self.help_open;
+        egui::Window::new("Interactions").open(&mut open).collapsible(false).resizable(false).show(ctx, |ui| {
+            egui::Grid::new("help").num_columns(2).striped(true).show(ui, |ui| {
+                for (what, how) in HELP {
+                    ui.label(RichText::new(*what).strong());
+                    ui.label(*how);
+                    ui.end_row();
+                }
+            });
+        });
+        self.help_open = open;
+    }
+
+    pub(super) fn drop_overlay_ui(&self, ctx: &egui::Context) {
+        if ctx.input(|i| i.raw.hovered_files.is_empty()) {
+            return;
+        }
+        let painter = ctx.layer_painter(egui::LayerId::new(egui::Order::Foreground, egui::Id::unique("driftlab-drop-overlay")));
+        let rect = ctx.content_rect();
+        painter.rect_filled(rect, 0.0, Color32::from_black_alpha(160));
+        painter.text(
+            rect.center(),
+            egui::Align2::CENTER_CENTER,
+            "Drop EuRoC folders or .zip files to open them, summaries (.json) for the Fleet view, or a model folder (.zip)",
+            egui::FontId::proportional(28.0),
+            Color32::WHITE,
+        );
+    }
+
+    pub(super) fn menu_ui(&mut self, ui: &mut Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.label(RichText::new("driftlab").strong().size(18.0));
+            ui.separator();
+            let folders = ui
+                .add_enabled(cfg!(not(target_arch = "wasm32")), egui::Button::new("Open folders…"))
+                .on_hover_text("EuRoC sequence folders (holding mav0/), folders of them, or folders of summaries (the Fleet view)")
+                .on_disabled_hover_text("a browser cannot open folders: choose the sequences' EuRoC .zip files, or drop them on the page");
+            if folders.clicked() {
+                let paths = dialogs::pick_folders("EuRoC sequence folders");
+                self.open_paths(paths);
+            }
+            if ui.button("Open .zip…").clicked() {
+                if cfg!(target_arch = "wasm32") {
+                    inbox::pick("EuRoC zip", &["zip"]);
+                } else {
+                    let paths = dialogs::pick_zips();
+                    self.open_paths(paths);
+                }
+            }
+            if ui
+                .button("Open report…")
+                .on_hover_text("an evaluation exported with `driftlab eval --json` (its tables and biases), or summaries of `driftlab eval --summary` (the Fleet view)")
+                .clicked()
+            {
+                inbox::pick("driftlab report", &["json"]);
+            }
+            ui.menu_button("Recent", |ui| {
+                if self.settings.recent.is_empty() {
+                    ui.label("nothing opened yet");
+                }
+                let mut chosen = None;
+                for p in &self.settings.recent {
+                    if ui.button(p.display().to_string()).clicked() {
+                        chosen = Some(p.clone());
+                    }
+                }
+                if let Some(p) = chosen {
+                    self.open_paths(vec![p]);
+                }
+            });
+            if ui.button("Synthetic flights").on_hover_text("the built-in default: five 120 s ADIS16448-like flights").clicked() {
+                self.open_default();
+            }
+            ui.separator();
+            let figure = ViewKind::FIGURES.contains(&self.settings.view);
+            ui.add_enabled_ui(figure && !self.workspace.is_empty(), |ui| {
+                ui.menu_button("Export", |ui| {
+                    let name = self.selected_name().unwrap_or("figure").to_string();
+                    let (workspace, selected, cursor_s) = (&self.workspace, self.selected, self.cursor.t_s);
+                    let mut scene = Scene { workspace, selected, settings: &mut self.settings, cursor_s, name };
+                    self.export.menu_ui(ui, &mut scene, &mut self.messages)
+                });
+            });
+            let rerun_ok = rerun_hook::available();
+            let r = ui.add_enabled(
+                rerun_ok.is_ok() && self.rerun_job.is_none() && !self.workspace.is_empty(),
+                egui::Button::new("Open in Rerun"),
+            );
+            let r = match &rerun_ok {
+                Err(why) => r.on_disabled_hover_text(why.as_str()),
+                Ok(()) => r.on_hover_text("record the loaded sequences to a .rrd file and open the Rerun viewer"),
+            };
+            if r.clicked() {
+                let entries = self.workspace.entries.clone();
+                self.rerun_job = Some(Job::start("Recording for Rerun", self.repaint.clone(), move |obs| rerun_hook::open(&entries, obs)));
+            }
+            ui.separator();
+            let theme = if self.settings.dark { "Light theme" } else { "Dark theme" };
+            if ui.button(theme).clicked() {
+                self.settings.dark = !self.settings.dark;
+            }
+            let zoom_label = ui.label("zoom");
+            ui.add(egui::DragValue::new(&mut self.settings.ui_scale).range(0.75..=2.5).speed(0.01).fixed_decimals(2))
+                .labelled_by(zoom_label.id)
+                .on_hover_text("1.5 or more to project in a lecture");
+            if ui.selectable_label(self.help_open, " ? ").on_hover_text("how to use the plots: mouse, wheel, keys").clicked() {
+                self.help_open = !self.help_open;
+            }
+            if let Some(job) = &self.job {
+                ui.separator();
+                let p = job.progress();
+                ui.add(
+                    egui::ProgressBar::new(p.fraction()).desired_width(220.0).show_percentage().text(format!("{}: {}", job.title, p.what)),
+                );
+                if ui.add_enabled(!job.is_cancelling(), egui::Button::new("Cancel")).clicked() {
+                    job.cancel();
+                }
+            }
+            if self.rerun_job.is_some() {
+                ui.spinner();
+                ui.label("recording for Rerun…");
+            }
+        });
+    }
+
+    /// Writes `figure` of the selected sequence to `path` (as `format`, or its numbers as CSV
+    /// when `None`) and says so in the message bar.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn write_export(&mut self, figure: ViewKind, format: Option<super::super::export::FigureFormat>, path: &std::path::Path) {
+        let name = self.selected_name().unwrap_or("figure").to_string();
+        let (workspace, selected, cursor_s) = (&self.workspace, self.selected, self.cursor.t_s);
+        let scene = Scene { workspace, selected, settings: &mut self.settings, cursor_s, name };
+        super::super::export_menu::write(figure, format, path, &scene, &mut self.messages);
+    }
+}
