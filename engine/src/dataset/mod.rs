@@ -30,6 +30,7 @@ pub use options::{InflateLimit, LoadOptions};
 pub use poses::{differentiate, noise_floor, smooth_orientation, PgtNoiseFloor, SMOOTH_ORIENTATION_ABOVE_RAD_S};
 #[cfg(not(target_arch = "wasm32"))]
 pub use rewrite::{rewrite_recording, ImuRewrite, ImuTopicMode, ImuValues, RewriteSummary};
+pub(crate) use source::capped;
 
 use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};

@@ -106,6 +106,12 @@ impl ZipSource<File> {
     }
 }
 
+/// `entry` (of `compressed` bytes in its zip) read within `limit`'s caps: for whoever else
+/// reads a recording's zip entries (writing a recording again).
+pub(crate) fn capped<R: Read>(entry: R, compressed: u64, limit: InflateLimit) -> impl Read {
+    Capped { entry, inflated: 0, compressed, limit }
+}
+
 /// A zip entry's inflated bytes, stopped at the caps of [`InflateLimit`] with the words of the
 /// cap it hit, and with a corrupt entry said as such.
 struct Capped<R> {

@@ -19,7 +19,7 @@
 
 pub mod noise;
 
-use std::io::{BufRead, Write as _};
+use std::io::{BufRead, Read as _, Write as _};
 use std::path::{Path, PathBuf};
 
 use crate::calib::{Calibration, Calibrators};
@@ -326,6 +326,12 @@ fn copy_folder(input: &Path, to: &Path, observer: &dyn Observer) -> Result<(Stri
             let entry = entry.map_err(|e| Error::io(dir.display(), e))?;
             let rel = rel.join(entry.file_name());
             let meta = std::fs::metadata(entry.path()).map_err(|e| Error::io(entry.path().display(), e))?;
+            // A linked folder is not followed (a link to a parent would never end); a linked
+            // file is copied as the file it names.
+            let linked = entry.file_type().map_err(|e| Error::io(entry.path().display(), e))?.is_symlink();
+            if meta.is_dir() && linked {
+                continue;
+            }
             if meta.is_dir() {
                 std::fs::create_dir_all(to.join(&rel)).map_err(|e| files::write_error(&to.join(&rel), e))?;
                 stack.push(rel);
@@ -379,7 +385,18 @@ fn copy_zip(input: &Path, to: &Path, observer: &dyn Observer) -> Result<(String,
         let path = to.join(&rel);
         std::fs::create_dir_all(path.parent().unwrap_or(to)).map_err(|e| files::write_error(&path, e))?;
         let mut file = std::fs::File::create(&path).map_err(|e| files::write_error(&path, e))?;
-        std::io::copy(&mut entry, &mut file).and_then(|_| file.flush()).map_err(|e| files::write_error(&path, e))?;
+        // Within the loader's caps: a zip bomb stops here as it would on reading.
+        let compressed = entry.compressed_size();
+        let mut reader = crate::dataset::capped(&mut entry, compressed, crate::dataset::InflateLimit::default());
+        let mut buf = vec![0u8; 64 << 10];
+        loop {
+            let n = reader.read(&mut buf).map_err(|e| Error::file(format!("{shown}!{}", rel.display()), e.to_string()))?;
+            if n == 0 {
+                break;
+            }
+            file.write_all(&buf[..n]).map_err(|e| files::write_error(&path, e))?;
+        }
+        file.flush().map_err(|e| files::write_error(&path, e))?;
         copied += 1;
         observer.progress(i as u64, total, &format!("copying {}", rel.display()));
     }

@@ -4,6 +4,7 @@
 mod allan;
 mod fuzz;
 mod imu_only;
+mod imu_out;
 mod loading;
 mod marker_poses;
 mod only;
