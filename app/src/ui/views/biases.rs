@@ -407,7 +407,12 @@ fn table_ui(ui: &mut Ui, ws: &Workspace, selected: usize) -> Option<usize> {
                                 ui.label(RichText::new(text).monospace()).on_hover_text(cell_hover(c));
                             }
                             None => {
-                                ui.label(RichText::new(text).monospace()).on_hover_text("not tested: too few sequences with a value");
+                                // No value at all (no ground truth, no IMU) is said as such, not as untested.
+                                let why = match (values, e.no_ground_truth.as_deref().or(e.unavailable.as_deref())) {
+                                    (None, Some(why)) => format!("no value: {why}"),
+                                    _ => "not tested: too few sequences with a value".to_string(),
+                                };
+                                ui.label(RichText::new(text).monospace()).on_hover_text(why);
                             }
                         }
                     }
