@@ -57,6 +57,24 @@ pub fn texts(output: &egui::FullOutput) -> Vec<String> {
     texts_at(output).into_iter().map(|(text, _)| text).collect()
 }
 
+/// The window of `app` at its default size (1440 × 900), with the app's fonts, in the dark or
+/// light theme, running up to `max_steps` frames per run; drawn by wgpu (for pixels) when
+/// `render`.
+pub fn window(
+    app: driftlab::ui::DriftlabApp,
+    dark: bool,
+    render: bool,
+    max_steps: u64,
+) -> egui_kittest::Harness<'static, driftlab::ui::DriftlabApp> {
+    let builder = egui_kittest::Harness::builder()
+        .with_size(egui::Vec2::new(1440.0, 900.0))
+        .with_theme(if dark { egui::Theme::Dark } else { egui::Theme::Light })
+        .with_max_steps(max_steps)
+        .with_context_setup(driftlab::ui::fonts::install);
+    let builder = if render { builder.wgpu() } else { builder };
+    builder.build_ui_state(|ui, app: &mut driftlab::ui::DriftlabApp| app.frame_ui(ui), app)
+}
+
 /// Draws until the work that a change of the calibrator sets started (a load, the evaluation
 /// again of every sequence) is done, for at most 10 minutes.
 pub fn settle(h: &mut egui_kittest::Harness<'static, driftlab::ui::DriftlabApp>) {

@@ -31,11 +31,7 @@ fn flights(seeds: impl IntoIterator<Item = u64>) -> Vec<SyntheticConfig> {
 }
 
 fn harness(app: DriftlabApp) -> Harness<'static, DriftlabApp> {
-    Harness::builder()
-        .with_size(egui::Vec2::new(1440.0, 900.0))
-        .with_max_steps(64)
-        .with_context_setup(driftlab::ui::fonts::install)
-        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+    driftlab_tests::window(app, true, false, 64)
 }
 
 #[test]

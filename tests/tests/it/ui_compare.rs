@@ -41,11 +41,7 @@ fn app() -> DriftlabApp {
 }
 
 fn harness(app: DriftlabApp) -> Harness<'static, DriftlabApp> {
-    Harness::builder()
-        .with_size(egui::Vec2::new(1440.0, 900.0))
-        .with_max_steps(64)
-        .with_context_setup(driftlab::ui::fonts::install)
-        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+    driftlab_tests::window(app, true, false, 64)
 }
 
 /// Equal but for the last bits (NN's AOE and the comparison's are computed apart).

@@ -94,13 +94,7 @@ fn parsed(f: &Fixture) -> Vec<(String, SummaryFile)> {
 /// The window of `app` at its default size; drawn by wgpu (for pixels) when `render`.
 fn window(app: DriftlabApp, dark: bool, render: bool) -> Harness<'static, DriftlabApp> {
     driftlab_tests::private_runtime_dir();
-    let builder = Harness::builder()
-        .with_size(egui::Vec2::new(1440.0, 900.0))
-        .with_theme(if dark { egui::Theme::Dark } else { egui::Theme::Light })
-        .with_max_steps(64)
-        .with_context_setup(driftlab::ui::fonts::install);
-    let builder = if render { builder.wgpu() } else { builder };
-    builder.build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+    driftlab_tests::window(app, dark, render, 64)
 }
 
 fn harness(app: DriftlabApp, dark: bool) -> Harness<'static, DriftlabApp> {

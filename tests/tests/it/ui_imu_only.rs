@@ -9,7 +9,6 @@ use std::time::Duration;
 use driftlab::ui::state::{Settings, ViewKind};
 use driftlab::ui::DriftlabApp;
 use egui_kittest::kittest::Queryable;
-use egui_kittest::Harness;
 
 /// V1_01_easy's `imu0/` copied alone where the EuRoC data is here, else a synthetic flight
 /// written as EuRoC with its ground truth left out.
@@ -35,16 +34,6 @@ fn imu_only_recording(dir: &Path) -> PathBuf {
     at
 }
 
-fn harness(app: DriftlabApp, dark: bool) -> Harness<'static, DriftlabApp> {
-    Harness::builder()
-        .with_size(egui::Vec2::new(1440.0, 900.0))
-        .with_theme(if dark { egui::Theme::Dark } else { egui::Theme::Light })
-        .with_max_steps(32)
-        .with_context_setup(driftlab::ui::fonts::install)
-        .wgpu()
-        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
-}
-
 #[test]
 fn an_imu_only_recording_opens_and_the_views_that_need_ground_truth_say_why() {
     driftlab_tests::private_runtime_dir();
@@ -59,7 +48,7 @@ fn an_imu_only_recording_opens_and_the_views_that_need_ground_truth_say_why() {
     assert!(data.evaluation.no_ground_truth.as_deref().is_some_and(|w| w.starts_with("no ground truth")));
     let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("imu_only");
     std::fs::create_dir_all(&out).expect("png folder");
-    let mut h = harness(app, false);
+    let mut h = driftlab_tests::window(app, false, true, 32);
     // (view, a text it must draw, whether it must say it needs ground truth)
     let views = [
         (ViewKind::Signals, "angular rate", false),

@@ -23,13 +23,7 @@ fn small_app(view: ViewKind) -> DriftlabApp {
 }
 
 fn harness(app: DriftlabApp, render: bool) -> Harness<'static, DriftlabApp> {
-    let builder = Harness::builder()
-        .with_size(egui::Vec2::new(1440.0, 900.0))
-        .with_theme(egui::Theme::Light)
-        .with_max_steps(64)
-        .with_context_setup(driftlab::ui::fonts::install);
-    let builder = if render { builder.wgpu() } else { builder };
-    builder.build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+    driftlab_tests::window(app, false, render, 64)
 }
 
 #[test]

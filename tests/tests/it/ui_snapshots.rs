@@ -26,14 +26,8 @@ fn default_app(settings: Settings) -> DriftlabApp {
 }
 
 fn harness(app: DriftlabApp) -> Harness<'static, DriftlabApp> {
-    let theme = if app.settings.dark { egui::Theme::Dark } else { egui::Theme::Light };
-    Harness::builder()
-        .with_size(egui::Vec2::new(1440.0, 900.0))
-        .with_theme(theme)
-        .with_max_steps(32)
-        .with_context_setup(driftlab::ui::fonts::install)
-        .wgpu()
-        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+    let dark = app.settings.dark;
+    driftlab_tests::window(app, dark, true, 32)
 }
 
 fn snapshot_view(view: ViewKind, dark: bool) {

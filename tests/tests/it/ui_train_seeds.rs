@@ -44,13 +44,7 @@ fn app() -> DriftlabApp {
 }
 
 fn harness(app: DriftlabApp) -> Harness<'static, DriftlabApp> {
-    Harness::builder()
-        .with_size(egui::Vec2::new(1440.0, 900.0))
-        .with_theme(egui::Theme::Light)
-        .with_max_steps(64)
-        .with_context_setup(driftlab::ui::fonts::install)
-        .wgpu()
-        .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app)
+    driftlab_tests::window(app, false, true, 64)
 }
 
 /// Writes the window as drawn now for a person to look at (not compared with anything).
