@@ -45,6 +45,9 @@ pub const GAP_FACTOR: f64 = 2.5;
 /// `B = min σ / 0.664`: the flat floor of flicker frequency noise is `√(2 ln2/π) B ≈ 0.664 B`.
 pub const BIAS_INSTABILITY_FACTOR: f64 = 0.664;
 
+/// Why NN and PB have no curve in the raw signal's analysis.
+const RAW_ONLY: &str = "the raw-signal analysis is of RAW only";
+
 /// Which signal the deviation is of.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -436,7 +439,7 @@ pub fn of_prepared(p: &Prepared, signal: AllanSignal) -> AllanReport {
         let mut out = PerVariant::default();
         for variant in Variant::MEASURED {
             let (curve, why) = match (signal, signals.get(variant)) {
-                (AllanSignal::Raw, _) if variant != Variant::Raw => (None, "the raw-signal analysis is of RAW only".to_string()),
+                (AllanSignal::Raw, _) if variant != Variant::Raw => (None, RAW_ONLY.to_string()),
                 (_, None) => (None, p.why_missing(sensor, variant).unwrap_or("absent").to_string()),
                 (_, Some(x)) if x.len() < MIN_SAMPLES => (None, format!("{} samples: the Allan deviation needs {MIN_SAMPLES}", x.len())),
                 (AllanSignal::Error, Some(x)) => match &signals.pgt {
@@ -467,9 +470,8 @@ pub fn of_raw(imu: &Imu, range: Range<usize>) -> AllanReport {
     let at = |i: usize| (stamps[i] - stamps[0]) as f64 * 1e-9;
     let curves = |samples: &[Vec3]| {
         let mut out = PerVariant::default();
-        let why = "the raw-signal analysis is of RAW only";
         for v in [Variant::Nn, Variant::Pb] {
-            out.set(v, None, Some(why));
+            out.set(v, None, Some(RAW_ONLY));
         }
         let curve = (samples.len() >= MIN_SAMPLES).then(|| allan_deviation(samples, dt_s));
         let short = format!("{} samples: the Allan deviation needs {MIN_SAMPLES}", samples.len());

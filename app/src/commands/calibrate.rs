@@ -41,10 +41,7 @@ pub fn run(args: &CalibrateArgs) -> Result<()> {
     let out = args.out.clone().unwrap_or_else(|| imu_out::default_out(&input));
     let sets = calibrator_sets(&args.nn)?;
     let set = sets.serving(&seq).map_err(|why| anyhow::anyhow!("{}: no calibrator: {why}", seq.name))?;
-    let calibrator = match sets.nn_name() {
-        Some(name) => format!("the calibrator set {name}"),
-        None => "the bundled networks made for this IMU".into(),
-    };
+    let calibrator = sets.nn_description();
     let exported = imu_out::export(&seq, &set, &calibrator, &out, args.topic_suffix.as_deref(), &Bar::new("calibrating"))
         .with_context(|| format!("calibrating {}", seq.name))?;
     for (changed, sensor) in exported.imu.changed.iter().zip(["angular rate", "specific force"]) {

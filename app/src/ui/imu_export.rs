@@ -13,10 +13,10 @@ use super::jobs::Job;
 use super::message::{Level, Message};
 use super::workspace::SequenceData;
 
-/// The export under way, if any.
+/// The export under way, if any: the sequence's name and the job.
 #[derive(Default)]
 pub struct ImuExport {
-    job: Option<(String, Job<Result<String, String>>)>,
+    job: Option<(String, Job<driftlab_engine::Result<String>>)>,
 }
 
 /// Why `data` cannot be exported with `backend`'s NN calibrator, if so.
@@ -50,23 +50,18 @@ impl ImuExport {
         repaint: Option<egui::Context>,
     ) -> Result<(), String> {
         let (_, set) = why_not(backend, Some(data))?;
-        let calibrator = backend
-            .calibrator_sets()
-            .nn_name()
-            .map_or_else(|| "the bundled networks made for this IMU".to_string(), |n| format!("the calibrator set {n}"));
+        let calibrator = backend.calibrator_sets().nn_description();
         let data = data.clone();
-        let title = format!("Exporting {} calibrated", data.name());
-        let job = Job::start(&title, repaint, move |observer| {
-            let seq = &data.sequence;
-            let exported = imu_out::export(seq, &set, &calibrator, &out, None, observer)
-                .map_err(|e| format!("exporting {} calibrated: {e}", seq.name))?;
+        let name = data.name().to_string();
+        let job = Job::start(&format!("Exporting {name} calibrated"), repaint, move |observer| {
+            let exported = imu_out::export(&data.sequence, &set, &calibrator, &out, None, observer)?;
             let noise = match &exported.noise {
                 Ok(model) => format!("noise model (Kalibr, OpenVINS, VINS-Mono) from {}", model.from),
                 Err(why) => format!("no noise model ({why})"),
             };
             Ok(format!("wrote {} ({} IMU samples calibrated by {calibrator}; {noise})", out.display(), exported.written.samples))
         });
-        self.job = Some((title, job));
+        self.job = Some((name, job));
         Ok(())
     }
 
@@ -86,28 +81,37 @@ impl ImuExport {
 
     /// How the export ended, once it has.
     fn poll(&mut self) -> Option<Message> {
-        let (_, job) = self.job.as_mut()?;
-        let result = job.poll().or_else(|| job.is_finished().then(|| Err("the export's worker stopped without a result".to_string())))?;
-        Some(self.ended(result))
+        let (name, job) = self.job.as_mut()?;
+        match job.poll() {
+            Some(result) => Some(self.ended(result)),
+            None if job.is_finished() => {
+                let text = format!("exporting {name} calibrated: the export's worker stopped without a result");
+                self.job = None;
+                Some(Message { level: Level::Error, text })
+            }
+            None => None,
+        }
     }
 
     /// The message of an export's `result`; the export is over.
-    fn ended(&mut self, result: Result<String, String>) -> Message {
-        self.job = None;
+    fn ended(&mut self, result: driftlab_engine::Result<String>) -> Message {
+        let name = self.job.take().map(|(name, _)| name).unwrap_or_default();
         match result {
             Ok(text) => Message { level: Level::Info, text },
-            Err(text) if text.ends_with("cancelled") => Message { level: Level::Warning, text: format!("{text}: nothing written") },
-            Err(text) => Message { level: Level::Error, text },
+            Err(driftlab_engine::Error::Cancelled) => {
+                Message { level: Level::Warning, text: format!("exporting {name} calibrated: cancelled: nothing written") }
+            }
+            Err(e) => Message { level: Level::Error, text: format!("exporting {name} calibrated: {e}") },
         }
     }
 
     /// The button (or the progress and Cancel of the export under way); a message when one ends.
     pub fn ui(&mut self, ui: &mut Ui, backend: &Arc<dyn CalibratorBackend>, data: Option<&Arc<SequenceData>>) -> Option<Message> {
         let ended = self.poll();
-        if let Some((title, job)) = &self.job {
+        if let Some((name, job)) = &self.job {
             ui.horizontal(|ui| {
                 let p = job.progress();
-                ui.add(egui::ProgressBar::new(p.fraction()).text(format!("{title}: {}", p.what)).desired_width(360.0));
+                ui.add(egui::ProgressBar::new(p.fraction()).text(format!("Exporting {name} calibrated: {}", p.what)).desired_width(360.0));
                 if ui.add_enabled(!job.is_cancelling(), egui::Button::new("Cancel")).clicked() {
                     job.cancel();
                 }

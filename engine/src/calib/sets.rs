@@ -132,6 +132,11 @@ impl CalibratorSets {
         self.nn.as_deref()
     }
 
+    /// What fills NN, in words (what a calibrated recording's files name).
+    pub fn nn_description(&self) -> String {
+        self.nn_name().map_or_else(|| "the bundled networks made for this IMU".to_string(), |n| format!("the calibrator set {n}"))
+    }
+
     /// The bundled set for EuRoC's ADIS16448 and for the synthetic flights (each loaded now),
     /// or why it is missing; `None` when the bundled sets are not in use.
     pub fn bundled_sets(&self) -> Option<[(BundledSet, Loaded); 2]> {
