@@ -258,21 +258,24 @@ fn header_lines(reader: impl BufRead) -> Result<String> {
     Ok(header)
 }
 
-/// The IMU table's text: `header`, then one row per sample.
-fn table_text(header: &str, imu: &CalibratedImu) -> String {
-    use std::fmt::Write as _;
-    let mut s = String::with_capacity(header.len() + imu.timestamp_ns.len() * 120);
-    s.push_str(header);
-    for ((t, w), a) in imu.timestamp_ns.iter().zip(&imu.gyro).zip(&imu.acc) {
-        let _ = writeln!(s, "{t},{},{},{},{},{},{}", w.x, w.y, w.z, a.x, a.y, a.z);
+/// The IMU table's text, `header` then one row per sample, written to `path`'s `file`.
+/// Streamed to `file` through a buffer: an hours-long table is never held whole as text.
+fn write_table_text(file: std::fs::File, path: &Path, header: &str, imu: &CalibratedImu) -> Result<()> {
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    let fail = |e: std::io::Error| files::write_error(path, e);
+    w.write_all(header.as_bytes()).map_err(fail)?;
+    for ((t, g), a) in imu.timestamp_ns.iter().zip(&imu.gyro).zip(&imu.acc) {
+        writeln!(w, "{t},{},{},{},{},{},{}", g.x, g.y, g.z, a.x, a.y, a.z).map_err(fail)?;
     }
-    s
+    w.flush().map_err(fail)
 }
 
 fn write_table(input: &Path, imu: &CalibratedImu, out: &Path, options: &OutOptions) -> Result<Written> {
     let file = std::fs::File::open(input).map_err(|e| Error::io(input.display(), e))?;
     let header = header_lines(std::io::BufReader::new(file))?;
-    files::write_atomic(out, table_text(&header, imu).as_bytes())?;
+    let pending = files::PendingFile::create(out)?;
+    write_table_text(pending.writer()?, out, &header, imu)?;
+    pending.commit()?;
     let mut files = vec![out.to_path_buf()];
     files.extend(write_beside(out, options)?);
     Ok(Written { files, samples: imu.timestamp_ns.len(), copied: 0 })
@@ -296,7 +299,7 @@ fn write_euroc(input: &Path, imu: &CalibratedImu, out: &Path, options: &OutOptio
     let (header, copied) = if input.is_dir() { copy_folder(input, tmp.path(), observer)? } else { copy_zip(input, tmp.path(), observer)? };
     let table = tmp.path().join(IMU_TABLE);
     std::fs::create_dir_all(table.parent().unwrap_or(tmp.path())).map_err(|e| files::write_error(&table, e))?;
-    std::fs::write(&table, table_text(&header, imu)).map_err(|e| files::write_error(&table, e))?;
+    write_table_text(std::fs::File::create(&table).map_err(|e| files::write_error(&table, e))?, &table, &header, imu)?;
     for (name, text) in &options.beside {
         std::fs::write(tmp.path().join(name), text).map_err(|e| files::write_error(&tmp.path().join(name), e))?;
     }
