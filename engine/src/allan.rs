@@ -178,7 +178,7 @@ pub fn allan_deviation(samples: &[Vec3], dt_s: f64) -> AllanCurve {
     let n = samples.len();
     let sizes = if n < MIN_SAMPLES { Vec::new() } else { cluster_sizes(n) };
     let phases: [Vec<f64>; 3] = std::array::from_fn(|axis| phase(samples.iter().map(|s| s[axis])));
-    let avar = map_sizes(&sizes, |m| std::array::from_fn(|axis| overlapping_avar(&phases[axis], m)));
+    let avar = crate::base::par::map(&sizes, |&m| std::array::from_fn(|axis| overlapping_avar(&phases[axis], m)));
     let tau_s: Vec<f64> = sizes.iter().map(|&m| m as f64 * dt_s).collect();
     let adev: Vec<[f64; 3]> = avar.iter().map(|v| v.map(f64::sqrt)).collect();
 
@@ -260,17 +260,6 @@ fn overlapping_avar(x: &[f64], m: usize) -> f64 {
         }
     }
     (acc.iter().sum::<f64>() + tail) / (2.0 * (m * m) as f64 * terms as f64)
-}
-
-#[cfg(feature = "parallel")]
-fn map_sizes(sizes: &[usize], f: impl Fn(usize) -> [f64; 3] + Sync) -> Vec<[f64; 3]> {
-    use rayon::prelude::*;
-    sizes.par_iter().map(|&m| f(m)).collect()
-}
-
-#[cfg(not(feature = "parallel"))]
-fn map_sizes(sizes: &[usize], f: impl Fn(usize) -> [f64; 3]) -> Vec<[f64; 3]> {
-    sizes.iter().map(|&m| f(m)).collect()
 }
 
 /// The power-law frequency noises (white, flicker, random-walk FM) whose equivalent degrees of

@@ -69,6 +69,12 @@ pub struct Evaluated {
     pub calibrators: Outcome,
 }
 
+/// Samples of NN per [`Evaluating::step`]: a block for each thread, so that the blocks of a step
+/// run side by side where the build has threads, and a step stays one frame's work in the browser.
+fn step_samples() -> usize {
+    crate::calib::network::BLOCK * crate::base::par::threads()
+}
+
 /// What is left to run on a sequence.
 enum Work {
     /// Nothing: evaluate.
@@ -131,10 +137,15 @@ impl Evaluating {
 
     /// Runs the next step of the calibrators; `true` once only the evaluation is left.
     pub fn step(&mut self) -> bool {
+        self.step_by(step_samples())
+    }
+
+    /// A step of about `samples` samples of NN (at least a block per core).
+    fn step_by(&mut self, samples: usize) -> bool {
         let Ok(prepared) = &mut self.prepared else { return true };
         match std::mem::replace(&mut self.work, Work::None) {
             Work::None => return true,
-            Work::Nn { set, mut calibration } => match calibration.step(&set, 0) {
+            Work::Nn { set, mut calibration } => match calibration.step(&set, samples) {
                 Ok(false) => self.work = Work::Nn { set, calibration },
                 Ok(true) => {
                     if let Err(e) = set.fill(prepared, calibration.finish()) {
@@ -168,7 +179,8 @@ impl Evaluating {
 
     /// Runs any steps still due; the calibrators' warnings join the sequence's.
     pub fn calibrate(mut self, sets: &CalibratorSets) -> Calibrated {
-        while !self.step() {}
+        // Nobody draws between these steps: each network's blocks all at once, on every core.
+        while !self.step_by(usize::MAX) {}
         let warnings = match &self.prepared {
             Ok(_) => sets.take_warnings(),
             Err(_) => Vec::new(),

@@ -4,6 +4,7 @@
 
 pub mod motion;
 pub mod noise;
+pub mod par;
 pub mod per_variant;
 pub mod sensor;
 

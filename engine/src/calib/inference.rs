@@ -874,13 +874,7 @@ impl Calibration {
         } else {
             // Blocks are independent (each reads its own history): on all cores where there are several.
             let blocks: Vec<std::ops::Range<usize>> = (self.done..end).step_by(BLOCK).map(|s| s..(s + BLOCK).min(end)).collect();
-            #[cfg(feature = "parallel")]
-            let outputs: Vec<Vec<[f32; 3]>> = {
-                use rayon::prelude::*;
-                blocks.into_par_iter().map(|b| calibrator.run_range(inputs, b).unwrap_or_default()).collect()
-            };
-            #[cfg(not(feature = "parallel"))]
-            let outputs: Vec<Vec<[f32; 3]>> = blocks.into_iter().map(|b| calibrator.run_range(inputs, b).unwrap_or_default()).collect();
+            let outputs = crate::base::par::map(&blocks, |b| calibrator.run_range(inputs, b.clone()).unwrap_or_default());
             produced.extend(outputs.into_iter().flatten());
             self.done = end;
         }

@@ -16,6 +16,7 @@ use std::collections::BTreeMap;
 use nalgebra::Rotation3;
 use serde::{Deserialize, Serialize};
 
+use crate::base::par;
 use crate::dataset::{GroundTruthKind, Sequence, Vec3};
 use crate::kinematics;
 use crate::metrics::{self, Density, SignalStats, WINDOWS_S};
@@ -406,20 +407,32 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
     e.calibrated = p.calibrated.iter().map(|c| (c.name.clone(), calibrated_report(&seq.name, p, c))).collect();
     let median_dt = a.median_dt_s();
     let lag = |window_s: u32| (f64::from(window_s) / median_dt).round() as usize;
-    let per_window = |f: &dyn Fn(usize) -> Option<f64>| -> PerWindow { WINDOWS_S.iter().map(|&w| (w.to_string(), f(lag(w)))).collect() };
+    // Each window apart, on every core there is (`par`): the same bits as one after another.
+    let per_window = |f: &(dyn Fn(usize) -> Option<f64> + Sync)| -> PerWindow {
+        let values = par::map(&WINDOWS_S, |&w| f(lag(w)));
+        WINDOWS_S.iter().map(|w| w.to_string()).zip(values).collect()
+    };
 
-    // Step 1: signals.
-    for sensor in Sensor::ALL {
+    // Step 1: signals, the two sensors side by side.
+    let per_sensor = par::map(&Sensor::ALL, |&sensor| {
         let signals = p.sensor(sensor);
-        let (stats, dens, pgt) = match sensor {
-            Sensor::Gyro => (&mut e.signals.gyro, &mut e.densities.gyro, gyro_pgt),
-            Sensor::Acc => (&mut e.signals.acc, &mut e.densities.acc, acc_pgt),
+        let pgt = match sensor {
+            Sensor::Gyro => gyro_pgt,
+            Sensor::Acc => acc_pgt,
         };
-        for v in Variant::MEASURED {
-            stats.set(v, signals.get(v).map(|x| metrics::signal_stats(x, pgt)), p.why_missing(sensor, v));
+        let stats = Variant::MEASURED.map(|v| signals.get(v).map(|x| metrics::signal_stats(x, pgt)));
+        (stats, options.densities.then(|| densities(p, sensor, pgt)))
+    });
+    for (&sensor, (stats, dens)) in Sensor::ALL.iter().zip(per_sensor) {
+        let (to, dens_to) = match sensor {
+            Sensor::Gyro => (&mut e.signals.gyro, &mut e.densities.gyro),
+            Sensor::Acc => (&mut e.signals.acc, &mut e.densities.acc),
+        };
+        for (v, x) in Variant::MEASURED.into_iter().zip(stats) {
+            to.set(v, x, p.why_missing(sensor, v));
         }
-        if options.densities {
-            *dens = densities(p, sensor, pgt);
+        if let Some(d) = dens {
+            *dens_to = d;
         }
     }
 
@@ -447,20 +460,31 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
             e.velocity.rve.set(v, None, p.why_missing(Sensor::Acc, v));
         }
     }
+    // Each angular rate's orientation apart: the increments, and the estimate's errors where
+    // it is a row of the tables (PGT's too where curves are drawn).
+    let turned = par::map(&Variant::ALL, |&v| {
+        let inc = kinematics::increments(p.gyro.get(v)?, &a.dt_s);
+        let estimate = (v != Variant::Pgt || options.curves).then(|| {
+            let est = kinematics::integrate_orientation(truth.world_from_imu[0], &inc);
+            let aoe = metrics::aoe_deg(&truth.world_from_imu, &est);
+            let roe = per_window(&|l| metrics::roe_deg(&truth.world_from_imu, &est, l));
+            let error_deg = options.curves.then(|| metrics::orientation_error_deg(&truth.world_from_imu, &est));
+            (est, aoe, roe, error_deg)
+        });
+        Some((inc, estimate))
+    });
     let mut increments: BTreeMap<Variant, Vec<Rotation3<f64>>> = BTreeMap::new();
-    for v in Variant::ALL {
-        let Some(gyro) = p.gyro.get(v) else {
+    for (v, turned) in Variant::ALL.into_iter().zip(turned) {
+        let Some((inc, estimate)) = turned else {
             e.orientation.aoe_deg.set(v, None, p.why_missing(Sensor::Gyro, v));
             e.orientation.roe_deg.set(v, None, p.why_missing(Sensor::Gyro, v));
             continue;
         };
-        let inc = kinematics::increments(gyro, &a.dt_s);
-        if v != Variant::Pgt || options.curves {
-            let est = kinematics::integrate_orientation(truth.world_from_imu[0], &inc);
-            e.orientation.aoe_deg.set(v, Some(metrics::aoe_deg(&truth.world_from_imu, &est)), None);
-            e.orientation.roe_deg.set(v, Some(per_window(&|l| metrics::roe_deg(&truth.world_from_imu, &est, l))), None);
-            if let Some(c) = curves.as_mut() {
-                c.orientation_error_deg.insert(v, metrics::orientation_error_deg(&truth.world_from_imu, &est));
+        if let Some((est, aoe, roe, error_deg)) = estimate {
+            e.orientation.aoe_deg.set(v, Some(aoe), None);
+            e.orientation.roe_deg.set(v, Some(roe), None);
+            if let (Some(c), Some(error_deg)) = (curves.as_mut(), error_deg) {
+                c.orientation_error_deg.insert(v, error_deg);
                 c.orientation.insert(v, est);
             }
         }
@@ -496,13 +520,7 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
             }
         }
     };
-    #[cfg(feature = "parallel")]
-    let results: Vec<Option<Vec<f64>>> = {
-        use rayon::prelude::*;
-        jobs.par_iter().map(run).collect()
-    };
-    #[cfg(not(feature = "parallel"))]
-    let results: Vec<Option<Vec<f64>>> = jobs.iter().map(run).collect();
+    let results = par::map(&jobs, run);
 
     for acc in Variant::ALL {
         for gyro in Variant::ALL {
