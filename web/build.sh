@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Builds the browser version of driftlab into web/dist/: index.html, driftlab.js, driftlab_bg.wasm.
+# Builds the browser version of driftlab into web/dist/: index.html, driftlab.js, driftlab_bg.wasm,
+# and calib/ (the bundled networks' weights).
 #
 # The same app as the desktop, compiled to WebAssembly without feature `rerun` (the Rerun SDK
 # does not exist in a browser); the calibrator networks run in it as natively, in pure Rust
@@ -37,15 +38,24 @@ if [ "$("$bindgen" --version 2>/dev/null || true)" != "wasm-bindgen $version" ];
   cargo install --quiet --force --root "$root/.tools/wasm-bindgen" wasm-bindgen-cli --version "$version"
 fi
 
-# 3. The app for the browser.
-cargo build --release --target wasm32-unknown-unknown -p driftlab --bin driftlab --no-default-features
-wasm="$target_dir/wasm32-unknown-unknown/release/driftlab.wasm"
+# 3. The app for the browser, by the `web` profile: the release build without symbols or line
+#    tables (the wasm's name section alone was 0.4 MB of the gzipped download).
+cargo build --profile web --target wasm32-unknown-unknown -p driftlab --bin driftlab --no-default-features
+wasm="$target_dir/wasm32-unknown-unknown/web/driftlab.wasm"
 
 # 4. JavaScript bindings, and the page.
 rm -rf "$dist"
 mkdir -p "$dist"
 "$bindgen" --target web --no-typescript --out-dir "$dist" "$wasm"
 cp "$root/web/index.html" "$dist/index.html"
+# The bundled networks' weights, which the page fetches beside the app rather than inside it
+# (1.2 MB of f32 that gzip cannot shrink); their model.json files are built in.
+for set in "" synthetic/; do
+  for sensor in gyro acc; do
+    mkdir -p "$dist/calib/$set$sensor"
+    cp "$root/assets/calib/$set$sensor/weights.safetensors" "$dist/calib/$set$sensor/"
+  done
+done
 
 # 5. Optionally, binaryen's size optimiser.
 if [ "${DRIFTLAB_WASM_OPT:-0}" = 1 ]; then

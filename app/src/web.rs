@@ -6,7 +6,8 @@
 //! `calibrators`, …), and a figure to download as PNG once loaded, `?export=<figure>`
 //! (`signals`, `density`, `drift`, `position`, `trajectory`, `biases`). The app publishes how far
 //! it got on the page, as `data-*` attributes of the element `#driftlab-status` (time to the
-//! first frame, to the first loaded sequence and to the first frame drawing NN, the loaded
+//! first frame, to the first loaded sequence and to the first frame drawing NN, how long the
+//! bundled networks' weights took to fetch (they are files beside the app), the loaded
 //! sequences, whether it is busy, errors, how smoothly the page drew while it was: frames drawn
 //! and the longest pause between two of them; and NN of the selected sequence: the networks'
 //! sources and weights, its AOE and AVE), for tests and for anyone curious.
@@ -52,6 +53,21 @@ async fn run() -> Result<(), String> {
     let export = query_parameter(&window, "export");
     let view = query_parameter(&window, "view").and_then(|v| state::ViewKind::from_key(&v));
     let fetch_url = open_url.clone();
+    // Before the app exists, so that nothing asks for the bundled sets first; where the weights
+    // cannot be fetched, NN says so and the rest runs.
+    let started = now_ms();
+    let weights_ms = match fetch_bundled_weights(&window).await {
+        Ok(weights) => {
+            driftlab_engine::calib::inference::provide_bundled_weights(weights);
+            Some(now_ms() - started)
+        }
+        Err(e) => {
+            inbox::push_error(format!(
+                "the bundled networks' weights could not be fetched ({e}): NN stays empty until a model folder is opened"
+            ));
+            None
+        }
+    };
     eframe::WebRunner::new()
         .start(
             canvas,
@@ -75,6 +91,7 @@ async fn run() -> Result<(), String> {
                     busy: BusyFrames::default(),
                     export: export.as_deref().and_then(state::ViewKind::from_key),
                     nn_drawn: false,
+                    weights_ms,
                 }))
             }),
         )
@@ -107,6 +124,8 @@ struct WebApp {
     export: Option<state::ViewKind>,
     /// Whether a frame has drawn NN yet (`data-nn-ms` says when).
     nn_drawn: bool,
+    /// How long fetching the bundled weights took, ms (`None`: it failed).
+    weights_ms: Option<f64>,
 }
 
 /// Frames drawn while the app was busy (loading, evaluating), and the longest pause between two:
@@ -210,6 +229,7 @@ impl WebApp {
         };
         if self.frames == 1 {
             set("data-first-frame-ms", &format!("{:.0}", now_ms()));
+            set("data-weights-ms", &self.weights_ms.map_or("failed".to_string(), |ms| format!("{ms:.0}")));
         }
         set("data-busy-frames", &self.busy.frames.to_string());
         set("data-longest-busy-frame-ms", &format!("{:.0}", self.busy.longest_gap_ms));
@@ -306,9 +326,27 @@ fn file_name(url: &str) -> String {
 }
 
 /// GETs `url` (relative to the page) and returns the body.
+/// The bundled sets' weights, fetched side by side (each request starts before any is awaited).
+async fn fetch_bundled_weights(window: &web_sys::Window) -> Result<[[Vec<u8>; 2]; 2], String> {
+    let urls = driftlab_engine::calib::inference::BUNDLED_WEIGHTS_URLS;
+    let pending: Vec<(&str, js_sys::Promise)> = urls.iter().flatten().map(|&url| (url, window.fetch_with_str(url))).collect();
+    let mut bytes = Vec::new();
+    for (url, promise) in pending {
+        bytes.push(response_bytes(promise).await.map_err(|e| format!("{url}: {e}"))?);
+    }
+    let mut bytes = bytes.into_iter();
+    let mut next = || bytes.next().unwrap_or_default();
+    Ok([[next(), next()], [next(), next()]])
+}
+
 async fn fetch_bytes(window: &web_sys::Window, url: &str) -> Result<Vec<u8>, String> {
+    response_bytes(window.fetch_with_str(url)).await
+}
+
+/// The body of a fetch's response, or why not.
+async fn response_bytes(fetch: js_sys::Promise) -> Result<Vec<u8>, String> {
     let js = |e: wasm_bindgen::JsValue| e.as_string().unwrap_or_else(|| format!("{e:?}"));
-    let response = wasm_bindgen_futures::JsFuture::from(window.fetch_with_str(url)).await.map_err(js)?;
+    let response = wasm_bindgen_futures::JsFuture::from(fetch).await.map_err(js)?;
     let response: web_sys::Response = response.dyn_into().map_err(js)?;
     if !response.ok() {
         return Err(format!("HTTP {} {}", response.status(), response.status_text()));

@@ -537,21 +537,51 @@ pub struct Calibrators {
     pub acc: Option<SensorCalibrator>,
 }
 
-/// The calibrators of `$dir` (under `assets/calib/` as `$sub`), from bytes built into the binary.
+/// The calibrators of `$dir` (under `assets/calib/` as `$sub`): their `model.json` built into
+/// the binary, and their weights too, except in the browser's build, which gets them from the
+/// page ([`provide_bundled_weights`]): 1.2 MB that would not compress, a quarter of its download.
 #[cfg(any(driftlab_pretrained, driftlab_pretrained_synthetic))]
 macro_rules! bundled {
-    ($dir:literal, $sub:literal) => {{
+    ($dir:literal, $sub:literal, $set:expr) => {{
         macro_rules! asset {
             ($f:literal) => {
                 include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/calib/", $sub, $f))
             };
         }
-        let gyro = SensorCalibrator::from_bytes(concat!($dir, "/gyro"), asset!("gyro/model.json"), asset!("gyro/weights.safetensors"))?;
-        let acc = SensorCalibrator::from_bytes(concat!($dir, "/acc"), asset!("acc/model.json"), asset!("acc/weights.safetensors"))?;
+        #[cfg(not(target_arch = "wasm32"))]
+        let [gyro_weights, acc_weights]: [&[u8]; 2] = [asset!("gyro/weights.safetensors"), asset!("acc/weights.safetensors")];
+        #[cfg(target_arch = "wasm32")]
+        let [gyro_weights, acc_weights]: [&[u8]; 2] = {
+            let Some([gyro, acc]) = FETCHED_WEIGHTS.get().map(|all| &all[$set as usize]) else {
+                return Err(Error::file($dir, "the page has not given this build its weights (fetched beside the app)"));
+            };
+            [gyro.as_slice(), acc.as_slice()]
+        };
+        let gyro = SensorCalibrator::from_bytes(concat!($dir, "/gyro"), asset!("gyro/model.json"), gyro_weights)?;
+        let acc = SensorCalibrator::from_bytes(concat!($dir, "/acc"), asset!("acc/model.json"), acc_weights)?;
         let calibrators = Calibrators { gyro: Some(gyro), acc: Some(acc) };
         calibrators.check()?;
         Ok(calibrators)
     }};
+}
+
+/// The bundled sets' weights as the page fetched them, by [`crate::provenance::BundledSet`], each `[gyro, acc]`.
+#[cfg(target_arch = "wasm32")]
+static FETCHED_WEIGHTS: std::sync::OnceLock<[[Vec<u8>; 2]; 2]> = std::sync::OnceLock::new();
+
+/// Where each bundled set's weights are, relative to the page: `[[gyro, acc]; 2]` by
+/// [`BundledSet`] (`web/build.sh` copies them there).
+pub const BUNDLED_WEIGHTS_URLS: [[&str; 2]; 2] = [
+    ["calib/gyro/weights.safetensors", "calib/acc/weights.safetensors"],
+    ["calib/synthetic/gyro/weights.safetensors", "calib/synthetic/acc/weights.safetensors"],
+];
+
+/// Gives the browser's build the bundled sets' weights (as [`BUNDLED_WEIGHTS_URLS`] lists them),
+/// before anything asks for the sets; the first call counts. Each is checked against the checksum
+/// its built-in `model.json` names when the set loads.
+#[cfg(target_arch = "wasm32")]
+pub fn provide_bundled_weights(weights: [[Vec<u8>; 2]; 2]) {
+    FETCHED_WEIGHTS.set(weights).ok();
 }
 
 impl Calibrators {
@@ -657,7 +687,7 @@ impl Calibrators {
     pub fn pretrained() -> Result<Calibrators> {
         #[cfg(driftlab_pretrained)]
         {
-            bundled!("assets/calib", "")
+            bundled!("assets/calib", "", crate::provenance::BundledSet::Euroc)
         }
         #[cfg(not(driftlab_pretrained))]
         Err(Error::file("assets/calib", "this build holds no pretrained calibrators (assets/calib/ was empty when it was compiled)"))
@@ -669,7 +699,7 @@ impl Calibrators {
     pub fn pretrained_synthetic() -> Result<Calibrators> {
         #[cfg(driftlab_pretrained_synthetic)]
         {
-            bundled!("assets/calib/synthetic", "synthetic/")
+            bundled!("assets/calib/synthetic", "synthetic/", crate::provenance::BundledSet::Synthetic)
         }
         #[cfg(not(driftlab_pretrained_synthetic))]
         Err(Error::file("assets/calib/synthetic", "this build holds no pretrained calibrators for the synthetic flights"))

@@ -500,6 +500,49 @@ fn a_missing_file_is_reported_on_the_page() {
 }
 
 #[test]
+fn the_download_is_under_4_mb_gzipped_and_the_weights_are_beside_it() {
+    if chromium().is_none() {
+        return;
+    }
+    let dist = web_dist();
+    let wasm = dist.join("driftlab_bg.wasm");
+    let gzip = Command::new("gzip").args(["-9", "-c"]).arg(&wasm).output().expect("gzip runs");
+    assert!(gzip.status.success());
+    let (raw, gz) = (std::fs::metadata(&wasm).expect("the wasm").len(), gzip.stdout.len());
+    eprintln!("driftlab_bg.wasm: {raw} bytes, {gz} gzipped");
+    assert!(gz < 4_000_000, "the wasm is {gz} bytes gzipped, over 4 MB");
+    for url in driftlab_engine::calib::inference::BUNDLED_WEIGHTS_URLS.iter().flatten() {
+        let path = workspace_root().join("assets").join(url);
+        assert_eq!(std::fs::read(dist.join(url)).ok(), std::fs::read(&path).ok(), "{url} is not {} beside the app", path.display());
+    }
+}
+
+#[test]
+fn without_its_weights_the_page_opens_and_says_why_nn_is_empty() {
+    let Some(chromium) = chromium() else { return };
+    // The app without calib/ beside it.
+    let bare = tempfile::tempdir().expect("temp dir");
+    for name in ["index.html", "driftlab.js", "driftlab_bg.wasm"] {
+        std::fs::copy(web_dist().join(name), bare.path().join(name)).expect("copy the app");
+    }
+    let (fixture_dir, _) = fixtures();
+    let addr = serve(bare.path().to_path_buf(), fixture_dir.path().to_path_buf());
+    let _guard = one_browser();
+    let mut browser = Browser::launch(&chromium);
+    browser.navigate(&format!("http://{addr}/index.html"));
+    // The fetch's error is there from the first frame; the flights come after it.
+    let status = browser.wait_for(Duration::from_secs(300), |s| {
+        s.get("sequences").is_some_and(|s| !s.is_empty()) && s.get("busy").is_some_and(|b| b == "false")
+    });
+    assert_eq!(status.get("weightsMs").map(String::as_str), Some("failed"), "{status:?}");
+    assert!(status.get("sequences").is_some_and(|s| s.contains("synthetic_01")), "the flights open without NN: {status:?}");
+    let text = status.get("errorText").cloned().unwrap_or_default();
+    assert!(text.contains("calib/gyro/weights.safetensors") && text.contains("404"), "the error names the file and why: {text}");
+    let missing = status.get("nnMissing").cloned().unwrap_or_default();
+    assert!(missing.contains("has not given this build its weights"), "NN says why it is empty: {status:?}");
+}
+
+#[test]
 fn the_web_app_draws_nn_from_the_bundled_networks() {
     let Some(chromium) = chromium() else { return };
     let (fixture_dir, _) = fixtures();
@@ -514,7 +557,9 @@ fn the_web_app_draws_nn_from_the_bundled_networks() {
     assert!(status.get("nnSource").is_some_and(|s| s.contains("synthetic")), "{status:?}");
     assert_eq!(status.get("nnMissing").map(String::as_str), Some(""), "{status:?}");
     let (first_frame, ready, nn) = (number(&status, "firstFrameMs"), number(&status, "readyMs"), number(&status, "nnMs"));
-    eprintln!("after navigation: first frame {first_frame} ms, flights in the workspace {ready} ms, NN drawn {nn} ms");
+    // The weights are fetched beside the app, before its first frame.
+    let weights = number(&status, "weightsMs");
+    eprintln!("after navigation: weights fetched in {weights} ms, first frame {first_frame} ms, flights in the workspace {ready} ms, NN drawn {nn} ms");
     // Loose: 3.9 s to 7.7 s on this 2-core machine, shared with builds (goal: under 1 s).
     assert!(nn < 20_000.0, "NN took {nn} ms to appear");
 
