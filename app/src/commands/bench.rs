@@ -33,7 +33,7 @@ pub struct BenchArgs {
     /// Repetitions of each timing (the minimum is reported).
     #[arg(long, default_value_t = 3)]
     repeat: usize,
-    /// Time the app's frames instead (every view, five EuRoC-length flights; CPU, no GPU).
+    /// Time the app's frames instead (every view with five EuRoC-length flights, the time views with a 1-hour flight; CPU, no GPU).
     #[arg(long)]
     ui: bool,
     /// Frames per view and scenario with --ui.

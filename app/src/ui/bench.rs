@@ -107,13 +107,16 @@ impl Frames {
     }
 }
 
-/// Runs `frames` frames of each figure view at `size` points, in two scenarios: the cursor
+/// Every figure view.
+const FIGURE_VIEWS: [ViewKind; 6] =
+    [ViewKind::Signals, ViewKind::Density, ViewKind::Drift, ViewKind::Position, ViewKind::Trajectory, ViewKind::Biases];
+
+/// Runs `frames` frames of each of `views` at `size` points, in two scenarios: the cursor
 /// playing, and the time range zooming every frame.
-pub fn frame_times(app: &mut DriftlabApp, frames: usize, size: [f32; 2]) -> Vec<ViewTiming> {
+pub fn frame_times(app: &mut DriftlabApp, views: &[ViewKind], frames: usize, size: [f32; 2]) -> Vec<ViewTiming> {
     let mut timer = Frames::new(size);
     let mut out = Vec::new();
-    let views = [ViewKind::Signals, ViewKind::Density, ViewKind::Drift, ViewKind::Position, ViewKind::Trajectory, ViewKind::Biases];
-    for view in views {
+    for &view in views {
         for scenario in ["playing", "zooming"] {
             app.cursor.t_s = 0.0;
             app.cursor.playing = scenario == "playing";
@@ -183,19 +186,30 @@ fn print_timings(timings: &[ViewTiming]) {
     }
 }
 
-/// `driftlab bench --ui`: five EuRoC-length flights (30k samples each), every figure view,
-/// then the Fleet view with `fleet` summaries (none at 0), printed as tables.
+/// `driftlab bench --ui`: five EuRoC-length flights (30k samples each), every figure view; one
+/// flight of an hour (720k samples), the time views; then the Fleet view with `fleet` summaries (none at 0), printed as tables.
 pub fn run(frames: usize, fleet: usize) -> Result<()> {
     let configs = euroc_like(5, 150.0);
     eprintln!("evaluating 5 synthetic flights of 150 s (30,000 samples each)…");
     let t = Instant::now();
     let mut app = loaded_app(configs)?;
     eprintln!("evaluated in {:.1} s", t.elapsed().as_secs_f64());
-    let timings = frame_times(&mut app, frames, [1600.0, 1000.0]);
+    let timings = frame_times(&mut app, &FIGURE_VIEWS, frames, [1600.0, 1000.0]);
     println!("UI frame time, 1600×1000 points, {frames} frames per row (CPU: layout, plots, tessellation; no GPU)");
     print_timings(&timings);
     let worst = timings.iter().map(|t| t.p95_ms).fold(0.0, f64::max);
     println!("worst p95: {worst:.2} ms (goal < 8 ms)");
+    drop(app);
+    // One flight of an hour: the views that draw every sample over time.
+    eprintln!("evaluating a synthetic flight of 1 hour (720,000 samples)…");
+    let t = Instant::now();
+    let mut app = loaded_app(euroc_like(1, 3600.0))?;
+    eprintln!("evaluated in {:.1} s", t.elapsed().as_secs_f64());
+    let timings = frame_times(&mut app, &[ViewKind::Signals, ViewKind::Drift], frames, [1600.0, 1000.0]);
+    println!("UI frame time, a 1-hour flight, 1600×1000 points, {frames} frames per row");
+    print_timings(&timings);
+    let worst = timings.iter().map(|t| t.p95_ms).fold(0.0, f64::max);
+    println!("1-hour worst p95: {worst:.2} ms (goal < 8 ms)");
     if fleet > 0 {
         let t = Instant::now();
         let mut app = fleet_app(fleet)?;

@@ -9,6 +9,7 @@ pub mod app;
 pub mod bench;
 pub mod calibrators;
 pub mod cursor;
+pub mod decimate;
 pub mod dialogs;
 pub mod download;
 pub mod export;
@@ -27,7 +28,6 @@ pub mod rerun_hook;
 #[cfg(feature = "rerun")]
 pub mod rerun_launch;
 pub mod state;
-#[cfg(not(target_arch = "wasm32"))]
 #[cfg(not(target_arch = "wasm32"))]
 pub mod training;
 pub mod tum_export;

@@ -1,5 +1,5 @@
-//! What every figure shares: the variant colours, decimation of long lines to what the pixels
-//! can show (min/max per two pixel columns, cached), and time plots driven by the one time cursor.
+//! What every figure shares: the variant colours, and time plots driven by the one time cursor
+//! (the decimation of long lines is [`super::decimate`]'s).
 //!
 //! Drawing rules, so that no series hides another: lines are drawn RAW, NN, PB, PGT, each one
 //! narrower than the one before ([`variant_width`]), so a variant covered by the next still
@@ -8,7 +8,6 @@
 //! everything. Legends are not drawn inside plots: each figure has its key above the plots.
 
 use std::cell::Cell;
-use std::collections::HashMap;
 
 use driftlab_engine::{style, Variant};
 use egui::{Color32, Id, Stroke};
@@ -140,101 +139,6 @@ pub fn key_swatch_ui(ui: &mut egui::Ui, label: &str, color: Color32, width: f32,
 /// `"acc RAW · gyro PB"`: how figures name a combination.
 pub fn combo_label(acc: Variant, gyro: Variant) -> String {
     format!("acc {} · gyro {}", acc.label(), gyro.label())
-}
-
-/// The samples `(xs[i], y(i))` with `xs` inside `x_range` (plus one neighbour either side),
-/// reduced to the first and last point and the minimum and maximum of each of `columns`
-/// equal-width columns, in time order: the same picture as every sample at that width.
-pub fn decimate_min_max(xs: &[f64], y: impl Fn(usize) -> f64, x_range: [f64; 2], columns: usize) -> Vec<PlotPoint> {
-    let n = xs.len();
-    if n == 0 {
-        return Vec::new();
-    }
-    let [x0, x1] = x_range;
-    let start = xs.partition_point(|&x| x < x0).saturating_sub(1);
-    let end = (xs.partition_point(|&x| x <= x1) + 1).min(n);
-    if end <= start {
-        return Vec::new();
-    }
-    let columns = columns.max(1);
-    if end - start <= 2 * columns + 2 || x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
-        return (start..end).map(|i| PlotPoint::new(xs[i], y(i))).collect();
-    }
-    let width = (x1 - x0) / columns as f64;
-    let mut out = Vec::with_capacity(2 * columns + 4);
-    out.push(PlotPoint::new(xs[start], y(start)));
-    let mut col = usize::MAX;
-    let (mut lo, mut hi) = (0usize, 0usize);
-    let (mut lo_y, mut hi_y) = (f64::INFINITY, f64::NEG_INFINITY);
-    let flush = |out: &mut Vec<PlotPoint>, lo: usize, hi: usize, lo_y: f64, hi_y: f64| {
-        let (a, b) = if lo <= hi { ((lo, lo_y), (hi, hi_y)) } else { ((hi, hi_y), (lo, lo_y)) };
-        out.push(PlotPoint::new(xs[a.0], a.1));
-        if b.0 != a.0 {
-            out.push(PlotPoint::new(xs[b.0], b.1));
-        }
-    };
-    #[allow(clippy::needless_range_loop)] // `i` indexes both the times and the values
-    for i in start + 1..end.saturating_sub(1) {
-        let c = (((xs[i] - x0) / width).floor().max(0.0) as usize).min(columns - 1);
-        if c != col {
-            if col != usize::MAX {
-                flush(&mut out, lo, hi, lo_y, hi_y);
-            }
-            col = c;
-            (lo, hi, lo_y, hi_y) = (i, i, f64::INFINITY, f64::NEG_INFINITY);
-        }
-        let v = y(i);
-        if v < lo_y {
-            (lo, lo_y) = (i, v);
-        }
-        if v > hi_y {
-            (hi, hi_y) = (i, v);
-        }
-    }
-    if col != usize::MAX {
-        flush(&mut out, lo, hi, lo_y, hi_y);
-    }
-    if end - 1 > start {
-        out.push(PlotPoint::new(xs[end - 1], y(end - 1)));
-    }
-    out
-}
-
-/// Decimated lines kept between frames: recomputed only when the data, the visible time range
-/// or the plot's width changes.
-#[derive(Default)]
-pub struct LineCache {
-    lines: HashMap<(u64, String), (CacheKey, Vec<PlotPoint>)>,
-    /// Lines decimated since the cache was made (for tests and the frame-time benchmark).
-    pub recomputed: u64,
-}
-
-#[derive(PartialEq, Clone, Copy)]
-struct CacheKey {
-    x0: u64,
-    x1: u64,
-    columns: usize,
-}
-
-impl LineCache {
-    /// The line `series` of data `data_id` decimated to `columns` over `x_range`.
-    pub fn get(
-        &mut self,
-        data_id: u64,
-        series: &str,
-        x_range: [f64; 2],
-        columns: usize,
-        compute: impl FnOnce([f64; 2], usize) -> Vec<PlotPoint>,
-    ) -> Vec<PlotPoint> {
-        let key = CacheKey { x0: x_range[0].to_bits(), x1: x_range[1].to_bits(), columns };
-        let slot = self.lines.entry((data_id, series.to_string())).or_insert_with(|| (CacheKey { x0: 1, x1: 0, columns: 0 }, Vec::new()));
-        if slot.0 != key {
-            slot.1 = compute(x_range, columns);
-            slot.0 = key;
-            self.recomputed += 1;
-        }
-        slot.1.clone()
-    }
 }
 
 /// The link group of every time plot: one hover line (the range is the cursor's, not linked).
@@ -570,54 +474,5 @@ pub fn fit_log_bounds(plot_ui: &mut PlotUi<'_>, log_values: &[f64], x_max: f64) 
     if lo.is_finite() && hi.is_finite() {
         // A margin either side of the first and last window, so their markers are whole.
         plot_ui.set_plot_bounds(PlotBounds::from_min_max([-2.0, lo.floor() - 0.1], [x_max + 4.0, hi.ceil() + 0.1]));
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn decimation_keeps_extremes_and_bounds_size() {
-        let n = 100_000;
-        let xs: Vec<f64> = (0..n).map(|i| i as f64 * 0.005).collect();
-        let ys: Vec<f64> = (0..n)
-            .map(|i| {
-                if i == 54_321 {
-                    100.0
-                } else if i == 7 {
-                    -50.0
-                } else {
-                    (i as f64 * 0.01).sin()
-                }
-            })
-            .collect();
-        let out = decimate_min_max(&xs, |i| ys[i], [0.0, xs[n - 1]], 800);
-        assert!(out.len() <= 2 * 800 + 2, "{} points", out.len());
-        assert!(out.iter().any(|p| p.y == 100.0));
-        assert!(out.iter().any(|p| p.y == -50.0));
-        assert!(out.windows(2).all(|w| w[0].x <= w[1].x), "time order");
-        assert_eq!(out.first().map(|p| p.x), Some(0.0));
-        assert_eq!(out.last().map(|p| p.x), Some(xs[n - 1]));
-    }
-
-    #[test]
-    fn decimation_of_a_zoomed_range_keeps_neighbours() {
-        let xs: Vec<f64> = (0..1000).map(f64::from).collect();
-        let out = decimate_min_max(&xs, |i| i as f64, [10.5, 20.5], 100);
-        assert_eq!(out.first().map(|p| p.x), Some(10.0));
-        assert_eq!(out.last().map(|p| p.x), Some(21.0));
-    }
-
-    #[test]
-    fn cache_recomputes_only_on_change() {
-        let mut cache = LineCache::default();
-        let f = |_: [f64; 2], _: usize| vec![PlotPoint::new(0.0, 0.0)];
-        cache.get(1, "a", [0.0, 1.0], 100, f);
-        cache.get(1, "a", [0.0, 1.0], 100, f);
-        assert_eq!(cache.recomputed, 1);
-        cache.get(1, "a", [0.0, 2.0], 100, f);
-        cache.get(2, "a", [0.0, 2.0], 100, f);
-        assert_eq!(cache.recomputed, 3);
     }
 }

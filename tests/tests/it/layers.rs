@@ -54,6 +54,7 @@ const APP_UI: Layers = &[
     "calibrators",
     "fleet",
     "imu_export",
+    "decimate",
     "plot",
     "vector",
     "views",

@@ -13,8 +13,9 @@ use egui_plot::PlotPoint;
 use std::sync::Arc;
 
 use crate::ui::calibrators::{CalibratorBackend, CalibratorInfo, TrainRequest};
+use crate::ui::decimate::LineCache;
 use crate::ui::jobs::{Job, JobObserver};
-use crate::ui::plot::{self, LineCache};
+use crate::ui::plot;
 use crate::ui::views::allan::{self as noise, AllanCache, Reference};
 use crate::ui::views::position::{ate_heatmap_ui, metres};
 use crate::ui::views::{number, ViewCtx, AXES};
@@ -360,9 +361,7 @@ impl TeachingView {
                         let mut fit = plot::YFit::default();
                         for v in Variant::MEASURED {
                             let Some(err) = curves.orientation_error_deg.get(&v) else { continue };
-                            let pts = self.cache.get(data.id, v.key(), x_range, cols, |r, c| {
-                                plot::decimate_min_max(&curves.time_s[..err.len()], |i| err[i], r, c)
-                            });
+                            let pts = self.cache.min_max(data.id, v.key(), &curves.time_s[..err.len()], |i| err[i], x_range, cols);
                             fit.add(&pts, x_range);
                             plot_ui.line(plot::variant_line(v, pts, dark));
                         }

@@ -13,7 +13,8 @@ use super::{
     figure_title_ui, grid_cells_ui, number, unavailable_ui, variant_key_ui, variant_label, why_missing, FigureDef, FigureView, ViewCtx,
     AXES,
 };
-use crate::ui::plot::{self, LineCache};
+use crate::ui::decimate::LineCache;
+use crate::ui::plot;
 use crate::ui::workspace::SequenceData;
 
 /// The drift figure.
@@ -87,23 +88,17 @@ impl DriftView {
                 if which < 3 {
                     // The truth first, as a wide band the estimates are drawn over.
                     let gt = &curves.velocity_truth;
-                    let pts = cache.get(data.id, &format!("v{which}gt"), x_range, cols, |r, c| {
-                        plot::decimate_min_max(&time[..gt.len()], |i| gt[i][which], r, c)
-                    });
+                    let pts = cache.min_max(data.id, &format!("v{which}gt"), &time[..gt.len()], |i| gt[i][which], x_range, cols);
                     fit.add(&pts, x_range);
                     plot_ui.line(plot::truth_line(pts, dark));
                 }
                 for &v in &shown {
                     let pts = if which < 3 {
                         let Some(vel) = curves.velocity.get(&v) else { continue };
-                        cache.get(data.id, &format!("v{which}{}", v.key()), x_range, cols, |r, c| {
-                            plot::decimate_min_max(&time[..vel.len()], |i| vel[i][which], r, c)
-                        })
+                        cache.min_max(data.id, &format!("v{which}{}", v.key()), &time[..vel.len()], |i| vel[i][which], x_range, cols)
                     } else {
                         let Some(err) = curves.orientation_error_deg.get(&v) else { continue };
-                        cache.get(data.id, &format!("o{}", v.key()), x_range, cols, |r, c| {
-                            plot::decimate_min_max(&time[..err.len()], |i| err[i], r, c)
-                        })
+                        cache.min_max(data.id, &format!("o{}", v.key()), &time[..err.len()], |i| err[i], x_range, cols)
                     };
                     fit.add(&pts, x_range);
                     plot_ui.line(plot::variant_line(v, pts, dark));
@@ -232,7 +227,7 @@ fn dead_reckoned_ui(ui: &mut Ui, ctx: &mut ViewCtx<'_>, cache: &mut LineCache, c
                     let (roll, pitch, yaw) = r[i].euler_angles();
                     [roll, pitch, yaw][which].to_degrees()
                 };
-                let pts = cache.get(data.id, &format!("dr{which}{}", v.key()), x_range, cols, |range, c| plot::decimate_min_max(&time[..r.len()], angle, range, c));
+                let pts = cache.min_max(data.id, &format!("dr{which}{}", v.key()), &time[..r.len()], angle, x_range, cols);
                 fit.add(&pts, x_range);
                 plot_ui.line(plot::variant_line(v, pts, dark));
             }

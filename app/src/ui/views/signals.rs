@@ -6,7 +6,8 @@ use driftlab_engine::{Sensor, Variant};
 use egui::{RichText, Ui};
 
 use super::{figure_title_ui, grid_cells_ui, unavailable_ui, variant_key_ui, why_missing, FigureDef, FigureView, ViewCtx, AXES};
-use crate::ui::plot::{self, LineCache};
+use crate::ui::decimate::LineCache;
+use crate::ui::plot;
 use crate::ui::workspace::SequenceData;
 
 /// The signals figure: two rows (acceleration, angular rate) of three axes.
@@ -101,10 +102,10 @@ impl SignalsView {
                 for &v in &shown {
                     let Some(signal) = prepared.signal(sensor, v) else { continue };
                     let key = format!("{}{}{}{}", sensor.key(), c, v.key(), if corrections { "-raw" } else { "" });
-                    let points = self.cache.get(data.id, &key, x_range, cols, |range, cols| match corrections {
-                        true => plot::decimate_min_max(&time[..signal.len().min(raw.len())], |i| signal[i][c] - raw[i][c], range, cols),
-                        false => plot::decimate_min_max(&time[..signal.len()], |i| signal[i][c], range, cols),
-                    });
+                    let points = match corrections {
+                        true => self.cache.min_max(data.id, &key, &time[..signal.len().min(raw.len())], |i| signal[i][c] - raw[i][c], x_range, cols),
+                        false => self.cache.min_max(data.id, &key, &time[..signal.len()], |i| signal[i][c], x_range, cols),
+                    };
                     fit.add(&points, x_range);
                     plot_ui.line(plot::variant_line(v, points, dark));
                 }
@@ -115,10 +116,10 @@ impl SignalsView {
                     };
                     let Some(signal) = signal else { continue };
                     let key = format!("{}{c}cal{k}{}{}", sensor.key(), cal.name, if corrections { "-raw" } else { "" });
-                    let points = self.cache.get(data.id, &key, x_range, cols, |range, cols| match corrections {
-                        true => plot::decimate_min_max(&time[..signal.len().min(raw.len())], |i| signal[i][c] - raw[i][c], range, cols),
-                        false => plot::decimate_min_max(&time[..signal.len()], |i| signal[i][c], range, cols),
-                    });
+                    let points = match corrections {
+                        true => self.cache.min_max(data.id, &key, &time[..signal.len().min(raw.len())], |i| signal[i][c] - raw[i][c], x_range, cols),
+                        false => self.cache.min_max(data.id, &key, &time[..signal.len()], |i| signal[i][c], x_range, cols),
+                    };
                     fit.add(&points, x_range);
                     plot_ui.line(plot::line(&cal.name, points, *color, 1.0));
                 }
