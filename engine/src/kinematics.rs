@@ -41,7 +41,11 @@ pub fn integrate_velocity(start: Vec3, world_from_imu: &[Rotation3<f64>], acc: &
 
 /// The full model from the ground-truth state at sample 0, over `len` samples.
 pub fn integrate(truth: &Trajectory, acc: &[Vec3], increments: &[Rotation3<f64>], dt_s: &[f64], len: usize) -> Trajectory {
-    let mut out = Trajectory::default();
+    let mut out = Trajectory {
+        world_from_imu: Vec::with_capacity(len),
+        velocity_in_world: Vec::with_capacity(len),
+        position_in_world: Vec::with_capacity(len),
+    };
     let (mut r, mut v, mut p) = (truth.world_from_imu[0], truth.velocity_in_world[0], truth.position_in_world[0]);
     for k in 0..len {
         out.world_from_imu.push(r);

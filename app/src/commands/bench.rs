@@ -424,14 +424,19 @@ fn calibrators(dir: &Path, dataset: Option<&Path>, repeat: usize) -> Result<()> 
     let diff = |a: &Option<Vec<driftlab_engine::Vec3>>, b: &Option<Vec<driftlab_engine::Vec3>>| {
         a.iter().zip(b).flat_map(|(a, b)| a.iter().zip(b)).map(|(x, y)| (x - y).amax()).fold(0.0, f64::max)
     };
+    // The start-up is timed once, the run as the best of several: where one start-up took
+    // longer than the best whole run, there is no time left to compare against.
+    let without_startup = match torch_time.checked_sub(startup) {
+        Some(work) if !work.is_zero() => format!("{:.2}× without start-up", rust_time.as_secs_f64() / work.as_secs_f64()),
+        _ => "no ratio without start-up (it varied more than the run took)".to_string(),
+    };
     println!(
-        "calibrate {}, libtorch in {} ({networks} processes): {:.1} ms, of which start-up about {:.1} ms; pure Rust takes {:.2}× its time, {:.2}× without start-up",
+        "calibrate {}, libtorch in {} ({networks} processes): {:.1} ms, of which start-up about {:.1} ms; pure Rust takes {:.2}× its time, {without_startup}",
         seq.name,
         helper::HELPER,
         torch_time.as_secs_f64() * 1e3,
         startup.as_secs_f64() * 1e3,
         rust_time.as_secs_f64() / torch_time.as_secs_f64(),
-        rust_time.as_secs_f64() / (torch_time.saturating_sub(startup)).as_secs_f64().max(1e-9),
     );
     println!(
         "largest difference, pure Rust against libtorch: {:.2e} rad/s (gyro), {:.2e} m/s² (acc)",
