@@ -6,4 +6,5 @@ mod cli;
 mod entry_points;
 mod figures;
 mod fleet;
-mod hostile;
+mod hostile_files;
+mod hostile_zips;
