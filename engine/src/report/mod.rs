@@ -552,11 +552,12 @@ pub fn evaluate(seq: &Sequence, p: &Prepared, options: &EvalOptions) -> Evaluati
         }
     }
     if let Some(c) = curves.as_mut() {
-        let combos: Vec<(Variant, &[Vec3], Variant, &[Rotation3<f64>])> =
-            accs.iter().flat_map(|&(acc, x)| increments.iter().map(move |(&gyro, inc)| (acc, x, gyro, inc.as_slice()))).collect();
-        let positions = par::map(&combos, |&(_, acc, _, inc)| kinematics::integrate(truth, acc, inc, &a.dt_s, n).position_in_world);
-        for ((acc, _, gyro, _), position) in combos.iter().zip(positions) {
-            c.position.insert((*acc, *gyro), position);
+        let combos: Vec<(Variant, &[Vec3], Variant)> =
+            accs.iter().flat_map(|&(acc, x)| increments.keys().map(move |&gyro| (acc, x, gyro))).collect();
+        let positions =
+            par::map(&combos, |&(_, acc, gyro)| kinematics::integrate(truth, acc, &increments[&gyro], &a.dt_s, n).position_in_world);
+        for (&(acc, _, gyro), position) in combos.iter().zip(positions) {
+            c.position.insert((acc, gyro), position);
         }
     }
     e.curves = curves;
