@@ -12,12 +12,12 @@ use driftlab_engine::{Prepared, Sensor, Sequence};
 use driftlab_torch::{rows_tensor, weights};
 
 fn assets() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/calib")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/calib")
 }
 
 fn euroc_sequence(name: &str) -> Option<Sequence> {
     let root =
-        std::env::var_os("DRIFTLAB_EUROC").map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/euroc"), PathBuf::from);
+        std::env::var_os("DRIFTLAB_EUROC").map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/euroc"), PathBuf::from);
     let dir = root.join(name);
     if !dir.join("mav0/imu0/data.csv").is_file() {
         eprintln!("SKIPPED: {} has no IMU data (set DRIFTLAB_EUROC to the EuRoC folder)", dir.display());

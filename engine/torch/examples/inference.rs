@@ -18,7 +18,7 @@ use driftlab_engine::Prepared;
 use driftlab_torch::{rows_tensor, set_threads, weights};
 
 fn main() -> driftlab_engine::Result<()> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut args = std::env::args().skip(1);
     let folder = args.next().map_or_else(|| root.join("../shared/euroc/V1_01_easy"), PathBuf::from);
     let repeat: usize = args.next().and_then(|r| r.parse().ok()).unwrap_or(5);
