@@ -38,15 +38,15 @@ if [ "$("$bindgen" --version 2>/dev/null || true)" != "wasm-bindgen $version" ];
   cargo install --quiet --force --root "$root/.tools/wasm-bindgen" wasm-bindgen-cli --version "$version"
 fi
 
-# 3. The app for the browser, by the `web` profile: the release build without symbols or line
-#    tables (the wasm's name section alone was 0.4 MB of the gzipped download).
+# 3. The app for the browser, by the `web` profile: the release build without line tables.
 cargo build --profile web --target wasm32-unknown-unknown -p driftlab --bin driftlab --no-default-features
 wasm="$target_dir/wasm32-unknown-unknown/web/driftlab.wasm"
 
 # 4. JavaScript bindings, and the page.
 rm -rf "$dist"
 mkdir -p "$dist"
-"$bindgen" --target web --no-typescript --out-dir "$dist" "$wasm"
+# Without the name section (0.4 MB of the gzipped download: symbols, for debuggers).
+"$bindgen" --target web --no-typescript --remove-name-section --remove-producers-section --out-dir "$dist" "$wasm"
 cp "$root/web/index.html" "$dist/index.html"
 # The bundled networks' weights, which the page fetches beside the app rather than inside it
 # (1.2 MB of f32 that gzip cannot shrink); their model.json files are built in.

@@ -262,7 +262,8 @@ impl WebApp {
         let networks = |f: &dyn Fn(&driftlab_engine::provenance::Network) -> String| {
             e.nn_networks.iter().map(|(sensor, n)| format!("{}:{}", sensor.key(), f(n))).collect::<Vec<_>>().join(",")
         };
-        let number = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v:.6}"));
+        // Every digit, so that a test can compare them with the desktop's.
+        let number = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
         let missing: Vec<String> = Sensor::ALL
             .into_iter()
             .filter_map(|s| crate::ui::views::why_missing(data, s, Variant::Nn).map(|why| format!("{}: {why}", s.key())))

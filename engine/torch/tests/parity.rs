@@ -16,8 +16,8 @@ fn assets() -> PathBuf {
 }
 
 fn euroc_sequence(name: &str) -> Option<Sequence> {
-    let root =
-        std::env::var_os("DRIFTLAB_EUROC").map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/euroc"), PathBuf::from);
+    let root = std::env::var_os("DRIFTLAB_EUROC")
+        .map_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/euroc"), PathBuf::from);
     let dir = root.join(name);
     if !dir.join("mav0/imu0/data.csv").is_file() {
         eprintln!("SKIPPED: {} has no IMU data (set DRIFTLAB_EUROC to the EuRoC folder)", dir.display());

@@ -562,6 +562,20 @@ fn the_web_app_draws_nn_from_the_bundled_networks() {
     eprintln!("after navigation: weights fetched in {weights} ms, first frame {first_frame} ms, flights in the workspace {ready} ms, NN drawn {nn} ms");
     // Loose: 3.9 s to 7.7 s on this 2-core machine, shared with builds (goal: under 1 s).
     assert!(nn < 20_000.0, "NN took {nn} ms to appear");
+    // The page's networks (WebAssembly with SIMD, the weights fetched) compute what the
+    // desktop's do. Not to the last bit: the page's sine, cosine and atan2 are Rust's libm, the
+    // desktop's the C library's, and their last bits integrate into AOE (4e-9 relative).
+    let first = synthetic::generate(&SyntheticConfig::default_set()[0]);
+    let desktop =
+        driftlab_engine::pipeline::evaluate_one(first, &driftlab_engine::calib::sets::CalibratorSets::bundled(), &EvalOptions::default())
+            .evaluation;
+    assert_eq!(status.get("selected").map(String::as_str), Some(desktop.name.as_str()), "{status:?}");
+    for (key, want) in [("nnAoeDeg", desktop.orientation.aoe_deg.nn), ("nnAveMS", desktop.velocity.ave.nn)] {
+        let (page, want) = (number(&status, key), want.expect("the desktop's NN"));
+        let relative = (page - want).abs() / want.abs();
+        eprintln!("{key}: page {page}, desktop {want}, relative difference {relative:.1e}");
+        assert!(relative < 1e-6, "{key}: the page's {page} is not the desktop's {want}");
+    }
 
     std::thread::sleep(Duration::from_millis(1500));
     let png = browser.screenshot();
