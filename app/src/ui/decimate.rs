@@ -12,21 +12,13 @@ use egui_plot::PlotPoint;
 /// reduced to the first and last point and the minimum and maximum of each of `columns`
 /// equal-width columns, in time order: the same picture as every sample at that width.
 pub fn decimate_min_max(xs: &[f64], y: impl Fn(usize) -> f64, x_range: [f64; 2], columns: usize) -> Vec<PlotPoint> {
-    let n = xs.len();
-    if n == 0 {
-        return Vec::new();
-    }
-    let [x0, x1] = x_range;
-    let start = xs.partition_point(|&x| x < x0).saturating_sub(1);
-    let end = (xs.partition_point(|&x| x <= x1) + 1).min(n);
-    if end <= start {
-        return Vec::new();
-    }
+    let (start, end, width) = match reads(xs, x_range, columns) {
+        Reads::Nothing => return Vec::new(),
+        Reads::Every(range) => return range.map(|i| PlotPoint::new(xs[i], y(i))).collect(),
+        Reads::Columns { start, end, width } => (start, end, width),
+    };
+    let [x0, _] = x_range;
     let columns = columns.max(1);
-    if end - start <= 2 * columns + 2 || x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
-        return (start..end).map(|i| PlotPoint::new(xs[i], y(i))).collect();
-    }
-    let width = (x1 - x0) / columns as f64;
     let mut out = Vec::with_capacity(2 * columns + 4);
     out.push(PlotPoint::new(xs[start], y(start)));
     let mut col = usize::MAX;
@@ -211,9 +203,11 @@ impl Pyramid {
 /// [`decimate_min_max`] by `pyramid` (of the same `y`): the same points, reading a few blocks
 /// per column instead of every sample.
 pub fn decimate_by_pyramid(xs: &[f64], y: impl Fn(usize) -> f64, pyramid: &Pyramid, x_range: [f64; 2], columns: usize) -> Vec<PlotPoint> {
-    let n = xs.len().min(pyramid.len);
-    let Some((start, end, width)) = columns_of(&xs[..n], x_range, columns) else {
-        return decimate_min_max(&xs[..n], y, x_range, columns);
+    let xs = &xs[..xs.len().min(pyramid.len)];
+    let (start, end, width) = match reads(xs, x_range, columns) {
+        Reads::Nothing => return Vec::new(),
+        Reads::Every(range) => return range.map(|i| PlotPoint::new(xs[i], y(i))).collect(),
+        Reads::Columns { start, end, width } => (start, end, width),
     };
     let [x0, _] = x_range;
     let columns = columns.max(1);
@@ -241,16 +235,29 @@ pub fn decimate_by_pyramid(xs: &[f64], y: impl Fn(usize) -> f64, pyramid: &Pyram
     out
 }
 
-/// The samples `start..end` a decimation of `xs` over `x_range` reads and its column width,
-/// or `None` where there are too few to decimate (every sample is drawn).
-fn columns_of(xs: &[f64], x_range: [f64; 2], columns: usize) -> Option<(usize, usize, f64)> {
+/// What a decimation of `xs` over `x_range` to `columns` reads.
+enum Reads {
+    /// No sample is in the range.
+    Nothing,
+    /// These samples, every one drawn: too few to decimate.
+    Every(std::ops::Range<usize>),
+    /// The samples `start..end` (the range's and a neighbour either side), in columns this wide.
+    Columns { start: usize, end: usize, width: f64 },
+}
+
+fn reads(xs: &[f64], x_range: [f64; 2], columns: usize) -> Reads {
     let n = xs.len();
     let [x0, x1] = x_range;
     let start = xs.partition_point(|&x| x < x0).saturating_sub(1);
     let end = (xs.partition_point(|&x| x <= x1) + 1).min(n);
     let columns = columns.max(1);
-    let decimated = end > start && end - start > 2 * columns + 2 && x1.partial_cmp(&x0) == Some(std::cmp::Ordering::Greater);
-    decimated.then(|| (start, end, (x1 - x0) / columns as f64))
+    if end <= start {
+        Reads::Nothing
+    } else if end - start <= 2 * columns + 2 || x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
+        Reads::Every(start..end)
+    } else {
+        Reads::Columns { start, end, width: (x1 - x0) / columns as f64 }
+    }
 }
 
 #[cfg(test)]

@@ -311,7 +311,10 @@ pub fn train(
         }
         meta.epochs = epoch + 1;
         meta.final_train_loss = train_loss;
-        let last = epoch + 1 == config.epochs || observer.cancelled();
+        // Read once: a cancel that arrived after this epoch's validation was skipped would end
+        // training with weights that were never scored (a `best_loss` of ∞, written as null).
+        let cancelled = observer.cancelled();
+        let last = epoch + 1 == config.epochs || cancelled;
         let mut validation = None;
         if (epoch + 1) % every == 0 || last {
             validation = validation_loss(sensor, config, &net, &data, &val_spans, rf);
@@ -336,7 +339,7 @@ pub fn train(
             best_epoch: meta.best_epoch,
             elapsed_s: started.elapsed().as_secs_f64(),
         });
-        if observer.cancelled() {
+        if cancelled {
             meta.cancelled = epoch + 1 < config.epochs;
             break;
         }
@@ -348,4 +351,42 @@ pub fn train(
     }
     save_meta(&meta, out_dir)?;
     Ok(meta)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use driftlab_engine::dataset::synthetic::{generate, SyntheticConfig};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    /// Says "cancelled" from the moment epoch `after` has been reported: between that epoch's
+    /// (skipped) validation and the end of the epoch, as a click can land.
+    struct CancelDuringReport {
+        reported: AtomicUsize,
+        after: usize,
+    }
+
+    impl TrainObserver for CancelDuringReport {
+        fn epoch(&self, _: &EpochReport) {
+            self.reported.fetch_add(1, Ordering::SeqCst);
+        }
+        fn cancelled(&self) -> bool {
+            self.reported.load(Ordering::SeqCst) >= self.after
+        }
+    }
+
+    #[test]
+    fn a_cancel_between_validations_keeps_weights_with_a_loss() {
+        let flight = generate(&SyntheticConfig { duration_s: 20.0, ..SyntheticConfig::adis16448(1) });
+        let dir = tempfile::tempdir().expect("temp dir");
+        // No validation data, and a validation every 10 epochs: the cancel comes at the third.
+        let config = TrainConfig { epochs: 50, window: 2000, validate_every: 10, train_span_s: 90.0, ..TrainConfig::default() };
+        let cancel = CancelDuringReport { reported: AtomicUsize::new(0), after: 3 };
+        let meta = train(Sensor::Gyro, &Architecture::gyro(), &[flight], &[], None, &config, dir.path(), &cancel).expect("trains");
+        assert!(meta.cancelled && meta.epochs < 10, "stopped at the cancel: {} epochs", meta.epochs);
+        assert!(meta.best_loss.is_finite(), "the kept weights have a loss: {}", meta.best_loss);
+        assert_eq!(meta.best_epoch, meta.epochs);
+        // What was written loads: a loss of ∞ was written as null, which model.json refuses.
+        SensorCalibrator::load(dir.path(), Sensor::Gyro).expect("the folder loads");
+    }
 }
