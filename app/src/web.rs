@@ -326,7 +326,6 @@ fn file_name(url: &str) -> String {
     path.rsplit('/').find(|s| !s.is_empty()).unwrap_or("download.zip").to_string()
 }
 
-/// GETs `url` (relative to the page) and returns the body.
 /// The bundled sets' weights, fetched side by side (each request starts before any is awaited).
 async fn fetch_bundled_weights(window: &web_sys::Window) -> Result<[[Vec<u8>; 2]; 2], String> {
     let urls = driftlab_engine::calib::inference::BUNDLED_WEIGHTS_URLS;
@@ -335,11 +334,11 @@ async fn fetch_bundled_weights(window: &web_sys::Window) -> Result<[[Vec<u8>; 2]
     for (url, promise) in pending {
         bytes.push(response_bytes(promise).await.map_err(|e| format!("{url}: {e}"))?);
     }
-    let mut bytes = bytes.into_iter();
-    let mut next = || bytes.next().unwrap_or_default();
-    Ok([[next(), next()], [next(), next()]])
+    let [gyro, acc, synthetic_gyro, synthetic_acc]: [Vec<u8>; 4] = bytes.try_into().map_err(|_| "four weight files by construction")?;
+    Ok([[gyro, acc], [synthetic_gyro, synthetic_acc]])
 }
 
+/// GETs `url` (relative to the page) and returns the body.
 async fn fetch_bytes(window: &web_sys::Window, url: &str) -> Result<Vec<u8>, String> {
     response_bytes(window.fetch_with_str(url)).await
 }

@@ -140,7 +140,7 @@ impl Evaluating {
         self.step_by(step_samples())
     }
 
-    /// A step of about `samples` samples of NN (at least a block per core).
+    /// A step of about `samples` samples of NN (at least one block).
     fn step_by(&mut self, samples: usize) -> bool {
         let Ok(prepared) = &mut self.prepared else { return true };
         match std::mem::replace(&mut self.work, Work::None) {

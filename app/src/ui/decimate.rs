@@ -8,56 +8,6 @@ use std::collections::HashMap;
 
 use egui_plot::PlotPoint;
 
-/// The samples `(xs[i], y(i))` with `xs` inside `x_range` (plus one neighbour either side),
-/// reduced to the first and last point and the minimum and maximum of each of `columns`
-/// equal-width columns, in time order: the same picture as every sample at that width.
-pub fn decimate_min_max(xs: &[f64], y: impl Fn(usize) -> f64, x_range: [f64; 2], columns: usize) -> Vec<PlotPoint> {
-    let (start, end, width) = match reads(xs, x_range, columns) {
-        Reads::Nothing => return Vec::new(),
-        Reads::Every(range) => return range.map(|i| PlotPoint::new(xs[i], y(i))).collect(),
-        Reads::Columns { start, end, width } => (start, end, width),
-    };
-    let [x0, _] = x_range;
-    let columns = columns.max(1);
-    let mut out = Vec::with_capacity(2 * columns + 4);
-    out.push(PlotPoint::new(xs[start], y(start)));
-    let mut col = usize::MAX;
-    let (mut lo, mut hi) = (0usize, 0usize);
-    let (mut lo_y, mut hi_y) = (f64::INFINITY, f64::NEG_INFINITY);
-    let flush = |out: &mut Vec<PlotPoint>, lo: usize, hi: usize, lo_y: f64, hi_y: f64| {
-        let (a, b) = if lo <= hi { ((lo, lo_y), (hi, hi_y)) } else { ((hi, hi_y), (lo, lo_y)) };
-        out.push(PlotPoint::new(xs[a.0], a.1));
-        if b.0 != a.0 {
-            out.push(PlotPoint::new(xs[b.0], b.1));
-        }
-    };
-    #[allow(clippy::needless_range_loop)] // `i` indexes both the times and the values
-    for i in start + 1..end.saturating_sub(1) {
-        let c = (((xs[i] - x0) / width).floor().max(0.0) as usize).min(columns - 1);
-        if c != col {
-            if col != usize::MAX {
-                flush(&mut out, lo, hi, lo_y, hi_y);
-            }
-            col = c;
-            (lo, hi, lo_y, hi_y) = (i, i, f64::INFINITY, f64::NEG_INFINITY);
-        }
-        let v = y(i);
-        if v < lo_y {
-            (lo, lo_y) = (i, v);
-        }
-        if v > hi_y {
-            (hi, hi_y) = (i, v);
-        }
-    }
-    if col != usize::MAX {
-        flush(&mut out, lo, hi, lo_y, hi_y);
-    }
-    if end - 1 > start {
-        out.push(PlotPoint::new(xs[end - 1], y(end - 1)));
-    }
-    out
-}
-
 /// Decimated lines kept between frames: recomputed only when the data, the visible time range
 /// or the plot's width changes.
 #[derive(Default)]
@@ -107,7 +57,7 @@ impl LineCache {
 /// sample (at most twice this), the rest block by block.
 const LEAF: usize = 32;
 
-/// The extremes of a run of samples, as [`decimate_min_max`] finds them scanning it: the first
+/// The extremes of a run of samples, as scanning it finds them: the first
 /// index of the smallest value and of the largest (NaN never wins; with none, the run's first
 /// index and ±∞).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -200,8 +150,10 @@ impl Pyramid {
     }
 }
 
-/// [`decimate_min_max`] by `pyramid` (of the same `y`): the same points, reading a few blocks
-/// per column instead of every sample.
+/// The samples `(xs[i], y(i))` with `xs` inside `x_range` (plus one neighbour either side),
+/// reduced to the first and last point and the minimum and maximum of each of `columns`
+/// equal-width columns, in time order: the same picture as every sample at that width. Each
+/// column's extremes come from `pyramid` (of the same `y`): a few blocks, not every sample.
 pub fn decimate_by_pyramid(xs: &[f64], y: impl Fn(usize) -> f64, pyramid: &Pyramid, x_range: [f64; 2], columns: usize) -> Vec<PlotPoint> {
     let xs = &xs[..xs.len().min(pyramid.len)];
     let (start, end, width) = match reads(xs, x_range, columns) {
@@ -264,6 +216,63 @@ fn reads(xs: &[f64], x_range: [f64; 2], columns: usize) -> Reads {
 mod tests {
     use super::*;
 
+    /// The reference, written apart from the code it checks: every sample scanned, column by
+    /// column (what the app drew before the pyramid).
+    fn decimate_min_max(xs: &[f64], y: impl Fn(usize) -> f64, x_range: [f64; 2], columns: usize) -> Vec<PlotPoint> {
+        let n = xs.len();
+        if n == 0 {
+            return Vec::new();
+        }
+        let [x0, x1] = x_range;
+        let start = xs.partition_point(|&x| x < x0).saturating_sub(1);
+        let end = (xs.partition_point(|&x| x <= x1) + 1).min(n);
+        if end <= start {
+            return Vec::new();
+        }
+        let columns = columns.max(1);
+        if end - start <= 2 * columns + 2 || x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
+            return (start..end).map(|i| PlotPoint::new(xs[i], y(i))).collect();
+        }
+        let width = (x1 - x0) / columns as f64;
+        let mut out = Vec::with_capacity(2 * columns + 4);
+        out.push(PlotPoint::new(xs[start], y(start)));
+        let mut col = usize::MAX;
+        let (mut lo, mut hi) = (0usize, 0usize);
+        let (mut lo_y, mut hi_y) = (f64::INFINITY, f64::NEG_INFINITY);
+        let flush = |out: &mut Vec<PlotPoint>, lo: usize, hi: usize, lo_y: f64, hi_y: f64| {
+            let (a, b) = if lo <= hi { ((lo, lo_y), (hi, hi_y)) } else { ((hi, hi_y), (lo, lo_y)) };
+            out.push(PlotPoint::new(xs[a.0], a.1));
+            if b.0 != a.0 {
+                out.push(PlotPoint::new(xs[b.0], b.1));
+            }
+        };
+        #[allow(clippy::needless_range_loop)] // `i` indexes both the times and the values
+        for i in start + 1..end.saturating_sub(1) {
+            let c = (((xs[i] - x0) / width).floor().max(0.0) as usize).min(columns - 1);
+            if c != col {
+                if col != usize::MAX {
+                    flush(&mut out, lo, hi, lo_y, hi_y);
+                }
+                col = c;
+                (lo, hi, lo_y, hi_y) = (i, i, f64::INFINITY, f64::NEG_INFINITY);
+            }
+            let v = y(i);
+            if v < lo_y {
+                (lo, lo_y) = (i, v);
+            }
+            if v > hi_y {
+                (hi, hi_y) = (i, v);
+            }
+        }
+        if col != usize::MAX {
+            flush(&mut out, lo, hi, lo_y, hi_y);
+        }
+        if end - 1 > start {
+            out.push(PlotPoint::new(xs[end - 1], y(end - 1)));
+        }
+        out
+    }
+
     #[test]
     fn decimation_keeps_extremes_and_bounds_size() {
         let n = 100_000;
@@ -279,7 +288,8 @@ mod tests {
                 }
             })
             .collect();
-        let out = decimate_min_max(&xs, |i| ys[i], [0.0, xs[n - 1]], 800);
+        let y = |i: usize| ys[i];
+        let out = decimate_by_pyramid(&xs, y, &Pyramid::new(n, y), [0.0, xs[n - 1]], 800);
         assert!(out.len() <= 2 * 800 + 2, "{} points", out.len());
         assert!(out.iter().any(|p| p.y == 100.0));
         assert!(out.iter().any(|p| p.y == -50.0));
@@ -291,7 +301,8 @@ mod tests {
     #[test]
     fn decimation_of_a_zoomed_range_keeps_neighbours() {
         let xs: Vec<f64> = (0..1000).map(f64::from).collect();
-        let out = decimate_min_max(&xs, |i| i as f64, [10.5, 20.5], 100);
+        let y = |i: usize| i as f64;
+        let out = decimate_by_pyramid(&xs, y, &Pyramid::new(xs.len(), y), [10.5, 20.5], 100);
         assert_eq!(out.first().map(|p| p.x), Some(10.0));
         assert_eq!(out.last().map(|p| p.x), Some(21.0));
     }

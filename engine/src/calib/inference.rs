@@ -570,7 +570,7 @@ macro_rules! bundled {
 static FETCHED_WEIGHTS: std::sync::OnceLock<[[Vec<u8>; 2]; 2]> = std::sync::OnceLock::new();
 
 /// Where each bundled set's weights are, relative to the page: `[[gyro, acc]; 2]` by
-/// [`BundledSet`] (`web/build.sh` copies them there).
+/// [`crate::provenance::BundledSet`] (`web/build.sh` copies them there).
 pub const BUNDLED_WEIGHTS_URLS: [[&str; 2]; 2] = [
     ["calib/gyro/weights.safetensors", "calib/acc/weights.safetensors"],
     ["calib/synthetic/gyro/weights.safetensors", "calib/synthetic/acc/weights.safetensors"],
