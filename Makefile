@@ -12,6 +12,8 @@ ALLANTOOLS_VERSION := 2024.6
 ALLANTOOLS := .tools/allantools/bin/python
 ROSBAGS_VERSION := 0.11.9
 ROSBAGS := .tools/rosbags/bin/python
+NUMPY_VERSION := 2.4.6
+NUMPY := .tools/numpy/bin/python
 EVO_VERSION := 1.38.1
 EVO := .tools/evo/bin/evo_ape
 APT_PACKAGES := build-essential pkg-config python3-venv mesa-vulkan-drivers libvulkan1 libxkbcommon-x11-0 libgl1 xvfb xauth xdotool imagemagick chromium poppler-utils parallel texlive-latex-base texlive-latex-recommended
@@ -28,10 +30,12 @@ run: setup
 test: setup
 	cargo test --workspace --no-fail-fast
 
-## Benchmarks: `driftlab bench` on V1_01_easy (when ../shared/euroc is there) and synthetic flights.
+## Benchmarks: `driftlab bench` on V1_01_easy (when ../shared/euroc is there) and synthetic flights;
+## then whole processes, `eval` against the numpy reference.
 bench: setup
 	cargo build --release -p driftlab-torch
 	cargo run --release -p driftlab -- bench $(if $(wildcard ../shared/euroc/V1_01_easy),--dataset ../shared/euroc/V1_01_easy)
+	$(if $(and $(wildcard ../shared/euroc/V1_01_easy),$(wildcard $(NUMPY))),cargo run --release -p driftlab -- bench --process --dataset ../shared/euroc/V1_01_easy --reference engine/tests/eval_numpy.py --python $(NUMPY))
 
 lint: setup
 	cargo fmt --all -- --check
@@ -46,7 +50,7 @@ serve-web: web
 	@echo "driftlab in the browser: http://127.0.0.1:$(WEB_PORT)/"
 	$(PYTHON) -m http.server $(WEB_PORT) --bind 127.0.0.1 --directory web/dist
 
-setup: apt $(LIBTORCH) $(RERUN) $(ALLANTOOLS) $(ROSBAGS) $(EVO)
+setup: apt $(LIBTORCH) $(RERUN) $(ALLANTOOLS) $(NUMPY) $(ROSBAGS) $(EVO)
 
 ## System packages (software Vulkan for headless rendering, Xvfb for the window test, Chromium for the web test).
 apt:
@@ -81,6 +85,12 @@ $(ROSBAGS):
 	  { echo "could not install rosbags (offline?): the ROS bag and MCAP tests are skipped"; rm -rf .tools/rosbags; }
 
 ## evo, the trajectory tool the TUM export is checked against (its reader and evo_ape).
+## numpy alone, for the independent reference of the evaluation (engine/tests/eval_numpy.py):
+## checked against `eval` (app/cli/tests/it/numpy_reference.rs) and timed by `bench --process`.
+$(NUMPY):
+	@{ $(PYTHON) -m venv .tools/numpy && .tools/numpy/bin/pip install -q --retries 1 --timeout 20 numpy==$(NUMPY_VERSION); } || \
+	  { echo "could not install numpy (offline?): the evaluation's comparison with its numpy reference is skipped"; rm -rf .tools/numpy; }
+
 $(EVO):
 	@{ $(PYTHON) -m venv .tools/evo && .tools/evo/bin/pip install -q --retries 1 --timeout 20 evo==$(EVO_VERSION); } || \
 	  { echo "could not install evo (offline?): the TUM export is checked by a strict parser only"; rm -rf .tools/evo; }

@@ -61,23 +61,23 @@ pub fn texts(output: &egui::FullOutput) -> Vec<String> {
 /// light theme, running up to `max_steps` frames per run; drawn by wgpu (for pixels) when
 /// `render`.
 pub fn window(
-    app: driftlab::ui::DriftlabApp,
+    app: driftlab_gui::DriftlabApp,
     dark: bool,
     render: bool,
     max_steps: u64,
-) -> egui_kittest::Harness<'static, driftlab::ui::DriftlabApp> {
+) -> egui_kittest::Harness<'static, driftlab_gui::DriftlabApp> {
     let builder = egui_kittest::Harness::builder()
         .with_size(egui::Vec2::new(1440.0, 900.0))
         .with_theme(if dark { egui::Theme::Dark } else { egui::Theme::Light })
         .with_max_steps(max_steps)
-        .with_context_setup(driftlab::ui::fonts::install);
+        .with_context_setup(driftlab_gui::platform::fonts::install);
     let builder = if render { builder.wgpu() } else { builder };
-    builder.build_ui_state(|ui, app: &mut driftlab::ui::DriftlabApp| app.frame_ui(ui), app)
+    builder.build_ui_state(|ui, app: &mut driftlab_gui::DriftlabApp| app.frame_ui(ui), app)
 }
 
 /// Draws until the work that a change of the calibrator sets started (a load, the evaluation
 /// again of every sequence) is done, for at most 10 minutes.
-pub fn settle(h: &mut egui_kittest::Harness<'static, driftlab::ui::DriftlabApp>) {
+pub fn settle(h: &mut egui_kittest::Harness<'static, driftlab_gui::DriftlabApp>) {
     use std::time::{Duration, Instant};
     let start = Instant::now();
     h.run_steps(2);

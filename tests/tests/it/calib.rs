@@ -36,7 +36,7 @@ fn train(
 ) -> driftlab_engine::Result<ModelMeta> {
     let data = tempfile::tempdir().expect("tempdir");
     let write = |seqs: &[Sequence], sub: &str| {
-        driftlab::ui::training::write_for_helper(&seqs.iter().collect::<Vec<_>>(), &data.path().join(sub)).expect("writes")
+        driftlab_gui::platform::training::write_for_helper(&seqs.iter().collect::<Vec<_>>(), &data.path().join(sub)).expect("writes")
     };
     let request = TrainRequest {
         sensor,
@@ -313,9 +313,9 @@ fn bundled_synthetic_weights_calibrate_the_built_in_flights() {
 
 #[test]
 fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
-    use driftlab::ui::calibrators::evaluate_sequence;
-    use driftlab::ui::calibrators::{default_backend, NoCalibrators, TrainRequest};
-    use driftlab::ui::jobs::Job;
+    use driftlab_gui::model::calibrators::evaluate_sequence;
+    use driftlab_gui::model::calibrators::{default_backend, NoCalibrators, TrainRequest};
+    use driftlab_gui::platform::jobs::Job;
 
     let backend = default_backend();
     assert_eq!(backend.status(), Ok(()), "this build has the calibrators");
@@ -365,9 +365,9 @@ fn the_window_trains_a_gyroscope_calibrator_with_a_live_loss_curve() {
 
 #[test]
 fn the_window_trains_an_accelerometer_calibrator_on_the_bundled_gyroscope() {
-    use driftlab::ui::calibrators::evaluate_sequence;
-    use driftlab::ui::calibrators::{default_backend, NoCalibrators, TrainRequest};
-    use driftlab::ui::jobs::Job;
+    use driftlab_gui::model::calibrators::evaluate_sequence;
+    use driftlab_gui::model::calibrators::{default_backend, NoCalibrators, TrainRequest};
+    use driftlab_gui::platform::jobs::Job;
 
     let backend = default_backend();
     let bundled_gyro =
@@ -381,7 +381,9 @@ fn the_window_trains_an_accelerometer_calibrator_on_the_bundled_gyroscope() {
     assert_eq!(info.sensor, Sensor::Acc);
     let loaded = backend.loaded();
     assert_eq!(loaded.len(), 2, "the synthetic flights' gyroscope network and the new accelerometer network");
-    let sha = |i: &driftlab::ui::calibrators::CalibratorInfo| i.details.iter().find(|(k, _)| k == "weights sha256").map(|(_, v)| v.clone());
+    let sha = |i: &driftlab_gui::model::calibrators::CalibratorInfo| {
+        i.details.iter().find(|(k, _)| k == "weights sha256").map(|(_, v)| v.clone())
+    };
     let gyro = loaded.iter().find(|i| i.sensor == Sensor::Gyro).expect("the gyroscope network stays");
     assert!(
         bundled_gyro.starts_with(&sha(gyro).expect("a sha")),
@@ -419,7 +421,7 @@ fn a_helper_that_dies_mid_training_is_a_clear_error_and_keeps_its_checkpoint() {
             sensor: Sensor::Gyro,
             architecture: Architecture::gyro(),
             config,
-            train: driftlab::ui::training::write_for_helper(&[&seq], data.path()).expect("writes"),
+            train: driftlab_gui::platform::training::write_for_helper(&[&seq], data.path()).expect("writes"),
             validation: Vec::new(),
             gyro: None,
             out: out.clone(),

@@ -35,41 +35,21 @@ const ENGINE: Layers = &[
     "paper",
 ];
 
-/// The application's top-level modules: the window's code, then the command line.
-const APP: Layers = &["ui", "args", "commands", "cli", "web"];
-
-/// Within the window's code: the platform, the model, plots, figures and panels, export, the shell.
-const APP_UI: Layers = &[
-    "fonts",
-    "download",
-    "dialogs",
-    "jobs",
-    "inbox",
-    "message",
-    "cursor",
-    "training",
-    "rerun_launch",
-    "state",
-    "workspace",
-    "calibrators",
-    "fleet",
-    "imu_export",
-    "decimate",
-    "plot",
-    "vector",
-    "views",
-    "panels",
-    "export",
-    "tum_export",
-    "figure_set",
-    "export_menu",
-    "rerun_hook",
-    "app",
-    "bench",
+/// The window's crate (`app/gui`), bottom first, and the order inside each of its layers.
+const GUI: Layers = &["platform", "model", "plot", "views", "export", "panels", "app", "bench", "web"];
+const GUI_INNER: &[(&str, Layers)] = &[
+    ("platform", &["fonts", "download", "dialogs", "jobs", "inbox", "training", "rerun_launch"]),
+    ("model", &["message", "cursor", "state", "workspace", "calibrators", "fleet"]),
+    ("plot", &["decimate"]),
+    // The figures: each draws from the registry's shared parts and never imports another.
+    ("views", &["allan|biases|compare|density|drift|position|signals|trajectory"]),
+    ("export", &["vector", "render", "tum", "figure_set", "menu", "imu", "rerun_hook"]),
+    ("panels", &["calibrators|fleet|tables|teaching"]),
 ];
 
-/// The subcommands: one layer, none importing another.
-const APP_COMMANDS: Layers = &["allan|bench|calibrate|eval|export|figures|merge|open|record|train"];
+/// The binary's crate (`app/cli`): the commands are one layer and import none of each other.
+const CLI: Layers = &["args", "commands", "cli"];
+const CLI_COMMANDS: Layers = &["allan|bench|calibrate|eval|export|figures|merge|open|record|train"];
 
 /// Items the engine's root re-exports, by the module that defines them.
 const ENGINE_ROOT: &[(&str, &str)] = &[
@@ -268,8 +248,13 @@ fn the_engine_imports_only_down_its_layers() {
 }
 
 #[test]
-fn the_app_imports_only_down_its_layers_and_no_command_imports_another() {
-    check(&crate_src("app"), APP, &[("ui", APP_UI), ("commands", APP_COMMANDS)], &[], 100);
+fn the_window_imports_only_down_its_layers_and_no_figure_imports_another() {
+    check(&crate_src("app/gui"), GUI, GUI_INNER, &[("DriftlabApp", "app")], 90);
+}
+
+#[test]
+fn the_binary_imports_only_down_its_layers_and_no_command_imports_another() {
+    check(&crate_src("app/cli"), CLI, &[("commands", CLI_COMMANDS)], &[], 10);
 }
 
 #[test]

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
 
-use driftlab::ui::app::{DriftlabApp, Level};
-use driftlab::ui::state::{Settings, ViewKind};
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
+use driftlab_gui::app::{DriftlabApp, Level};
+use driftlab_gui::model::state::{Settings, ViewKind};
 use egui_kittest::Harness;
 
 /// A file dropped from a file manager: a path (natively the app reads it itself).
@@ -61,7 +61,7 @@ fn a_model_folder_or_its_zip_dropped_on_the_window_replaces_the_networks() {
     assert_eq!(nn_weights(&app), weights_of("synthetic"), "the synthetic flight gets the synthetic set");
     let mut h = Harness::builder()
         .with_size(egui::Vec2::new(1280.0, 800.0))
-        .with_context_setup(driftlab::ui::fonts::install)
+        .with_context_setup(driftlab_gui::platform::fonts::install)
         .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app);
 
     // EuRoC's folder: loaded by path, then NN of the flight is its.
@@ -119,7 +119,7 @@ fn a_dropped_network_far_from_its_input_is_warned_of_on_the_sequence() {
     assert!(!far_warning(&app), "the bundled networks stay near their inputs");
     let mut h = Harness::builder()
         .with_size(egui::Vec2::new(1280.0, 800.0))
-        .with_context_setup(driftlab::ui::fonts::install)
+        .with_context_setup(driftlab_gui::platform::fonts::install)
         .build_ui_state(|ui, app: &mut DriftlabApp| app.frame_ui(ui), app);
     drop_and_settle(&mut h, &far);
     let errors: Vec<_> = h.state().messages.iter().filter(|m| m.level == Level::Error).collect();

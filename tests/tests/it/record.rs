@@ -9,12 +9,12 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use driftlab::commands::record::RecordArgs;
-use driftlab::ui::rerun_launch::{self, RecordItem, Viewer};
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::progress::Silent;
 use driftlab_engine::record::{display_step, RecordOptions, Recorder};
 use driftlab_engine::report::{evaluate, Curves};
 use driftlab_engine::{EvalOptions, Prepared, Sensor, Sequence, Variant};
+use driftlab_gui::platform::rerun_launch::{self, RecordItem, Viewer};
 
 /// The Rerun command line: `$DRIFTLAB_RERUN`, else the project's `.tools/rerun/bin/rerun`.
 fn rerun_cli() -> Option<PathBuf> {

@@ -6,11 +6,11 @@
 
 use std::time::Duration;
 
-use driftlab::ui::export::FigureSize;
-use driftlab::ui::state::{Settings, ViewKind};
-use driftlab::ui::DriftlabApp;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
 use driftlab_engine::outliers::BiasSource;
+use driftlab_gui::export::render::FigureSize;
+use driftlab_gui::model::state::{Settings, ViewKind};
+use driftlab_gui::DriftlabApp;
 use driftlab_tests::texts_at;
 use egui::accesskit::Role;
 use egui_kittest::kittest::{NodeT, Queryable};
@@ -72,7 +72,8 @@ fn two_sequences_are_not_tested_and_the_view_says_why() {
 #[test]
 fn an_exported_biases_figure_has_no_controls_and_names_every_sequence() {
     let app = app_with(flights(1..=11));
-    let h = driftlab::ui::export::figure_harness(ViewKind::Biases, &app.workspace, 0, &app.settings, 0.0, [1600, 1000]).expect("offscreen");
+    let h = driftlab_gui::export::render::figure_harness(ViewKind::Biases, &app.workspace, 0, &app.settings, 0.0, [1600, 1000])
+        .expect("offscreen");
     for role in [Role::Button, Role::CheckBox, Role::ComboBox, Role::Slider, Role::RadioButton] {
         let found: Vec<String> = h.query_all_by_role(role).map(|n| format!("{:?}", n.accesskit_node().label())).collect();
         assert!(found.is_empty(), "exported with {role:?}: {found:?}");
@@ -118,7 +119,7 @@ fn exports_name_every_sequence_and_keep_their_text_inside_at_every_preset() {
     for (preset, size) in [("page", FigureSize::PAGE), ("column", FigureSize::COLUMN), ("slide", FigureSize::SLIDE)] {
         for dark in [false, true] {
             let settings = Settings { dark, ..app.settings.clone() };
-            let h = driftlab::ui::export::figure_harness_at(ViewKind::Biases, &app.workspace, 0, &settings, 0.0, &size, false)
+            let h = driftlab_gui::export::render::figure_harness_at(ViewKind::Biases, &app.workspace, 0, &settings, 0.0, &size, false)
                 .expect("offscreen");
             let drawn = texts_at(h.output());
             for name in &names {

@@ -6,13 +6,13 @@
 use std::path::Path;
 use std::time::Duration;
 
-use driftlab::ui::export::FigureSize;
-use driftlab::ui::state::{Settings, ViewKind};
-use driftlab::ui::DriftlabApp;
 use driftlab_engine::calib::static_fit::{self, StaticKind};
 use driftlab_engine::calib::SensorCalibrator;
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::{Sensor, Variant};
+use driftlab_gui::export::render::FigureSize;
+use driftlab_gui::model::state::{Settings, ViewKind};
+use driftlab_gui::DriftlabApp;
 use driftlab_tests::{settle, texts};
 use egui_kittest::kittest::Queryable;
 use egui_kittest::Harness;
@@ -69,7 +69,8 @@ fn two_loaded_sets_are_compared_and_the_panel_chooses_which_fills_nn() {
     // The bundled networks alone: nothing to compare, and the figure says how to get a comparison.
     let ws = &h.state().workspace;
     assert!(ws.report.calibrators.is_empty(), "{:?}", ws.report.calibrators);
-    let figure = driftlab::ui::export::figure_harness(ViewKind::Compare, ws, 0, &h.state().settings, 0.0, [1200, 800]).expect("offscreen");
+    let figure =
+        driftlab_gui::export::render::figure_harness(ViewKind::Compare, ws, 0, &h.state().settings, 0.0, [1200, 800]).expect("offscreen");
     assert!(figure.query_by_label_contains("No calibrators compared yet").is_some());
     assert!(figure.query_by_label_contains("Load another in the Calibrators panel").is_some());
     drop(figure);
@@ -91,7 +92,7 @@ fn two_loaded_sets_are_compared_and_the_panel_chooses_which_fills_nn() {
     // The comparison figure: a row for each set on each sequence, a title for each panel.
     let app = h.state();
     let figure =
-        driftlab::ui::export::figure_harness_at(ViewKind::Compare, &app.workspace, 0, &app.settings, 0.0, &FigureSize::PAGE, false)
+        driftlab_gui::export::render::figure_harness_at(ViewKind::Compare, &app.workspace, 0, &app.settings, 0.0, &FigureSize::PAGE, false)
             .expect("offscreen");
     let drawn = texts(figure.output());
     for name in ["bundled", "bias_fit", "affine_fit"] {
@@ -103,8 +104,8 @@ fn two_loaded_sets_are_compared_and_the_panel_chooses_which_fills_nn() {
     }
     drop(figure);
     // The signals: NN (affine_fit's), and the other sets compared, each named in its colour.
-    let figure =
-        driftlab::ui::export::figure_harness(ViewKind::Signals, &app.workspace, 0, &app.settings, 0.0, [1400, 900]).expect("offscreen");
+    let figure = driftlab_gui::export::render::figure_harness(ViewKind::Signals, &app.workspace, 0, &app.settings, 0.0, [1400, 900])
+        .expect("offscreen");
     let drawn = texts(figure.output());
     let at = drawn.iter().position(|t| t == "also compared:").unwrap_or_else(|| panic!("the other sets are keyed: {drawn:?}"));
     assert_eq!(&drawn[at + 1..at + 3], ["bundled", "bias_fit"], "{drawn:?}");

@@ -10,15 +10,15 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 use std::time::Duration;
 
-use driftlab::ui::app::Level;
-use driftlab::ui::inbox::FileBytes;
-use driftlab::ui::state::{Settings, ViewKind};
-use driftlab::ui::DriftlabApp;
 use driftlab_engine::dataset::synthetic::{self, SyntheticConfig};
 use driftlab_engine::dataset::{self, LoadOptions};
 use driftlab_engine::fleet::{self, MergeRule, SummaryFile};
 use driftlab_engine::report::{self, EvalOptions, Report};
 use driftlab_engine::Prepared;
+use driftlab_gui::app::Level;
+use driftlab_gui::model::state::{Settings, ViewKind};
+use driftlab_gui::platform::inbox::FileBytes;
+use driftlab_gui::DriftlabApp;
 use driftlab_tests::texts_at;
 use egui::accesskit::Role;
 use egui_kittest::kittest::{NodeT, Queryable};
@@ -292,7 +292,7 @@ fn fleet_app(n: Option<usize>, dark: bool) -> DriftlabApp {
     let mut app = DriftlabApp::new(Settings { view: ViewKind::Fleet, dark, ..Settings::default() });
     match n {
         Some(n) => {
-            let refused = app.fleet.add(driftlab::ui::fleet::varied_summaries(n, 20, 97).expect("summaries"));
+            let refused = app.fleet.add(driftlab_gui::model::fleet::varied_summaries(n, 20, 97).expect("summaries"));
             assert!(refused.is_empty(), "{refused:?}");
         }
         None => {

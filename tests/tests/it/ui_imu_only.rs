@@ -6,8 +6,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use driftlab::ui::state::{Settings, ViewKind};
-use driftlab::ui::DriftlabApp;
+use driftlab_gui::model::state::{Settings, ViewKind};
+use driftlab_gui::DriftlabApp;
 use egui_kittest::kittest::Queryable;
 
 /// V1_01_easy's `imu0/` copied alone where the EuRoC data is here, else a synthetic flight

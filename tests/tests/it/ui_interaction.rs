@@ -3,10 +3,10 @@
 
 use std::time::Duration;
 
-use driftlab::ui::app::Level;
-use driftlab::ui::state::{Settings, ViewKind};
-use driftlab::ui::DriftlabApp;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
+use driftlab_gui::app::Level;
+use driftlab_gui::model::state::{Settings, ViewKind};
+use driftlab_gui::DriftlabApp;
 use egui::accesskit::Role;
 use egui_kittest::kittest::{NodeT, Queryable};
 use egui_kittest::Harness;
@@ -227,7 +227,8 @@ fn every_enabled_variant_shows_in_signals_and_densities() {
 fn an_exported_figure_has_no_buttons_checkboxes_or_hints() {
     let app = small_app(ViewKind::Signals);
     for figure in [ViewKind::Position, ViewKind::Trajectory, ViewKind::Signals, ViewKind::Density, ViewKind::Drift, ViewKind::Allan] {
-        let h = driftlab::ui::export::figure_harness(figure, &app.workspace, 0, &app.settings, 10.0, [1200, 700]).expect("offscreen");
+        let h =
+            driftlab_gui::export::render::figure_harness(figure, &app.workspace, 0, &app.settings, 10.0, [1200, 700]).expect("offscreen");
         for role in [Role::Button, Role::CheckBox, Role::ComboBox, Role::Slider] {
             let found: Vec<String> = h.query_all_by_role(role).map(|n| format!("{:?}", n.accesskit_node().label())).collect();
             assert!(found.is_empty(), "{figure:?} exported with {role:?}: {found:?}");
@@ -272,7 +273,8 @@ fn the_allan_view_draws_raw_nn_and_pb_and_exports_without_controls() {
     }
     // Exported: the figure and its key, no buttons, and the numbers behind it.
     let app = h.state();
-    let x = driftlab::ui::export::figure_harness(ViewKind::Allan, &app.workspace, 0, &app.settings, 0.0, [1400, 900]).expect("offscreen");
+    let x = driftlab_gui::export::render::figure_harness(ViewKind::Allan, &app.workspace, 0, &app.settings, 0.0, [1400, 900])
+        .expect("offscreen");
     for role in [Role::Button, Role::CheckBox, Role::ComboBox, Role::Slider] {
         assert!(x.query_all_by_role(role).next().is_none(), "exported with a {role:?}");
     }
@@ -280,7 +282,7 @@ fn the_allan_view_draws_raw_nn_and_pb_and_exports_without_controls() {
     for v in Variant::MEASURED {
         assert!(x.query_all_by_label(v.label()).next().is_some(), "{} in the exported key", v.label());
     }
-    let csv = driftlab::ui::export::figure_csv(ViewKind::Allan, &app.workspace, 0).expect("csv");
+    let csv = driftlab_gui::export::render::figure_csv(ViewKind::Allan, &app.workspace, 0).expect("csv");
     assert!(
         csv.starts_with(
             "signal,sensor,variant,axis,quantity,tau_s,value,unit
@@ -295,8 +297,8 @@ fn the_allan_view_draws_raw_nn_and_pb_and_exports_without_controls() {
 
 #[test]
 fn a_still_flight_shows_the_noise_slider_in_the_fitted_n() {
-    use driftlab::ui::panels::teaching::TEACHING_NAME;
     use driftlab_engine::allan::AllanSignal;
+    use driftlab_gui::panels::teaching::TEACHING_NAME;
     // Every worker of the window: the flight, then the Allan deviation its dashboard asks for.
     fn settle(h: &mut Harness<'static, DriftlabApp>) {
         for _ in 0..2 {
@@ -446,7 +448,7 @@ fn teaching_sliders_regenerate_the_flight() {
     h.run_steps(2);
     h.state_mut().wait_idle(Duration::from_secs(600));
     h.run_steps(2);
-    let name = driftlab::ui::panels::teaching::TEACHING_NAME;
+    let name = driftlab_gui::panels::teaching::TEACHING_NAME;
     assert_eq!(h.state().selected_name(), Some(name));
     h.get_by_label("Only 0.01 rad/s gyro bias").click();
     h.run_steps(2);
@@ -468,8 +470,8 @@ fn teaching_sliders_regenerate_the_flight() {
 /// (Cancel before training leaves NN alone), and NN then beats RAW on the teaching flight.
 #[test]
 fn training_nn_for_the_sliders_unit_makes_it_beat_raw() {
-    use driftlab::ui::panels::teaching::{Retrain, TEACHING_NAME};
     use driftlab_engine::Variant;
+    use driftlab_gui::panels::teaching::{Retrain, TEACHING_NAME};
     let aoe = |app: &DriftlabApp, v: Variant| -> f64 {
         let e = &app.workspace.entries[app.workspace.find(TEACHING_NAME).expect("teaching flight")].evaluation;
         *e.orientation.aoe_deg.get(v).unwrap_or_else(|| panic!("AOE of {v:?}"))

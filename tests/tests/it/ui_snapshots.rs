@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use driftlab::ui::state::{Settings, ViewKind};
-use driftlab::ui::DriftlabApp;
+use driftlab_gui::model::state::{Settings, ViewKind};
+use driftlab_gui::DriftlabApp;
 use egui_kittest::kittest::Queryable;
 use egui_kittest::{Harness, SnapshotOptions};
 
@@ -38,7 +38,7 @@ fn snapshot_view(view: ViewKind, dark: bool) {
         h.run_steps(2);
         h.state_mut().wait_idle(Duration::from_secs(600));
         h.run_steps(6);
-        assert_eq!(h.state().selected_name(), Some(driftlab::ui::panels::teaching::TEACHING_NAME));
+        assert_eq!(h.state().selected_name(), Some(driftlab_gui::panels::teaching::TEACHING_NAME));
         h.snapshot_options(format!("ui_{}", view.key()), &SnapshotOptions::new().output_path(snapshot_dir()));
         return;
     }
@@ -115,7 +115,7 @@ fn teaching_view() {
 fn fleet_view() {
     driftlab_tests::private_runtime_dir();
     let mut app = DriftlabApp::new(Settings { view: ViewKind::Fleet, ..Settings::default() });
-    let refused = app.fleet.add(driftlab::ui::fleet::varied_summaries(40, 4, 40).expect("summaries"));
+    let refused = app.fleet.add(driftlab_gui::model::fleet::varied_summaries(40, 4, 40).expect("summaries"));
     assert!(refused.is_empty(), "{refused:?}");
     let mut h = harness(app);
     h.run_steps(6);
@@ -135,7 +135,7 @@ fn teaching_still_view() {
         h.state_mut().wait_idle(Duration::from_secs(600));
     }
     h.run_steps(6);
-    assert_eq!(h.state().selected_name(), Some(driftlab::ui::panels::teaching::TEACHING_NAME));
+    assert_eq!(h.state().selected_name(), Some(driftlab_gui::panels::teaching::TEACHING_NAME));
     assert!(h.query_by_label_contains("Noise of the still flight").is_some());
     h.snapshot_options("ui_teaching_still", &SnapshotOptions::new().output_path(snapshot_dir()));
 }
@@ -144,13 +144,13 @@ fn teaching_still_view() {
 #[test]
 fn exported_png_has_the_requested_size() {
     let app = default_app(Settings::default());
-    let image = driftlab::ui::export::render_figure(ViewKind::Position, &app.workspace, 0, &app.settings, 0.0, [1200, 700])
+    let image = driftlab_gui::export::render::render_figure(ViewKind::Position, &app.workspace, 0, &app.settings, 0.0, [1200, 700])
         .expect("offscreen render");
     assert_eq!(image.dimensions(), (1200, 700));
     // Not a blank canvas: the heatmap's colours are there.
     let distinct: std::collections::BTreeSet<[u8; 4]> = image.pixels().map(|p| p.0).take(200_000).collect();
     assert!(distinct.len() > 50, "only {} colours", distinct.len());
-    let csv = driftlab::ui::export::figure_csv(ViewKind::Position, &app.workspace, 0).expect("csv");
+    let csv = driftlab_gui::export::render::figure_csv(ViewKind::Position, &app.workspace, 0).expect("csv");
     assert_eq!(csv.lines().count(), 17, "header and 16 combinations");
     assert!(csv.starts_with("acc,gyro,ate_60s_m,rte_1s_m"));
 }
@@ -164,7 +164,8 @@ fn real_recording_renders() {
     app.wait_idle(Duration::from_secs(600));
     assert_eq!(app.workspace.entries.len(), 1, "{:?}", app.messages);
     for figure in ViewKind::FIGURES {
-        let image = driftlab::ui::export::render_figure(figure, &app.workspace, 0, &app.settings, 10.0, [900, 600]).expect("render");
+        let image =
+            driftlab_gui::export::render::render_figure(figure, &app.workspace, 0, &app.settings, 10.0, [900, 600]).expect("render");
         assert_eq!(image.dimensions(), (900, 600));
     }
 }

@@ -9,14 +9,14 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use driftlab::ui::calibrators::TRAINED;
-use driftlab::ui::panels::calibrators::{Training, CANCEL_KEEPS};
-use driftlab::ui::state::{Settings, ViewKind};
-use driftlab::ui::DriftlabApp;
 use driftlab_engine::calib::helper;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
 use driftlab_engine::report::Metric;
 use driftlab_engine::Variant;
+use driftlab_gui::model::calibrators::TRAINED;
+use driftlab_gui::model::state::{Settings, ViewKind};
+use driftlab_gui::panels::calibrators::{Training, CANCEL_KEEPS};
+use driftlab_gui::DriftlabApp;
 use driftlab_tests::{settle, texts};
 use egui::accesskit::Role;
 use egui_kittest::kittest::Queryable;

@@ -6,10 +6,10 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use driftlab::ui::export::{self, FigureFormat, FigureSize};
-use driftlab::ui::state::{Settings, ViewKind};
-use driftlab::ui::DriftlabApp;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
+use driftlab_gui::export::render::{self, FigureFormat, FigureSize};
+use driftlab_gui::model::state::{Settings, ViewKind};
+use driftlab_gui::DriftlabApp;
 
 /// Three short synthetic flights (the biases figure compares sequences).
 fn small_app() -> DriftlabApp {
@@ -112,9 +112,9 @@ fn every_figure_is_the_same_drawing_in_svg_and_png() {
     let mut pngs = Vec::new();
     let mut failed = Vec::new();
     for figure in ViewKind::FIGURES {
-        let png = export::render_figure_at(figure, &app.workspace, 0, &app.settings, 10.0, &SIZE).expect("png");
-        let svg = export::figure_svg(figure, &app.workspace, 0, &app.settings, 10.0, &SIZE).expect("svg");
-        let raster = driftlab::ui::vector::rasterize(&svg, [png.width(), png.height()]).expect("the SVG renders with resvg");
+        let png = render::render_figure_at(figure, &app.workspace, 0, &app.settings, 10.0, &SIZE).expect("png");
+        let svg = render::figure_svg(figure, &app.workspace, 0, &app.settings, 10.0, &SIZE).expect("svg");
+        let raster = driftlab_gui::export::vector::rasterize(&svg, [png.width(), png.height()]).expect("the SVG renders with resvg");
         let d = difference(&png, &raster);
         eprintln!("{}: SVG {} kB; PNG vs resvg: {d:?}", figure.key(), svg.len() / 1024);
         assert!(svg.contains("<text") && !svg.contains("<image"), "{}: text as text, no raster image", figure.key());
@@ -127,7 +127,7 @@ fn every_figure_is_the_same_drawing_in_svg_and_png() {
     // The metric tells figures apart: each SVG against the next figure's PNG.
     for i in 0..svgs.len() {
         let j = (i + 1) % svgs.len();
-        let raster = driftlab::ui::vector::rasterize(&svgs[i], [pngs[j].width(), pngs[j].height()]).expect("renders");
+        let raster = driftlab_gui::export::vector::rasterize(&svgs[i], [pngs[j].width(), pngs[j].height()]).expect("renders");
         let d = difference(&pngs[j], &raster);
         eprintln!("{} against {}: {d:?}", ViewKind::FIGURES[i].key(), ViewKind::FIGURES[j].key());
         if d.same() {
@@ -138,16 +138,16 @@ fn every_figure_is_the_same_drawing_in_svg_and_png() {
     let density = ViewKind::FIGURES.iter().position(|f| *f == ViewKind::Density).expect("density");
     let (svg, png) = (&svgs[density], &pngs[density]);
     let no_text: String = svg.lines().filter(|l| !l.starts_with("<text")).collect::<Vec<_>>().join("\n");
-    let d = difference(png, &driftlab::ui::vector::rasterize(&no_text, [png.width(), png.height()]).expect("renders"));
+    let d = difference(png, &driftlab_gui::export::vector::rasterize(&no_text, [png.width(), png.height()]).expect("renders"));
     eprintln!("density without text: {d:?}");
     if d.same() {
         failed.push(format!("the SVG without its text passed: {d:?}"));
     }
-    let raw = driftlab::ui::plot::variant_color(driftlab_engine::Variant::Raw, false);
+    let raw = driftlab_gui::plot::variant_color(driftlab_engine::Variant::Raw, false);
     let raw_hex = format!("#{:02x}{:02x}{:02x}", raw.r(), raw.g(), raw.b());
     assert!(svg.contains(&raw_hex), "RAW's colour {raw_hex} is in the SVG");
     let recoloured = svg.replace(&raw_hex, "#0000ff");
-    let d = difference(png, &driftlab::ui::vector::rasterize(&recoloured, [png.width(), png.height()]).expect("renders"));
+    let d = difference(png, &driftlab_gui::export::vector::rasterize(&recoloured, [png.width(), png.height()]).expect("renders"));
     eprintln!("density with RAW blue: {d:?}");
     if d.same() {
         failed.push(format!("RAW drawn blue passed: {d:?}"));
@@ -166,7 +166,7 @@ fn every_figure_is_the_same_drawing_in_svg_and_png() {
         wrong_clip.push('\n');
     }
     assert_ne!(&wrong_clip, svg);
-    let d = difference(png, &driftlab::ui::vector::rasterize(&wrong_clip, [png.width(), png.height()]).expect("renders"));
+    let d = difference(png, &driftlab_gui::export::vector::rasterize(&wrong_clip, [png.width(), png.height()]).expect("renders"));
     eprintln!("density with wrong clips: {d:?}");
     if d.same() {
         failed.push(format!("the SVG with wrong clips passed: {d:?}"));
@@ -184,7 +184,7 @@ fn every_figure_writes_a_pdf_a_reader_opens_with_its_text() {
     }
     for figure in ViewKind::FIGURES {
         let path = dir.path().join(format!("{}.pdf", figure.key()));
-        export::write_figure(figure, &app.workspace, 0, &app.settings, 10.0, &FigureSize::COLUMN, FigureFormat::Pdf, &path).expect("pdf");
+        render::write_figure(figure, &app.workspace, 0, &app.settings, 10.0, &FigureSize::COLUMN, FigureFormat::Pdf, &path).expect("pdf");
         let bytes = std::fs::read(&path).expect("written");
         assert!(bytes.starts_with(b"%PDF-"), "{}", figure.key());
         eprintln!("{}: PDF {} kB", figure.key(), bytes.len() / 1024);
@@ -231,11 +231,11 @@ fn sizes_for_print() {
 #[test]
 fn a_png_at_a_preset_has_its_size_and_the_registry_lists_every_figure() {
     let app = small_app();
-    let image = export::render_figure_at(ViewKind::Allan, &app.workspace, 0, &app.settings, 0.0, &SIZE).expect("png");
+    let image = render::render_figure_at(ViewKind::Allan, &app.workspace, 0, &app.settings, 0.0, &SIZE).expect("png");
     assert_eq!([image.width(), image.height()], SIZE.pixels());
-    let keys: Vec<&str> = driftlab::ui::views::FIGURES.iter().map(|f| f.key).collect();
+    let keys: Vec<&str> = driftlab_gui::views::FIGURES.iter().map(|f| f.key).collect();
     assert_eq!(keys, ["signals", "density", "allan", "drift", "position", "trajectory", "biases", "compare"]);
-    for f in driftlab::ui::views::FIGURES {
+    for f in driftlab_gui::views::FIGURES {
         assert_eq!(ViewKind::from_key(f.key).map(ViewKind::title), Some(f.title));
         // The comparison has numbers once two calibrator sets or more ran (here, only the bundled one).
         let csv = (f.csv)(&app.workspace, 0, &app.settings);
