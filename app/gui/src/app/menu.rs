@@ -3,7 +3,7 @@
 
 use egui::{Color32, RichText, Ui};
 
-use super::{Action, DriftlabApp, HELP};
+use super::{Action, HELP};
 use crate::export::menu::{ExportMenu, Scene};
 use crate::export::rerun_hook;
 use crate::model::message::Message;
@@ -152,16 +152,4 @@ pub(super) fn menu_ui(ui: &mut Ui, bar: Bar) -> Option<Action> {
         }
     });
     action
-}
-
-impl DriftlabApp {
-    /// Writes `figure` of the selected sequence to `path` (as `format`, or its numbers as CSV
-    /// when `None`) and says so in the message bar.
-    #[cfg(not(target_arch = "wasm32"))]
-    pub fn write_export(&mut self, figure: ViewKind, format: Option<crate::export::render::FigureFormat>, path: &std::path::Path) {
-        let name = self.selected_name().unwrap_or("figure").to_string();
-        let (workspace, selected, cursor_s) = (&self.workspace, self.selected, self.cursor.t_s);
-        let scene = Scene { workspace, selected, settings: &mut self.settings, cursor_s, name };
-        crate::export::menu::write(figure, format, path, &scene, &mut self.messages);
-    }
 }

@@ -14,7 +14,7 @@ use std::sync::Arc;
 use driftlab_engine::dataset::synthetic::SyntheticConfig;
 use egui::Ui;
 
-use crate::export::menu::ExportMenu;
+use crate::export::menu::{ExportMenu, Scene};
 use crate::export::rerun_hook;
 use crate::model::calibrators::{default_backend, CalibratorBackend};
 use crate::model::cursor::TimeCursor;
@@ -237,13 +237,8 @@ impl DriftlabApp {
         egui::Panel::top("views").show(ui, |ui| sidebar::view_bar_ui(ui, &mut self.settings.view));
         egui::Panel::bottom("timeline").show(ui, |ui| timeline::timeline_ui(ui, &mut self.cursor));
         if !self.messages.is_empty() {
-            // The browser has no pending save: its downloads need no path.
-            #[cfg_attr(target_arch = "wasm32", allow(unused_variables))]
-            let save = egui::Panel::bottom("messages").show(ui, |ui| timeline::messages_ui(ui, &mut self.messages, &mut self.export)).inner;
-            #[cfg(not(target_arch = "wasm32"))]
-            if let Some(p) = self.export.pending_save.take_if(|_| save) {
-                self.write_export(p.figure, p.format, &p.path);
-            }
+            let scene = Scene::of(&self.workspace, self.selected, &mut self.settings, self.cursor.t_s);
+            egui::Panel::bottom("messages").show(ui, |ui| timeline::messages_ui(ui, &mut self.messages, &mut self.export, scene));
         }
         let loading = self.job.is_some();
         egui::Panel::left("sequences")

@@ -2,7 +2,7 @@
 
 use egui::{RichText, Ui};
 
-use crate::export::menu::ExportMenu;
+use crate::export::menu::{ExportMenu, Scene};
 use crate::model::cursor::{TimeCursor, SPEEDS};
 use crate::model::message::{Level, Message};
 
@@ -49,10 +49,11 @@ pub(super) fn timeline_ui(ui: &mut Ui, cursor: &mut TimeCursor) {
     });
 }
 
-/// The message bar, with the export that waits for a fallback path (natively): true when the
-/// user asks for it to be written.
-#[cfg_attr(target_arch = "wasm32", allow(unused_variables, unused_mut))]
-pub(super) fn messages_ui(ui: &mut Ui, messages: &mut Vec<Message>, export: &mut ExportMenu) -> bool {
+/// The message bar, with the export that waits for a fallback path (natively), written from
+/// `scene` when the user asks.
+#[cfg_attr(target_arch = "wasm32", allow(unused_variables))]
+pub(super) fn messages_ui(ui: &mut Ui, messages: &mut Vec<Message>, export: &mut ExportMenu, scene: Scene) {
+    #[cfg(not(target_arch = "wasm32"))]
     let mut save = false;
     ui.horizontal(|ui| {
         let errors = messages.iter().filter(|m| m.level == Level::Error).count();
@@ -78,5 +79,8 @@ pub(super) fn messages_ui(ui: &mut Ui, messages: &mut Vec<Message>, export: &mut
             ui.label(RichText::new(&m.text).color(color).monospace());
         }
     });
-    save
+    #[cfg(not(target_arch = "wasm32"))]
+    if save {
+        export.write_pending(&scene, messages);
+    }
 }

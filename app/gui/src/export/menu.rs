@@ -27,6 +27,14 @@ pub struct Scene<'a> {
     pub name: String,
 }
 
+impl<'a> Scene<'a> {
+    /// The scene of the `selected` sequence, named after it ("figure" when there is none).
+    pub fn of(workspace: &'a Workspace, selected: usize, settings: &'a mut Settings, cursor_s: f64) -> Scene<'a> {
+        let name = workspace.entries.get(selected).map_or("figure", |e| e.name()).to_string();
+        Scene { workspace, selected, settings, cursor_s, name }
+    }
+}
+
 /// The Export menu's state.
 pub struct ExportMenu {
     /// In the browser: a PNG export waiting for its screenshot.
@@ -83,6 +91,14 @@ struct Capture {
 }
 
 impl ExportMenu {
+    /// Writes the export that waits for its fallback path, if one does, and says so.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn write_pending(&mut self, scene: &Scene, messages: &mut Vec<Message>) {
+        if let Some(p) = self.pending_save.take() {
+            write(p.figure, p.format, &p.path, scene, messages);
+        }
+    }
+
     /// The Export menu of the figure shown.
     pub fn menu_ui(&mut self, ui: &mut Ui, scene: &mut Scene, messages: &mut Vec<Message>) {
         let figure = scene.settings.view;
