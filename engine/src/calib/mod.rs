@@ -4,7 +4,9 @@
 //!
 //! - [`network`]: the architecture ([`Architecture`]) and the pure-Rust forward pass ([`Net`]);
 //! - [`weights`]: the model folder on disk;
-//! - [`inference`]: [`Calibrators::apply`] fills [`Prepared`](crate::Prepared)'s NN variants, at
+//! - [`sensor`]: one sensor's calibrator ([`SensorCalibrator`]: a network, a static fit, an
+//!   ensemble of seeds or a TorchScript module), loaded, run and checked;
+//! - [`inference`]: both sensors' calibrators; [`Calibrators::apply`] fills [`Prepared`](crate::Prepared)'s NN variants, at
 //!   once or a block per step ([`Calibration`]);
 //! - [`config`]: training's hyperparameters and epoch reports;
 //! - [`sets`]: which calibrators run on a sequence and which fills NN (the one rule);
@@ -41,13 +43,15 @@ pub mod config;
 pub mod helper;
 pub mod inference;
 pub mod network;
+pub mod sensor;
 pub mod sets;
 pub mod split;
 pub mod static_fit;
 pub mod weights;
 
 pub use config::{EpochReport, GyroLoss, MeanVarianceLoss, NetInit, TrainConfig, TrainObserver};
-pub use inference::{imu_rows, Calibrated, Calibration, CalibratorKind, Calibrators, Engine, Seeded, SensorCalibrator};
+pub use inference::{imu_rows, Calibrated, Calibration, Calibrators, Seeded};
 pub use network::{Architecture, Net};
+pub use sensor::{CalibratorKind, Engine, SensorCalibrator};
 pub use static_fit::{StaticKind, StaticMeta};
 pub use weights::{GyroInput, ModelMeta, SEED_PREFIX, TORCHSCRIPT_FILE};
