@@ -51,6 +51,9 @@ const GUI_INNER: &[(&str, Layers)] = &[
 const CLI: Layers = &["args", "commands", "cli"];
 const CLI_COMMANDS: Layers = &["allan|bench|calibrate|eval|export|figures|merge|open|record|train"];
 
+/// The libtorch helper's crate (`engine/torch`), bottom first.
+const TORCH: Layers = &["losses|net", "weights", "torchscript|train"];
+
 /// Items the engine's root re-exports, by the module that defines them.
 const ENGINE_ROOT: &[(&str, &str)] = &[
     ("Sensor", "base"),
@@ -245,6 +248,11 @@ fn crate_src(name: &str) -> PathBuf {
 #[test]
 fn the_engine_imports_only_down_its_layers() {
     check(&crate_src("engine"), ENGINE, &[], ENGINE_ROOT, 100);
+}
+
+#[test]
+fn the_libtorch_helper_imports_only_down_its_layers() {
+    check(&crate_src("engine/torch"), TORCH, &[], &[], 4);
 }
 
 #[test]
