@@ -105,13 +105,7 @@ impl SensorCalibrator {
         }
         if dir.join(META_FILE).exists() || dir.join(WEIGHTS_FILE).exists() {
             let (meta_bytes, weights) = weights::read_dir(dir)?;
-            let calibrator = SensorCalibrator::from_bytes(&dir.display().to_string(), &meta_bytes, &weights)?;
-            if calibrator.sensor != sensor {
-                return Err(Error::file(
-                    dir.join(META_FILE).display(),
-                    format!("a {} calibrator where a {} one belongs", calibrator.sensor.key(), sensor.key()),
-                ));
-            }
+            let calibrator = SensorCalibrator::from_bytes(&dir.display().to_string(), &meta_bytes, &weights)?.expect_sensor(sensor)?;
             return match engine {
                 Engine::Rust => Ok(calibrator),
                 Engine::Torch => {

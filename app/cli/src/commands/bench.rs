@@ -335,19 +335,18 @@ pub fn processes(against: Option<&Path>, dataset: Option<&Path>, sequence: Optio
     let binaries: Vec<&Path> = std::iter::once(this.as_path()).chain(against).collect();
     println!("whole processes, {runs} runs each, taking turns (min / median):");
     for (label, args) in &commands {
-        let mut times = vec![Vec::new(); binaries.len()];
-        for _ in 0..runs.max(1) {
-            for (bin, t) in binaries.iter().zip(&mut times) {
-                let start = Instant::now();
-                let out = std::process::Command::new(bin).args(args).output().with_context(|| format!("running {}", bin.display()))?;
-                t.push(start.elapsed().as_secs_f64());
-                anyhow::ensure!(out.status.success(), "{} {label} failed: {}", bin.display(), String::from_utf8_lossy(&out.stderr));
-            }
-        }
-        let (min, median) = min_median(&mut times[0]);
+        let mut commands: Vec<std::process::Command> = binaries
+            .iter()
+            .map(|bin| {
+                let mut c = std::process::Command::new(bin);
+                c.args(args);
+                c
+            })
+            .collect();
+        let times = in_turns(&mut commands, runs)?;
+        let (min, median) = times[0];
         print!("  driftlab {label}: this build {:.1} / {:.1} ms", min * 1e3, median * 1e3);
-        if let Some(other) = times.get_mut(1) {
-            let (omin, omedian) = min_median(other);
+        if let Some(&(omin, omedian)) = times.get(1) {
             print!(
                 "; {} {:.1} / {:.1} ms; this build takes {:.3}× its time (median)",
                 binaries[1].display(),
@@ -361,10 +360,25 @@ pub fn processes(against: Option<&Path>, dataset: Option<&Path>, sequence: Optio
     Ok(())
 }
 
-/// Minimum and median of `t`, seconds.
-fn min_median(t: &mut [f64]) -> (f64, f64) {
-    t.sort_by(f64::total_cmp);
-    (t[0], t[t.len() / 2])
+/// Runs `commands` one after another, `runs` times over, so that each sees the same machine;
+/// the minimum and median seconds of each. A command that fails is an error, with its stderr.
+fn in_turns(commands: &mut [std::process::Command], runs: usize) -> Result<Vec<(f64, f64)>> {
+    let mut times = vec![Vec::new(); commands.len()];
+    for _ in 0..runs.max(1) {
+        for (command, t) in commands.iter_mut().zip(&mut times) {
+            let start = Instant::now();
+            let out = command.output().with_context(|| format!("running {command:?}"))?;
+            t.push(start.elapsed().as_secs_f64());
+            anyhow::ensure!(out.status.success(), "{command:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+        }
+    }
+    Ok(times
+        .into_iter()
+        .map(|mut t| {
+            t.sort_by(f64::total_cmp);
+            (t[0], t[t.len() / 2])
+        })
+        .collect())
 }
 
 /// `driftlab bench --process --reference SCRIPT`: `eval --no-calib` of the sequence against the
@@ -376,16 +390,8 @@ fn reference(python: &Path, script: &Path, dataset: &Path, sequence: Option<&str
     ours.args(["eval", "--no-calib", "--json", "/dev/null", "--dataset"]).arg(&dir);
     let mut theirs = std::process::Command::new(python);
     theirs.arg(script).arg(&dir).args(["--json", "/dev/null"]);
-    let (mut a, mut b) = (Vec::new(), Vec::new());
-    for _ in 0..runs.max(1) {
-        for (command, times) in [(&mut ours, &mut a), (&mut theirs, &mut b)] {
-            let start = Instant::now();
-            let out = command.output().with_context(|| format!("running {command:?}"))?;
-            times.push(start.elapsed().as_secs_f64());
-            anyhow::ensure!(out.status.success(), "{command:?} failed: {}", String::from_utf8_lossy(&out.stderr));
-        }
-    }
-    let ((amin, amed), (bmin, bmed)) = (min_median(&mut a), min_median(&mut b));
+    let times = in_turns(&mut [ours, theirs], runs)?;
+    let ((amin, amed), (bmin, bmed)) = (times[0], times[1]);
     println!(
         "  eval --no-calib of {}: this build {:.1} / {:.1} ms; the numpy reference {:.1} / {:.1} ms: it takes {:.1}× this build's time (median)",
         dir.display(),

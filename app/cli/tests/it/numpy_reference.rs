@@ -11,30 +11,14 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// Every number under `value`, by its path of keys.
+/// Every number under `value`, by its JSON pointer (`/sequences/0/position/ate_60s/raw~1pb`).
 fn leaves(value: &Value, path: String, out: &mut Vec<(String, f64)>) {
     match value {
-        Value::Object(map) => map.iter().for_each(|(k, v)| leaves(v, format!("{path}.{k}"), out)),
-        Value::Array(items) => items.iter().enumerate().for_each(|(i, v)| leaves(v, format!("{path}[{i}]"), out)),
+        Value::Object(map) => map.iter().for_each(|(k, v)| leaves(v, format!("{path}/{}", k.replace('~', "~0").replace('/', "~1")), out)),
+        Value::Array(items) => items.iter().enumerate().for_each(|(i, v)| leaves(v, format!("{path}/{i}"), out)),
         Value::Number(n) => out.push((path, n.as_f64().expect("a finite number"))),
         _ => {}
     }
-}
-
-/// The number at `path` (as `leaves` names it) in `value`.
-fn at<'a>(value: &'a Value, path: &str) -> Option<&'a Value> {
-    let mut v = value;
-    for part in path.trim_start_matches('.').split('.') {
-        let (key, index) = match part.split_once('[') {
-            Some((k, i)) => (k, Some(i.trim_end_matches(']').parse::<usize>().expect("index"))),
-            None => (part, None),
-        };
-        v = v.get(key)?;
-        if let Some(i) = index {
-            v = v.get(i)?;
-        }
-    }
-    Some(v)
 }
 
 #[test]
@@ -75,11 +59,11 @@ fn eval_agrees_with_the_numpy_reference_on_the_real_recordings() {
         assert!(numbers.len() > 90, "{name}: the reference computed only {} numbers", numbers.len());
         let mut worst = (0.0_f64, String::new());
         for (path, reference) in &numbers {
-            let value = at(&ours, path).and_then(Value::as_f64).unwrap_or_else(|| panic!("{name}: eval has no number at {path}"));
+            let value = ours.pointer(path).and_then(Value::as_f64).unwrap_or_else(|| panic!("{name}: eval has no number at {path}"));
             // PGT integrated with PGT leaves millimetres of metres: its rounding is magnified
             // about a thousandfold, so it is held to 1e-9 m; everything else to 1e-9 relative.
             let error =
-                if path.contains("pgt/pgt") { (value - reference).abs() } else { (value - reference).abs() / reference.abs().max(1e-12) };
+                if path.contains("pgt~1pgt") { (value - reference).abs() } else { (value - reference).abs() / reference.abs().max(1e-12) };
             assert!(error < 1e-9, "{name} {path}: eval {value:e}, numpy {reference:e}");
             if error > worst.0 {
                 worst = (error, path.clone());

@@ -107,8 +107,7 @@ pub(super) fn menu_ui(ui: &mut Ui, bar: Bar) -> Option<Action> {
         let figure = ViewKind::FIGURES.contains(&bar.settings.view);
         ui.add_enabled_ui(figure && !bar.workspace.is_empty(), |ui| {
             ui.menu_button("Export", |ui| {
-                let name = bar.workspace.entries.get(bar.selected).map_or("figure", |e| e.name()).to_string();
-                let mut scene = Scene { workspace: bar.workspace, selected: bar.selected, settings: bar.settings, cursor_s: bar.cursor_s, name };
+                let mut scene = Scene::of(bar.workspace, bar.selected, bar.settings, bar.cursor_s);
                 bar.export.menu_ui(ui, &mut scene, bar.messages)
             });
         });

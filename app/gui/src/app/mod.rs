@@ -256,7 +256,7 @@ impl DriftlabApp {
             tables: &mut self.tables,
             teaching: &mut self.teaching,
             fleet: &mut self.fleet,
-            loading: self.job.is_some(),
+            loading,
         };
         let shown = egui::CentralPanel::default().show(ui, |ui| central::central_ui(ui, central));
         self.figure_rect = shown.response.rect;
